@@ -1,0 +1,39 @@
+#pragma once
+/// @file comm.hpp
+/// @brief The process group: MPI when built with it (and launched under mpirun), one process
+///        otherwise. The rest of cardiobo sees only this wrapper.
+
+#include <vector>
+
+namespace cardiobo {
+
+/// @brief Initialises MPI for the lifetime of the object (when built with MPI); one per process.
+class MpiSession {
+ public:
+  MpiSession(int* argc, char*** argv);
+  ~MpiSession();
+  MpiSession(const MpiSession&) = delete;
+  MpiSession& operator=(const MpiSession&) = delete;
+};
+
+/// @brief Rank and size of the world communicator, and the few collectives cardiobo uses.
+class Communicator {
+ public:
+  /// @brief The world (a single process in a serial build or when MPI is not initialised).
+  static Communicator world();
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+  bool is_root() const { return rank_ == 0; }
+  /// @brief Sum over ranks, element-wise, result on every rank.
+  void sum(std::vector<double>& values) const;
+  /// @brief Copies rank 0's @p values to every rank (sizes must already agree).
+  void broadcast(std::vector<double>& values) const;
+  void barrier() const;
+
+ private:
+  Communicator(int rank, int size) : rank_(rank), size_(size) {}
+  int rank_ = 0;
+  int size_ = 1;
+};
+
+}  // namespace cardiobo

@@ -1,0 +1,30 @@
+#pragma once
+/// @file device.hpp
+/// @brief Where computations run: `--device auto|cpu|cuda`, resolved once at start-up.
+
+#include <string>
+
+namespace cardiobo {
+
+/// @brief A compute backend.
+enum class DeviceKind { Cpu, Cuda };
+
+/// @brief The resolved device: its kind, the CUDA ordinal, and a description for the log.
+struct Device {
+  DeviceKind kind = DeviceKind::Cpu;
+  int cuda_ordinal = -1;
+  std::string description;
+};
+
+/// @brief Number of CUDA devices visible (0 in a build without CUDA or without a driver).
+int cuda_device_count();
+
+/// @brief Resolves "auto" (CUDA when built in and a device is present, else CPU), "cpu" or
+///        "cuda" (DeviceError "built without CUDA" / "no CUDA device"); a rank uses device
+///        rank % count. Anything else is a DeviceError naming the flag.
+Device resolve_device(const std::string& request, int rank = 0);
+
+/// @brief "cpu" or "cuda".
+std::string to_string(DeviceKind kind);
+
+}  // namespace cardiobo

@@ -1,0 +1,16 @@
+#pragma once
+/// @file version.hpp
+/// @brief Build facts: version, compiled-in backends, and the embedded default heart config.
+
+namespace cardiobo {
+
+/// @brief The cardiobo version, "MAJOR.MINOR.PATCH".
+const char* version_string();
+/// @brief True when the CUDA backend was compiled in.
+bool built_with_cuda();
+/// @brief True when MPI support was compiled in.
+bool built_with_mpi();
+/// @brief configs/hearts/patient1.yaml as it was at build time: the default a bare command uses.
+const char* embedded_default_heart_config();
+
+}  // namespace cardiobo

@@ -1,0 +1,40 @@
+#pragma once
+// The cardiobo command line: each subcommand registers itself on the CLI11 app and runs only
+// through the library API.
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "cardiobo/config_reader.hpp"
+
+namespace cardiobo::app {
+
+/// Options every subcommand has.
+struct CommonOptions {
+  std::string config_path;               ///< --config; empty: the embedded default
+  std::vector<std::string> set_options;  ///< --set key.path=value, in order
+  std::string device = "auto";           ///< --device
+};
+
+/// Adds --config, --set and --device to @p command, storing into @p options.
+void add_common_options(CLI::App& command, CommonOptions& options);
+
+/// --set values as overrides (ConfigError for a malformed one).
+std::vector<ConfigOverride> overrides_of(const CommonOptions& options);
+
+/// The config tree the subcommand reads: the file given, or the embedded default heart config.
+ConfigNode load_config(const CommonOptions& options, const std::vector<ConfigOverride>& overrides);
+
+/// Folder that relative paths inside the config are resolved against.
+std::string config_folder(const CommonOptions& options);
+
+using Runner = std::function<int()>;
+
+/// Subcommand registrations; each returns the function that runs it when selected.
+Runner register_geometry(CLI::App& app);
+Runner register_info(CLI::App& app);
+
+}  // namespace cardiobo::app

@@ -1,0 +1,89 @@
+// cardiobo: personalised cardiac electrophysiology by Bayesian optimisation in a VAE latent space.
+
+#include <spdlog/spdlog.h>
+
+#include <iostream>
+#include <map>
+
+#include "app/app.hpp"
+#include "cardiobo/comm.hpp"
+#include "cardiobo/device.hpp"
+#include "cardiobo/error.hpp"
+#include "cardiobo/log.hpp"
+#include "cardiobo/version.hpp"
+
+namespace cardiobo::app {
+
+void add_common_options(CLI::App& command, CommonOptions& options) {
+  command.add_option("-c,--config", options.config_path, "YAML config (default: the embedded patient1 config)")
+      ->check(CLI::ExistingFile);
+  command.add_option("--set", options.set_options, "Override a config key: --set heart.lv.wall_mm=12 (repeatable)")
+      ->take_all();
+  command.add_option("--device", options.device, "Compute device: auto, cpu or cuda")->capture_default_str();
+}
+
+std::vector<ConfigOverride> overrides_of(const CommonOptions& options) {
+  std::vector<ConfigOverride> overrides;
+  for (const auto& text : options.set_options) overrides.push_back(parse_override(text));
+  return overrides;
+}
+
+ConfigNode load_config(const CommonOptions& options, const std::vector<ConfigOverride>& overrides) {
+  if (options.config_path.empty()) {
+    return ConfigNode::parse(embedded_default_heart_config(), "<embedded patient1.yaml>", overrides);
+  }
+  return ConfigNode::load(options.config_path, overrides);
+}
+
+std::string config_folder(const CommonOptions& options) {
+  if (options.config_path.empty()) return "";
+  auto slash = options.config_path.find_last_of('/');
+  return slash == std::string::npos ? "." : options.config_path.substr(0, slash);
+}
+
+}  // namespace cardiobo::app
+
+int main(int argc, char** argv) {
+  using namespace cardiobo;
+  MpiSession mpi(&argc, &argv);
+  const Communicator world = Communicator::world();
+
+  CLI::App app{"cardiobo " + std::string(version_string()) +
+               ": estimate cardiac tissue excitability from body-surface ECG (BO in a VAE latent space)"};
+  app.set_version_flag("--version", std::string("cardiobo ") + version_string() +
+                                        (built_with_cuda() ? " (CUDA)" : " (CPU only)") +
+                                        (built_with_mpi() ? " (MPI)" : ""));
+  app.require_subcommand(1);
+  bool verbose = false, quiet = false;
+  app.add_flag("-v,--verbose", verbose, "More log output (debug level)");
+  app.add_flag("-q,--quiet", quiet, "Warnings and errors only");
+  std::map<CLI::App*, app::Runner> runners;
+  auto add = [&](app::Runner (*registrar)(CLI::App&)) {
+    const size_t before = app.get_subcommands({}).size();
+    app::Runner runner = registrar(app);
+    auto all = app.get_subcommands({});
+    if (all.size() > before) runners[all.back()] = std::move(runner);
+  };
+  add(app::register_geometry);
+  add(app::register_info);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return world.is_root() ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 2);
+  }
+  configure_logging(quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal), world.rank());
+  try {
+    for (auto& [command, runner] : runners) {
+      if (command->parsed()) return runner();
+    }
+    return 2;
+  } catch (const Error& e) {
+    // One line, naming the file and field, for every error the user can fix.
+    std::cerr << "cardiobo: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "cardiobo: internal error: " << e.what() << "\n";
+    return 3;
+  }
+}

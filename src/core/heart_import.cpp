@@ -1,0 +1,319 @@
+// Import of a real heart mesh (openCARP .pts/.elem/.lon): regions from element tags, the LV frame
+// by principal axes, transmural depth from distances to the classified surfaces, fibres from the
+// .lon or by the helix rule, and the same AHA segment rule as the generator (docs/geometry.md).
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include <Eigen/Eigenvalues>
+#include <spdlog/spdlog.h>
+
+#include "cardiobo/error.hpp"
+#include "cardiobo/geometry.hpp"
+#include "cardiobo/kdtree.hpp"
+#include "cardiobo/opencarp.hpp"
+
+namespace cardiobo {
+
+namespace {
+
+constexpr std::int32_t kLvTag = 1, kRvTag = 2, kSeptumTag = 3;
+
+Region region_of_tag(std::int32_t tag, const ImportConfig& config, const std::string& elem_file) {
+  auto has = [tag](const std::vector<std::int32_t>& tags) { return std::find(tags.begin(), tags.end(), tag) != tags.end(); };
+  if (has(config.septum_tags)) return Region::Septum;
+  if (has(config.rv_tags)) return Region::RV;
+  if (has(config.lv_tags)) return Region::LV;
+  throw InputError(elem_file + ": element tag " + std::to_string(tag) +
+                   " is in none of import.lv_tags, import.rv_tags, import.septum_tags");
+}
+
+Points element_centroids(const Points& nodes, const Tetrahedra& tets) {
+  Points centroids(tets.rows(), 3);
+  for (long t = 0; t < tets.rows(); ++t) {
+    centroids.row(t) = 0.25 * (nodes.row(tets(t, 0)) + nodes.row(tets(t, 1)) + nodes.row(tets(t, 2)) + nodes.row(tets(t, 3)));
+  }
+  return centroids;
+}
+
+/// The LV frame: long axis = principal axis of the LV and septal nodes, pointing to the wider end
+/// (the base); x towards the RV nodes' centroid; y = z × x.
+HeartFrame frame_from_nodes(const Points& nodes, const std::vector<std::uint8_t>& region) {
+  std::vector<long> lv, rv;
+  for (long i = 0; i < nodes.rows(); ++i) {
+    (region[static_cast<size_t>(i)] == static_cast<std::uint8_t>(Region::RV) ? rv : lv).push_back(i);
+  }
+  if (lv.size() < 10 || rv.empty()) throw InputError("imported heart: needs LV and RV nodes (check the element tags)");
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (long i : lv) centroid += nodes.row(i).transpose();
+  centroid /= static_cast<double>(lv.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (long i : lv) {
+    const Eigen::Vector3d d = nodes.row(i).transpose() - centroid;
+    covariance += d * d.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+  Eigen::Vector3d z = eigen.eigenvectors().col(2);
+  // Mean distance from the axis in the top and bottom sixths: the base end is the wider one.
+  std::vector<double> heights;
+  for (long i : lv) heights.push_back((nodes.row(i).transpose() - centroid).dot(z));
+  std::vector<double> sorted = heights;
+  std::sort(sorted.begin(), sorted.end());
+  const double low = sorted[sorted.size() / 6], high = sorted[sorted.size() * 5 / 6];
+  double radius_low = 0.0, radius_high = 0.0;
+  long count_low = 0, count_high = 0;
+  for (size_t k = 0; k < lv.size(); ++k) {
+    const Eigen::Vector3d d = nodes.row(lv[k]).transpose() - centroid;
+    const double radial = (d - d.dot(z) * z).norm();
+    if (heights[k] <= low) radius_low += radial, ++count_low;
+    if (heights[k] >= high) radius_high += radial, ++count_high;
+  }
+  if (radius_low / std::max<long>(count_low, 1) > radius_high / std::max<long>(count_high, 1)) z = -z;
+  Eigen::Vector3d rv_centroid = Eigen::Vector3d::Zero();
+  for (long i : rv) rv_centroid += nodes.row(i).transpose();
+  rv_centroid /= static_cast<double>(rv.size());
+  Eigen::Vector3d x = rv_centroid - centroid;
+  x = (x - x.dot(z) * z).normalized();
+  HeartFrame frame;
+  frame.axes.col(0) = x;
+  frame.axes.col(1) = z.cross(x);
+  frame.axes.col(2) = z;
+  frame.origin = centroid;
+  frame.anterior_sign = frame.axes(1, 1) >= 0.0 ? 1.0 : -1.0;
+  return frame;
+}
+
+struct BoundaryFace {
+  std::array<std::int32_t, 3> nodes;
+  long tet;
+};
+
+/// Faces of exactly one tetrahedron, oriented away from it.
+std::vector<BoundaryFace> boundary_faces(const Points& nodes, const Tetrahedra& tets) {
+  std::map<std::array<std::int32_t, 3>, std::pair<int, BoundaryFace>> faces;
+  static constexpr int kFace[4][4] = {{0, 1, 2, 3}, {0, 1, 3, 2}, {0, 2, 3, 1}, {1, 2, 3, 0}};
+  for (long t = 0; t < tets.rows(); ++t) {
+    for (const auto& f : kFace) {
+      BoundaryFace face{{tets(t, f[0]), tets(t, f[1]), tets(t, f[2])}, t};
+      const Eigen::Vector3d a = nodes.row(face.nodes[0]), b = nodes.row(face.nodes[1]), c = nodes.row(face.nodes[2]);
+      const Eigen::Vector3d opposite = nodes.row(tets(t, f[3]));
+      if ((b - a).cross(c - a).dot(opposite - a) > 0.0) std::swap(face.nodes[1], face.nodes[2]);
+      std::array<std::int32_t, 3> key = face.nodes;
+      std::sort(key.begin(), key.end());
+      auto [it, inserted] = faces.emplace(key, std::make_pair(1, face));
+      if (!inserted) ++it->second.first;
+    }
+  }
+  std::vector<BoundaryFace> boundary;
+  for (const auto& [key, entry] : faces) {
+    if (entry.first == 1) boundary.push_back(entry.second);
+  }
+  return boundary;
+}
+
+double median_spacing(const Points& nodes, const KdTree& tree) {
+  std::vector<double> distances;
+  const long stride = std::max<long>(1, nodes.rows() / 2000);
+  for (long i = 0; i < nodes.rows(); i += stride) {
+    auto found = tree.k_nearest(nodes.row(i).transpose(), 2);
+    if (found.size() == 2) distances.push_back(std::sqrt(found[1].second));
+  }
+  std::nth_element(distances.begin(), distances.begin() + static_cast<long>(distances.size() / 2), distances.end());
+  return distances.empty() ? 0.0 : distances[distances.size() / 2];
+}
+
+}  // namespace
+
+Heart import_heart(const ImportConfig& config, const FibreRule& rule) {
+  const OpenCarpMesh mesh = read_opencarp(config.heart_mesh);
+  const std::string base = config.heart_mesh.size() > 4 && config.heart_mesh.substr(config.heart_mesh.size() - 4) == ".pts"
+                               ? config.heart_mesh.substr(0, config.heart_mesh.size() - 4)
+                               : config.heart_mesh;
+  const std::string elem_file = base + ".elem";
+  if (mesh.tets.rows() == 0) {
+    throw InputError(elem_file + ": required to import a heart (its element tags give LV, RV and septum)");
+  }
+  const double scale = config.heart_units == "um" ? 1e-3 : 1.0;
+  Heart heart;
+  heart.nodes = mesh.points * scale;
+  heart.tets = mesh.tets;
+  const long n = heart.nodes.rows();
+
+  // Regions: majority over incident elements; nodes in no element take the nearest element's.
+  std::vector<std::array<int, 3>> votes(static_cast<size_t>(n), {0, 0, 0});
+  std::vector<Region> element_region(static_cast<size_t>(mesh.tets.rows()));
+  for (long t = 0; t < mesh.tets.rows(); ++t) {
+    element_region[static_cast<size_t>(t)] = region_of_tag(mesh.tags[static_cast<size_t>(t)], config, elem_file);
+    for (int c = 0; c < 4; ++c) ++votes[static_cast<size_t>(mesh.tets(t, c))][static_cast<int>(element_region[static_cast<size_t>(t)])];
+  }
+  const Points centroids = element_centroids(heart.nodes, heart.tets);
+  const KdTree centroid_tree(centroids);
+  heart.region.assign(static_cast<size_t>(n), 0);
+  std::vector<long> nearest_element(static_cast<size_t>(n), -1);
+  for (long i = 0; i < n; ++i) {
+    const auto& v = votes[static_cast<size_t>(i)];
+    if (v[0] + v[1] + v[2] == 0) {
+      nearest_element[static_cast<size_t>(i)] = centroid_tree.nearest(heart.nodes.row(i).transpose()).first;
+      heart.region[static_cast<size_t>(i)] = static_cast<std::uint8_t>(element_region[static_cast<size_t>(nearest_element[static_cast<size_t>(i)])]);
+    } else {
+      heart.region[static_cast<size_t>(i)] = static_cast<std::uint8_t>(std::max_element(v.begin(), v.end()) - v.begin());
+    }
+  }
+
+  heart.frame = frame_from_nodes(heart.nodes, heart.region);
+  Points local(n, 3);
+  for (long i = 0; i < n; ++i) local.row(i) = heart.frame.to_heart(heart.nodes.row(i).transpose()).transpose();
+  const KdTree node_tree(heart.nodes);
+  heart.spacing_mm = median_spacing(heart.nodes, node_tree);
+  double base_height = -1e300;
+  for (long i = 0; i < n; ++i) {
+    if (heart.region[static_cast<size_t>(i)] != static_cast<std::uint8_t>(Region::RV)) base_height = std::max(base_height, local(i, 2));
+  }
+  heart.base_height_mm = base_height;
+
+  // Surfaces: a boundary face is base when it faces up at the top, endocardial when a ray along its
+  // outward normal meets the mesh again (it faces a cavity), epicardial otherwise.
+  const std::vector<BoundaryFace> faces = boundary_faces(heart.nodes, heart.tets);
+  TriangleMesh boundary;
+  boundary.vertices = heart.nodes;
+  boundary.triangles.resize(static_cast<long>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) {
+    for (int c = 0; c < 3; ++c) boundary.triangles(static_cast<long>(f), c) = faces[f].nodes[c];
+  }
+  enum Surface { LvEndo, RvEndo, Epi, Base };
+  std::vector<Surface> kind(faces.size(), Epi);
+  const Eigen::Vector3d z = heart.frame.axes.col(2);
+#pragma omp parallel for schedule(dynamic, 64)
+  for (long f = 0; f < static_cast<long>(faces.size()); ++f) {
+    const Eigen::Vector3d normal = triangle_normal(boundary, f);
+    const Eigen::Vector3d centre =
+        (heart.nodes.row(faces[f].nodes[0]) + heart.nodes.row(faces[f].nodes[1]) + heart.nodes.row(faces[f].nodes[2])).transpose() / 3.0;
+    const double height = heart.frame.to_heart(centre).z();
+    if (normal.dot(z) > 0.866 && height > base_height - 1.5 * heart.spacing_mm) {
+      kind[static_cast<size_t>(f)] = Base;
+      continue;
+    }
+    const auto hit = intersect_ray(boundary, centre + 1e-6 * heart.spacing_mm * normal, normal);
+    if (!hit) continue;
+    const Region own = element_region[static_cast<size_t>(faces[f].tet)];
+    if (own == Region::RV) {
+      kind[static_cast<size_t>(f)] = RvEndo;
+    } else if (own == Region::LV) {
+      kind[static_cast<size_t>(f)] = LvEndo;
+    } else {
+      // Septal faces look either into the LV (towards the long axis) or into the RV.
+      const Eigen::Vector3d local_centre = heart.frame.to_heart(centre);
+      const Eigen::Vector3d to_axis(-local_centre.x(), -local_centre.y(), 0.0);
+      kind[static_cast<size_t>(f)] = (heart.frame.axes * to_axis).dot(normal) > 0.0 ? LvEndo : RvEndo;
+    }
+  }
+  std::array<std::set<long>, 3> surface_nodes;
+  for (size_t f = 0; f < faces.size(); ++f) {
+    if (kind[f] == Base) continue;
+    for (auto v : faces[f].nodes) surface_nodes[kind[f]].insert(v);
+  }
+  for (int s = 0; s < 3; ++s) {
+    if (surface_nodes[s].empty()) {
+      static const char* names[3] = {"LV endocardium", "RV endocardium", "epicardium"};
+      throw InputError(elem_file + ": found no " + std::string(names[s]) + " on the mesh boundary");
+    }
+  }
+  auto points_of = [&](const std::set<long>& ids) {
+    Points p(static_cast<long>(ids.size()), 3);
+    long r = 0;
+    for (long id : ids) p.row(r++) = heart.nodes.row(id);
+    return p;
+  };
+  const Points lv_endo = points_of(surface_nodes[LvEndo]), rv_endo = points_of(surface_nodes[RvEndo]),
+               epi = points_of(surface_nodes[Epi]);
+  const KdTree lv_endo_tree(lv_endo), rv_endo_tree(rv_endo), epi_tree(epi);
+  heart.cavity_apex_height_mm = 1e300;
+  for (long id : surface_nodes[LvEndo]) heart.cavity_apex_height_mm = std::min(heart.cavity_apex_height_mm, local(id, 2));
+
+  // Depth d_endo / (d_endo + d_epi): 0 on the endocardium, 1 on the epicardium (septum: LV → RV).
+  heart.depth.assign(static_cast<size_t>(n), 0.0);
+#pragma omp parallel for schedule(static)
+  for (long i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = heart.nodes.row(i).transpose();
+    const auto region = static_cast<Region>(heart.region[static_cast<size_t>(i)]);
+    const double to_endo = std::sqrt((region == Region::RV ? rv_endo_tree : lv_endo_tree).nearest(p).second);
+    const double to_epi = std::sqrt((region == Region::Septum ? rv_endo_tree : epi_tree).nearest(p).second);
+    heart.depth[static_cast<size_t>(i)] = to_endo + to_epi > 0.0 ? to_endo / (to_endo + to_epi) : 0.0;
+  }
+
+  heart.fibres.resize(n, 3);
+  if (mesh.fibres.rows() == mesh.tets.rows()) {
+    // Per-node fibre: the mean of the incident elements' fibres, each flipped to agree with the
+    // first (a fibre and its negative are the same fibre).
+    Points sum = Points::Zero(n, 3);
+    for (long t = 0; t < mesh.tets.rows(); ++t) {
+      const Eigen::Vector3d f = mesh.fibres.row(t).transpose();
+      for (int c = 0; c < 4; ++c) {
+        const long v = mesh.tets(t, c);
+        const Eigen::Vector3d current = sum.row(v).transpose();
+        sum.row(v) += (current.dot(f) < 0.0 ? -f : f).transpose();
+      }
+    }
+    for (long i = 0; i < n; ++i) {
+      Eigen::Vector3d f = sum.row(i).transpose();
+      if (f.norm() == 0.0) {
+        const long e = nearest_element[static_cast<size_t>(i)] >= 0 ? nearest_element[static_cast<size_t>(i)]
+                                                                      : centroid_tree.nearest(heart.nodes.row(i).transpose()).first;
+        f = mesh.fibres.row(e).transpose();
+      }
+      if (f.norm() == 0.0) throw InputError(base + ".lon: element fibres near node " + std::to_string(i) + " are zero");
+      heart.fibres.row(i) = f.normalized().transpose();
+    }
+  } else {
+    // Helix rule on the transmural direction = least-squares gradient of depth over neighbours.
+#pragma omp parallel for schedule(static)
+    for (long i = 0; i < n; ++i) {
+      const Eigen::Vector3d p = local.row(i).transpose();
+      const auto neighbours = node_tree.k_nearest(heart.nodes.row(i).transpose(), 16);
+      Eigen::Matrix3d normal_matrix = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+      for (const auto& [j, d2] : neighbours) {
+        if (j == i) continue;
+        const Eigen::Vector3d dx = local.row(j).transpose() - p;
+        normal_matrix += dx * dx.transpose();
+        rhs += dx * (heart.depth[static_cast<size_t>(j)] - heart.depth[static_cast<size_t>(i)]);
+      }
+      Eigen::Vector3d gradient = normal_matrix.ldlt().solve(rhs);
+      if (!gradient.allFinite() || gradient.norm() == 0.0) gradient = Eigen::Vector3d(p.x(), p.y(), 0.0);
+      const Eigen::Vector3d fibre = rule_based_fibre(gradient.normalized(), heart.depth[static_cast<size_t>(i)], rule);
+      heart.fibres.row(i) = (heart.frame.axes * fibre).transpose();
+    }
+  }
+  heart.segment = assign_segments(local, heart.region, heart.cavity_apex_height_mm, heart.base_height_mm,
+                                  heart.frame.anterior_sign);
+  spdlog::info("imported {}: {} nodes, {} tetrahedra, {} boundary faces", base, n, heart.tets.rows(), faces.size());
+  return heart;
+}
+
+OpenCarpMesh to_opencarp(const Heart& heart) {
+  if (heart.tets.rows() == 0) throw InputError("heart: has no tetrahedra to export");
+  OpenCarpMesh mesh;
+  mesh.points = heart.nodes * 1e3;  // openCARP works in µm
+  mesh.tets = heart.tets;
+  mesh.fibres.resize(heart.tets.rows(), 3);
+  mesh.tags.resize(static_cast<size_t>(heart.tets.rows()));
+  static constexpr std::int32_t kTagOfRegion[3] = {kLvTag, kRvTag, kSeptumTag};
+  for (long t = 0; t < heart.tets.rows(); ++t) {
+    std::array<int, 3> votes{0, 0, 0};
+    Eigen::Vector3d fibre = Eigen::Vector3d::Zero();
+    for (int c = 0; c < 4; ++c) {
+      const long v = heart.tets(t, c);
+      ++votes[heart.region[static_cast<size_t>(v)]];
+      const Eigen::Vector3d f = heart.fibres.row(v).transpose();
+      fibre += fibre.dot(f) < 0.0 ? -f : f;
+    }
+    mesh.tags[static_cast<size_t>(t)] = kTagOfRegion[std::max_element(votes.begin(), votes.end()) - votes.begin()];
+    mesh.fibres.row(t) = fibre.normalized().transpose();
+  }
+  return mesh;
+}
+
+}  // namespace cardiobo

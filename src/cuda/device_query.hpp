@@ -1,0 +1,14 @@
+#pragma once
+// CUDA runtime queries behind cardiobo::resolve_device (compiled only with CARDIOBO_CUDA).
+
+#include <string>
+
+namespace cardiobo::cuda {
+
+/// Number of CUDA devices; 0 when there is no driver or no device (never throws).
+int device_count();
+
+/// The device's marketing name, e.g. "NVIDIA H100 80GB HBM3".
+std::string device_name(int ordinal);
+
+}  // namespace cardiobo::cuda
