@@ -65,11 +65,13 @@ class ConfigNode {
 
  private:
   struct Impl;
-  ConfigNode(std::shared_ptr<const std::string> source, std::unique_ptr<YAML::Node> node, std::string path, int line);
+  ConfigNode(std::shared_ptr<const std::string> source, std::shared_ptr<const std::set<std::string>> overridden,
+             std::unique_ptr<YAML::Node> node, std::string path, int line);
   std::string location(const std::string& key) const;
   std::string full_key(const std::string& key) const;
 
   std::shared_ptr<const std::string> source_;
+  std::shared_ptr<const std::set<std::string>> overridden_;  ///< dotted keys set on the command line
   std::unique_ptr<YAML::Node> node_;
   std::string path_;
   int line_ = -1;

@@ -42,7 +42,7 @@ struct FibreRule {
 struct HeartPlacement {
   std::array<double, 3> centre_mm{-25.0, 35.0, 60.0};       ///< LV spheroid centre, torso frame
   std::array<double, 3> apex_direction{-0.55, 0.5, -0.67};  ///< base→apex, torso frame (left-anterior-inferior)
-  double roll_deg = 0.0;  ///< turn of the septum about the long axis from facing the patient's right
+  double roll_deg = 30.0;  ///< turn of the septum about the long axis from facing the patient's right
 };
 
 /// @brief The biventricular heart node cloud.

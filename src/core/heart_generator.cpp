@@ -131,19 +131,21 @@ std::vector<std::uint8_t> assign_segments(const Points& local, const std::vector
   auto angle_of = [&](long i) { return std::atan2(anterior_sign * local(i, 1), local(i, 0)) * 180.0 / kPi; };
 
   // The RV insertions bound the septal arc of each ring: the angular extent of its septal nodes.
-  std::array<double, 3> septal_min{0, 0, 0}, septal_max{0, 0, 0};
-  std::array<bool, 3> seen{false, false, false};
+  std::array<std::vector<double>, 3> septal_angles;
   for (long i = 0; i < n; ++i) {
     if (region[static_cast<size_t>(i)] != static_cast<std::uint8_t>(Region::Septum)) continue;
     const int ring = ring_of(i);
-    if (ring < 0) continue;
-    const double phi = angle_of(i);
-    if (!seen[ring]) {
-      septal_min[ring] = septal_max[ring] = phi;
-      seen[ring] = true;
-    }
-    septal_min[ring] = std::min(septal_min[ring], phi);
-    septal_max[ring] = std::max(septal_max[ring], phi);
+    if (ring >= 0) septal_angles[ring].push_back(angle_of(i));
+  }
+  std::array<double, 3> septal_min{0, 0, 0}, septal_max{0, 0, 0};
+  std::array<bool, 3> seen{false, false, false};
+  for (int ring = 0; ring < 3; ++ring) {
+    auto& angles = septal_angles[ring];
+    if (angles.empty()) continue;
+    std::sort(angles.begin(), angles.end());
+    septal_min[ring] = angles.front();
+    septal_max[ring] = angles.back();
+    seen[ring] = true;
   }
   for (int ring = 1; ring <= 2; ++ring) {
     if (!seen[ring]) {  // no septum in this ring: fall back to the nominal 120° septal arc
@@ -243,23 +245,24 @@ Heart generate_heart(const HeartConfig& config, std::uint64_t seed) {
   heart.segment = assign_segments(local, heart.region, heart.cavity_apex_height_mm, heart.base_height_mm,
                                   heart.frame.anterior_sign);
 
-  // Lattice cells with all eight corners kept become six tetrahedra each: the mesh written for
-  // openCARP interoperability (the meshfree physics needs only the nodes).
+  // Kuhn tetrahedra of the lattice cells whose four corners are all nodes: a conforming mesh (every
+  // cell is split along the same diagonal), written for openCARP interoperability; the meshfree
+  // physics needs only the nodes. A tetrahedron whose centre falls in a cavity would bridge it and is
+  // left out.
   std::vector<std::array<std::int32_t, 4>> tets;
   for (long i = 0; i + 1 < lattice.size[0]; ++i) {
     for (long j = 0; j + 1 < lattice.size[1]; ++j) {
       for (long k = 0; k + 1 < lattice.size[2]; ++k) {
         std::array<std::int32_t, 8> corner{};
-        bool complete = true;
-        for (int c = 0; c < 8 && complete; ++c) {
+        for (int c = 0; c < 8; ++c) {
           auto it = index_of_site.find(site_key(i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1)));
-          complete = it != index_of_site.end();
-          if (complete) corner[c] = it->second;
+          corner[c] = it == index_of_site.end() ? -1 : it->second;
         }
-        if (!complete) continue;
         for (const auto& kuhn : kKuhnTets) {
           std::array<std::int32_t, 4> tet{corner[kuhn[0]], corner[kuhn[1]], corner[kuhn[2]], corner[kuhn[3]]};
+          if (*std::min_element(tet.begin(), tet.end()) < 0) continue;
           const Eigen::Vector3d a = kept[tet[0]], b = kept[tet[1]], c = kept[tet[2]], d = kept[tet[3]];
+          if (!shape.in_myocardium(0.25 * (a + b + c + d))) continue;
           if ((b - a).cross(c - a).dot(d - a) < 0.0) std::swap(tet[2], tet[3]);
           tets.push_back(tet);
         }

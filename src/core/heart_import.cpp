@@ -39,52 +39,8 @@ Points element_centroids(const Points& nodes, const Tetrahedra& tets) {
   return centroids;
 }
 
-/// The LV frame: long axis = principal axis of the LV and septal nodes, pointing to the wider end
-/// (the base); x towards the RV nodes' centroid; y = z × x.
-HeartFrame frame_from_nodes(const Points& nodes, const std::vector<std::uint8_t>& region) {
-  std::vector<long> lv, rv;
-  for (long i = 0; i < nodes.rows(); ++i) {
-    (region[static_cast<size_t>(i)] == static_cast<std::uint8_t>(Region::RV) ? rv : lv).push_back(i);
-  }
-  if (lv.size() < 10 || rv.empty()) throw InputError("imported heart: needs LV and RV nodes (check the element tags)");
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (long i : lv) centroid += nodes.row(i).transpose();
-  centroid /= static_cast<double>(lv.size());
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-  for (long i : lv) {
-    const Eigen::Vector3d d = nodes.row(i).transpose() - centroid;
-    covariance += d * d.transpose();
-  }
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
-  Eigen::Vector3d z = eigen.eigenvectors().col(2);
-  // Mean distance from the axis in the top and bottom sixths: the base end is the wider one.
-  std::vector<double> heights;
-  for (long i : lv) heights.push_back((nodes.row(i).transpose() - centroid).dot(z));
-  std::vector<double> sorted = heights;
-  std::sort(sorted.begin(), sorted.end());
-  const double low = sorted[sorted.size() / 6], high = sorted[sorted.size() * 5 / 6];
-  double radius_low = 0.0, radius_high = 0.0;
-  long count_low = 0, count_high = 0;
-  for (size_t k = 0; k < lv.size(); ++k) {
-    const Eigen::Vector3d d = nodes.row(lv[k]).transpose() - centroid;
-    const double radial = (d - d.dot(z) * z).norm();
-    if (heights[k] <= low) radius_low += radial, ++count_low;
-    if (heights[k] >= high) radius_high += radial, ++count_high;
-  }
-  if (radius_low / std::max<long>(count_low, 1) > radius_high / std::max<long>(count_high, 1)) z = -z;
-  Eigen::Vector3d rv_centroid = Eigen::Vector3d::Zero();
-  for (long i : rv) rv_centroid += nodes.row(i).transpose();
-  rv_centroid /= static_cast<double>(rv.size());
-  Eigen::Vector3d x = rv_centroid - centroid;
-  x = (x - x.dot(z) * z).normalized();
-  HeartFrame frame;
-  frame.axes.col(0) = x;
-  frame.axes.col(1) = z.cross(x);
-  frame.axes.col(2) = z;
-  frame.origin = centroid;
-  frame.anterior_sign = frame.axes(1, 1) >= 0.0 ? 1.0 : -1.0;
-  return frame;
-}
+/// Normals within ~30° of the long axis count as facing the base.
+constexpr double kBaseCosine = 0.866;
 
 struct BoundaryFace {
   std::array<std::int32_t, 3> nodes;
@@ -112,6 +68,58 @@ std::vector<BoundaryFace> boundary_faces(const Points& nodes, const Tetrahedra& 
     if (entry.first == 1) boundary.push_back(entry.second);
   }
   return boundary;
+}
+
+/// The LV frame of an imported heart from its LV cavity, a cup open at the base: the long axis is
+/// the principal axis of the LV endocardial nodes (the cavity is longer than it is wide), pointing
+/// to the wider end (the base); x towards the RV nodes' centroid; origin at the LV nodes' centroid.
+HeartFrame frame_from_cavity(const Points& nodes, const std::vector<std::uint8_t>& region,
+                             const std::vector<long>& lv_endo) {
+  if (lv_endo.size() < 10) throw InputError("imported heart: found too few LV endocardial nodes to place the long axis");
+  Eigen::Vector3d cavity_centre = Eigen::Vector3d::Zero();
+  for (long i : lv_endo) cavity_centre += nodes.row(i).transpose();
+  cavity_centre /= static_cast<double>(lv_endo.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (long i : lv_endo) {
+    const Eigen::Vector3d d = nodes.row(i).transpose() - cavity_centre;
+    covariance += d * d.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+  Eigen::Vector3d z = eigen.eigenvectors().col(2);
+  // Mean distance from the axis over the top and bottom sixths of the cavity: the base is wider.
+  std::vector<std::pair<double, double>> height_radius;
+  for (long i : lv_endo) {
+    const Eigen::Vector3d d = nodes.row(i).transpose() - cavity_centre;
+    height_radius.emplace_back(d.dot(z), (d - d.dot(z) * z).norm());
+  }
+  std::sort(height_radius.begin(), height_radius.end());
+  const size_t sixth = std::max<size_t>(1, height_radius.size() / 6);
+  double radius_low = 0.0, radius_high = 0.0;
+  for (size_t k = 0; k < sixth; ++k) {
+    radius_low += height_radius[k].second;
+    radius_high += height_radius[height_radius.size() - 1 - k].second;
+  }
+  if (radius_low > radius_high) z = -z;
+
+  std::vector<long> lv, rv;
+  for (long i = 0; i < nodes.rows(); ++i) {
+    (region[static_cast<size_t>(i)] == static_cast<std::uint8_t>(Region::RV) ? rv : lv).push_back(i);
+  }
+  if (lv.size() < 10 || rv.empty()) throw InputError("imported heart: needs LV and RV nodes (check the element tags)");
+  Eigen::Vector3d lv_centroid = Eigen::Vector3d::Zero(), rv_centroid = Eigen::Vector3d::Zero();
+  for (long i : lv) lv_centroid += nodes.row(i).transpose();
+  for (long i : rv) rv_centroid += nodes.row(i).transpose();
+  lv_centroid /= static_cast<double>(lv.size());
+  rv_centroid /= static_cast<double>(rv.size());
+  Eigen::Vector3d x = rv_centroid - lv_centroid;
+  x = (x - x.dot(z) * z).normalized();
+  HeartFrame frame;
+  frame.axes.col(0) = x;
+  frame.axes.col(1) = z.cross(x);
+  frame.axes.col(2) = z;
+  frame.origin = lv_centroid;
+  frame.anterior_sign = frame.axes(1, 1) >= 0.0 ? 1.0 : -1.0;
+  return frame;
 }
 
 double median_spacing(const Points& nodes, const KdTree& tree) {
@@ -163,19 +171,11 @@ Heart import_heart(const ImportConfig& config, const FibreRule& rule) {
     }
   }
 
-  heart.frame = frame_from_nodes(heart.nodes, heart.region);
-  Points local(n, 3);
-  for (long i = 0; i < n; ++i) local.row(i) = heart.frame.to_heart(heart.nodes.row(i).transpose()).transpose();
   const KdTree node_tree(heart.nodes);
   heart.spacing_mm = median_spacing(heart.nodes, node_tree);
-  double base_height = -1e300;
-  for (long i = 0; i < n; ++i) {
-    if (heart.region[static_cast<size_t>(i)] != static_cast<std::uint8_t>(Region::RV)) base_height = std::max(base_height, local(i, 2));
-  }
-  heart.base_height_mm = base_height;
 
-  // Surfaces: a boundary face is base when it faces up at the top, endocardial when a ray along its
-  // outward normal meets the mesh again (it faces a cavity), epicardial otherwise.
+  // Surfaces: a boundary face is endocardial when a ray along its outward normal meets the mesh
+  // again (it faces a cavity; which one is told by the wall the ray lands on), outward otherwise.
   const std::vector<BoundaryFace> faces = boundary_faces(heart.nodes, heart.tets);
   TriangleMesh boundary;
   boundary.vertices = heart.nodes;
@@ -183,36 +183,99 @@ Heart import_heart(const ImportConfig& config, const FibreRule& rule) {
   for (size_t f = 0; f < faces.size(); ++f) {
     for (int c = 0; c < 3; ++c) boundary.triangles(static_cast<long>(f), c) = faces[f].nodes[c];
   }
-  enum Surface { LvEndo, RvEndo, Epi, Base };
+  enum Surface { LvEndo, RvEndo, Epi, Base, Void };
   std::vector<Surface> kind(faces.size(), Epi);
-  const Eigen::Vector3d z = heart.frame.axes.col(2);
+  Points normals(static_cast<long>(faces.size()), 3), centres(static_cast<long>(faces.size()), 3);
+  std::vector<double> areas(faces.size());
+  for (long f = 0; f < static_cast<long>(faces.size()); ++f) {
+    const Eigen::Vector3d a = heart.nodes.row(faces[f].nodes[0]), b = heart.nodes.row(faces[f].nodes[1]),
+                          c = heart.nodes.row(faces[f].nodes[2]);
+    normals.row(f) = triangle_normal(boundary, f).transpose();
+    centres.row(f) = ((a + b + c) / 3.0).transpose();
+    areas[static_cast<size_t>(f)] = 0.5 * (b - a).cross(c - a).norm();
+  }
+  // A jagged boundary (a clipped lattice, a coarse segmentation) has face normals far from the
+  // surface's: cast along the area-weighted mean normal of the faces within two spacings. A ray
+  // that meets the mesh again within two spacings has found a void inside the wall or a
+  // neighbouring step, not a cavity: such faces belong to no surface.
+  const KdTree centre_tree(centres);
+  const double reach = 2.0 * heart.spacing_mm;
+  Points smooth_normals(normals.rows(), 3);
 #pragma omp parallel for schedule(dynamic, 64)
   for (long f = 0; f < static_cast<long>(faces.size()); ++f) {
-    const Eigen::Vector3d normal = triangle_normal(boundary, f);
-    const Eigen::Vector3d centre =
-        (heart.nodes.row(faces[f].nodes[0]) + heart.nodes.row(faces[f].nodes[1]) + heart.nodes.row(faces[f].nodes[2])).transpose() / 3.0;
-    const double height = heart.frame.to_heart(centre).z();
-    if (normal.dot(z) > 0.866 && height > base_height - 1.5 * heart.spacing_mm) {
-      kind[static_cast<size_t>(f)] = Base;
+    const Eigen::Vector3d centre = centres.row(f).transpose();
+    Eigen::Vector3d smooth = Eigen::Vector3d::Zero();
+    for (const auto& [g, d2] : centre_tree.within_radius(centre, reach)) {
+      smooth += areas[static_cast<size_t>(g)] * normals.row(g).transpose();
+    }
+    if (smooth.norm() == 0.0) smooth = normals.row(f).transpose();
+    smooth.normalize();
+    smooth_normals.row(f) = smooth.transpose();
+    const auto hit = intersect_ray(boundary, centre + 1e-6 * heart.spacing_mm * smooth, smooth);
+    if (!hit) continue;
+    if (hit->distance < reach) {
+      kind[static_cast<size_t>(f)] = Void;
       continue;
     }
-    const auto hit = intersect_ray(boundary, centre + 1e-6 * heart.spacing_mm * normal, normal);
-    if (!hit) continue;
     const Region own = element_region[static_cast<size_t>(faces[f].tet)];
+    const Region across = element_region[static_cast<size_t>(faces[static_cast<size_t>(hit->triangle)].tet)];
     if (own == Region::RV) {
       kind[static_cast<size_t>(f)] = RvEndo;
     } else if (own == Region::LV) {
       kind[static_cast<size_t>(f)] = LvEndo;
     } else {
-      // Septal faces look either into the LV (towards the long axis) or into the RV.
-      const Eigen::Vector3d local_centre = heart.frame.to_heart(centre);
-      const Eigen::Vector3d to_axis(-local_centre.x(), -local_centre.y(), 0.0);
-      kind[static_cast<size_t>(f)] = (heart.frame.axes * to_axis).dot(normal) > 0.0 ? LvEndo : RvEndo;
+      // A septal face looks into the RV when its ray lands on the RV free wall.
+      kind[static_cast<size_t>(f)] = across == Region::RV ? RvEndo : LvEndo;
+    }
+  }
+  std::set<long> lv_endo_ids;
+  for (size_t f = 0; f < faces.size(); ++f) {
+    if (kind[f] == LvEndo) lv_endo_ids.insert(faces[f].nodes.begin(), faces[f].nodes.end());
+  }
+  heart.frame = frame_from_cavity(heart.nodes, heart.region, std::vector<long>(lv_endo_ids.begin(), lv_endo_ids.end()));
+  // Refine the axis on the base, when the mesh has a flat cut there: the area-weighted mean normal
+  // of the outward faces that face up within the top layer (a few passes, as each sharpens the next).
+  for (int pass = 0; pass < 3; ++pass) {
+    const Eigen::Vector3d up = heart.frame.axes.col(2);
+    std::vector<double> heights;
+    for (long i = 0; i < n; ++i) {
+      if (heart.region[static_cast<size_t>(i)] != static_cast<std::uint8_t>(Region::RV)) heights.push_back(heart.nodes.row(i).dot(up));
+    }
+    std::sort(heights.begin(), heights.end());
+    const double top = heights[heights.size() - 1 - heights.size() / 100];
+    Eigen::Vector3d mean_normal = Eigen::Vector3d::Zero();
+    for (size_t f = 0; f < faces.size(); ++f) {
+      const Eigen::Vector3d normal = normals.row(static_cast<long>(f)).transpose();
+      if (kind[f] == Epi && normal.dot(up) > kBaseCosine && centres.row(static_cast<long>(f)).dot(up) > top - 1.5 * heart.spacing_mm) {
+        mean_normal += areas[f] * normal;
+      }
+    }
+    if (mean_normal.norm() == 0.0) break;
+    const Eigen::Vector3d z = mean_normal.normalized();
+    Eigen::Vector3d x = heart.frame.axes.col(0);
+    x = (x - x.dot(z) * z).normalized();
+    heart.frame.axes.col(0) = x;
+    heart.frame.axes.col(1) = z.cross(x);
+    heart.frame.axes.col(2) = z;
+    heart.frame.anterior_sign = heart.frame.axes(1, 1) >= 0.0 ? 1.0 : -1.0;
+  }
+  Points local(n, 3);
+  for (long i = 0; i < n; ++i) local.row(i) = heart.frame.to_heart(heart.nodes.row(i).transpose()).transpose();
+  double base_height = -1e300;
+  for (long i = 0; i < n; ++i) {
+    if (heart.region[static_cast<size_t>(i)] != static_cast<std::uint8_t>(Region::RV)) base_height = std::max(base_height, local(i, 2));
+  }
+  heart.base_height_mm = base_height;
+  const Eigen::Vector3d axis = heart.frame.axes.col(2);
+  for (size_t f = 0; f < faces.size(); ++f) {
+    if (kind[f] == Epi && normals.row(static_cast<long>(f)).dot(axis) > kBaseCosine &&
+        heart.frame.to_heart(centres.row(static_cast<long>(f)).transpose()).z() > base_height - 1.5 * heart.spacing_mm) {
+      kind[f] = Base;
     }
   }
   std::array<std::set<long>, 3> surface_nodes;
   for (size_t f = 0; f < faces.size(); ++f) {
-    if (kind[f] == Base) continue;
+    if (kind[f] == Base || kind[f] == Void) continue;
     for (auto v : faces[f].nodes) surface_nodes[kind[f]].insert(v);
   }
   for (int s = 0; s < 3; ++s) {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "cardiobo/error.hpp"
@@ -47,6 +48,27 @@ void apply_override(YAML::Node root, const ConfigOverride& override_entry) {
   chain.back()[parts.back()] = value;
 }
 
+/// yaml-cpp keeps both copies of a repeated key and answers with the first: a silent typo trap.
+void reject_duplicate_keys(const YAML::Node& node, const std::string& source, const std::string& path) {
+  if (node.IsSequence()) {
+    for (const auto& item : node) reject_duplicate_keys(item, source, path);
+    return;
+  }
+  if (!node.IsMap()) return;
+  std::map<std::string, int> first_line;
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string key = it->first.as<std::string>();
+    const std::string full = path.empty() ? key : path + "." + key;
+    const int line = it->first.Mark().line + 1;
+    auto [previous, inserted] = first_line.emplace(key, line);
+    if (!inserted) {
+      throw ConfigError(source + ":" + std::to_string(line) + ": " + full + ": duplicate key (first on line " +
+                        std::to_string(previous->second) + ")");
+    }
+    reject_duplicate_keys(it->second, source, full);
+  }
+}
+
 }  // namespace
 
 ConfigOverride parse_override(const std::string& text) {
@@ -61,9 +83,13 @@ ConfigOverride parse_override(const std::string& text) {
   return result;
 }
 
-ConfigNode::ConfigNode(std::shared_ptr<const std::string> source, std::unique_ptr<YAML::Node> node,
-                       std::string path, int line)
-    : source_(std::move(source)), node_(std::move(node)), path_(std::move(path)), line_(line) {}
+ConfigNode::ConfigNode(std::shared_ptr<const std::string> source, std::shared_ptr<const std::set<std::string>> overridden,
+                       std::unique_ptr<YAML::Node> node, std::string path, int line)
+    : source_(std::move(source)),
+      overridden_(std::move(overridden)),
+      node_(std::move(node)),
+      path_(std::move(path)),
+      line_(line) {}
 
 ConfigNode::~ConfigNode() = default;
 ConfigNode::ConfigNode(ConfigNode&&) noexcept = default;
@@ -84,8 +110,13 @@ ConfigNode ConfigNode::parse(const std::string& yaml_text, const std::string& so
   if (!root.IsMap()) {
     throw ConfigError(source + ":" + std::to_string(root.Mark().line + 1) + ": the config must be a mapping of keys");
   }
-  for (const auto& override_entry : overrides) apply_override(root, override_entry);
-  return ConfigNode(source_name, std::make_unique<YAML::Node>(root), "", 0);
+  reject_duplicate_keys(root, source, "");
+  auto overridden = std::make_shared<std::set<std::string>>();
+  for (const auto& override_entry : overrides) {
+    apply_override(root, override_entry);
+    overridden->insert(override_entry.key);
+  }
+  return ConfigNode(source_name, overridden, std::make_unique<YAML::Node>(root), "", 0);
 }
 
 ConfigNode ConfigNode::load(const std::string& path, const std::vector<ConfigOverride>& overrides) {
@@ -99,6 +130,12 @@ ConfigNode ConfigNode::load(const std::string& path, const std::vector<ConfigOve
 std::string ConfigNode::full_key(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
 std::string ConfigNode::location(const std::string& key) const {
+  // A key set by --set (or one inside a mapping that --set created) is reported as such.
+  for (std::string prefix = full_key(key); !prefix.empty();) {
+    if (overridden_ && overridden_->count(prefix)) return "command line";
+    const auto dot = prefix.find_last_of('.');
+    prefix = dot == std::string::npos ? "" : prefix.substr(0, dot);
+  }
   int line = line_;
   bool from_command_line = false;
   for (auto it = node_->begin(); it != node_->end(); ++it) {
@@ -259,7 +296,7 @@ ConfigNode ConfigNode::child(const std::string& key) {
   // A fresh node for an absent mapping: yaml-cpp's placeholder for a missing key cannot be assigned to.
   auto item = std::make_unique<YAML::Node>(present ? found : YAML::Node(YAML::NodeType::Map));
   const int line = present && !found.Mark().is_null() ? found.Mark().line : line_;
-  return ConfigNode(source_, std::move(item), full_key(key), line);
+  return ConfigNode(source_, overridden_, std::move(item), full_key(key), line);
 }
 
 void ConfigNode::reject_unknown_keys() const {
@@ -268,8 +305,8 @@ void ConfigNode::reject_unknown_keys() const {
   for (auto it = node_->begin(); it != node_->end(); ++it) {
     std::string key = it->first.as<std::string>();
     if (read_keys_.count(key) == 0) {
-      int line = it->first.Mark().is_null() ? -1 : it->first.Mark().line;
-      std::string where = line < 0 ? "command line" : *source_ + ":" + std::to_string(line + 1);
+      const bool from_command_line = it->first.Mark().is_null() || (overridden_ && overridden_->count(full_key(key)));
+      std::string where = from_command_line ? "command line" : *source_ + ":" + std::to_string(it->first.Mark().line + 1);
       throw ConfigError(where + ": " + full_key(key) + ": unknown key (known here: " + known + ")");
     }
   }

@@ -71,6 +71,13 @@ Handle string_type() {
   return type;
 }
 
+H5T_conv_ret_t abort_on_lossy_conversion(H5T_conv_except_t kind, hid_t, hid_t, void*, void*, void*) {
+  const bool lossy = kind == H5T_CONV_EXCEPT_RANGE_HI || kind == H5T_CONV_EXCEPT_RANGE_LOW ||
+                     kind == H5T_CONV_EXCEPT_TRUNCATE || kind == H5T_CONV_EXCEPT_PRECISION ||
+                     kind == H5T_CONV_EXCEPT_NAN || kind == H5T_CONV_EXCEPT_PINF || kind == H5T_CONV_EXCEPT_NINF;
+  return lossy ? H5T_CONV_ABORT : H5T_CONV_UNHANDLED;
+}
+
 std::string utc_now_iso8601() {
   std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
   std::tm tm{};
@@ -242,7 +249,11 @@ std::vector<T> File::read(const std::string& path, std::vector<std::uint64_t>* d
   std::uint64_t count = 1;
   for (auto d : shape_found) count *= d;
   std::vector<T> values(count);
-  if (count > 0 && H5Dread(dataset.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0) {
+  // HDF5 clips out-of-range values and truncates fractions silently; a reader asking for int32
+  // must not get 2147483647 for 5e9, nor 1 for 1.7.
+  Handle transfer(H5Pcreate(H5P_DATASET_XFER));
+  H5Pset_type_conv_cb(transfer.get(), &abort_on_lossy_conversion, nullptr);
+  if (count > 0 && H5Dread(dataset.get(), native_type<T>(), H5S_ALL, H5S_ALL, transfer.get(), values.data()) < 0) {
     fail(path, "read failed (corrupt data or values out of range of " + type_name(native_type<T>()) + ")");
   }
   if (dims) *dims = shape_found;
