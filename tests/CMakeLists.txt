@@ -21,3 +21,21 @@ endfunction()
 cardiobo_test_binary(unit)
 cardiobo_test_binary(regression)
 cardiobo_test_binary(cuda)
+
+# MPI tests run as whole programs under mpirun -n 2 (label mpi), when MPI is built.
+if(CARDIOBO_HAVE_MPI)
+  add_executable(cardiobo_mpi_tests ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_comm.cpp)
+  target_link_libraries(cardiobo_mpi_tests PRIVATE cardiobo_lib GTest::gtest)
+  set(CARDIOBO_MPIRUN ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe)
+  # OpenMPI refuses root unless told; CI and containers run as root.
+  set(CARDIOBO_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+  string(REPLACE ";" " " CARDIOBO_MPIRUN_TEXT "${CARDIOBO_MPIRUN}")
+  add_test(NAME mpi.communicator COMMAND ${CARDIOBO_MPIRUN} $<TARGET_FILE:cardiobo_mpi_tests>)
+  add_test(NAME mpi.geometry_under_mpirun
+           COMMAND sh -c "${CARDIOBO_MPIRUN_TEXT} \"$1\" geometry -q --nodes 400 -o \"$2/mpi.h5\" && \"$1\" info \"$2/mpi.h5\""
+                   sh $<TARGET_FILE:cardiobo> ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(mpi.geometry_under_mpirun PROPERTIES
+    PASS_REGULAR_EXPRESSION "cardiobo.heart v1")
+  set_tests_properties(mpi.communicator mpi.geometry_under_mpirun PROPERTIES
+    LABELS mpi ENVIRONMENT "${CARDIOBO_MPI_ENV}" PROCESSORS 2)
+endif()

@@ -141,8 +141,9 @@ OpenCarpMesh to_opencarp(const Heart& heart);
 /// @brief A closed, outward superellipsoidal torso (icosphere mapped radially).
 TriangleMesh generate_torso(const TorsoConfig& config);
 
-/// @brief Places the Dalhousie-style electrode grid and the limb electrodes on @p torso.
-Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& config, const HeartFrame& frame);
+/// @brief Places the Dalhousie-style electrode grid and the limb electrodes on @p torso; heights
+///        in @p config are relative to @p heart_centre (the centroid of the heart nodes).
+Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& config, const Eigen::Vector3d& heart_centre);
 
 /// @brief Attaches given electrode positions to the torso (nearest surface point), checking they
 ///        lie on it within @p tolerance_mm; InputError naming @p source and the electrode otherwise.
@@ -150,9 +151,10 @@ Electrodes attach_electrodes(const TriangleMesh& torso, const std::vector<std::s
                              double tolerance_mm, const std::string& source);
 
 /// @brief Mason–Likar 12-lead derivation: sites from the electrode names RA/LA/LL/V1…V6 when
-///        present, else the nearest electrodes to the anatomical sites on @p torso.
-TwelveLead derive_twelve_lead(const TriangleMesh& torso, const Electrodes& electrodes, const HeartFrame& frame,
-                              const ElectrodeConfig& config);
+///        present, else the nearest electrodes to the anatomical sites on @p torso, placed at
+///        heights relative to @p heart_centre (the centroid of the heart nodes).
+TwelveLead derive_twelve_lead(const TriangleMesh& torso, const Electrodes& electrodes,
+                              const Eigen::Vector3d& heart_centre, const ElectrodeConfig& config);
 
 /// @brief Everything `cardiobo geometry` does: generate or import each part and check that the
 ///        heart lies inside the torso.

@@ -76,9 +76,9 @@ struct ElectrodeConfig {
   int anterior_columns = 12;   ///< from −80° (right) to +80° (left) about the torso axis
   int posterior_rows = 3;
   int posterior_columns = 11;  ///< from 110° to 250°
-  double band_bottom_mm = -150.0;  ///< lowest row, relative to the heart centre height
-  double band_top_mm = 110.0;      ///< highest row, relative to the heart centre height
-  double precordial_height_mm = 0.0;  ///< V4–V6 level relative to the heart centre (V1–V2 are 25 mm higher)
+  double band_bottom_mm = -150.0;  ///< lowest row, relative to the height of the heart nodes' centroid
+  double band_top_mm = 110.0;      ///< highest row, relative to the height of the heart nodes' centroid
+  double precordial_height_mm = 0.0;  ///< V4–V6 level relative to the heart centroid (V1–V2 are 25 mm higher)
 };
 
 /// @brief Real meshes brought by the user; the generator's shape keys are then unused.

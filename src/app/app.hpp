@@ -36,5 +36,6 @@ using Runner = std::function<int()>;
 /// Subcommand registrations; each returns the function that runs it when selected.
 Runner register_geometry(CLI::App& app);
 Runner register_info(CLI::App& app);
+Runner register_export(CLI::App& app);
 
 }  // namespace cardiobo::app

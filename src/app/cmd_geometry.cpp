@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "app/app.hpp"
+#include "cardiobo/comm.hpp"
 #include "cardiobo/device.hpp"
 #include "cardiobo/geometry.hpp"
 
@@ -40,6 +41,8 @@ int run_geometry(const GeometryOptions& options) {
   const GeometryConfig config =
       read_geometry_config(load_config(options.common, overrides), config_folder(options.common));
 
+  // One heart file per run: rank 0 builds and writes it; other ranks of an MPI job have nothing to do.
+  if (!Communicator::world().is_root()) return 0;
   const auto start = std::chrono::steady_clock::now();
   spdlog::info("building geometry '{}' (seed {})", config.name, config.seed);
   const Geometry geometry = build_geometry(config);

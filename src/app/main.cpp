@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
                                         (built_with_cuda() ? " (CUDA)" : " (CPU only)") +
                                         (built_with_mpi() ? " (MPI)" : ""));
   app.require_subcommand(1);
+  app.fallthrough();  // --verbose and --quiet may also follow the subcommand
   bool verbose = false, quiet = false;
   app.add_flag("-v,--verbose", verbose, "More log output (debug level)");
   app.add_flag("-q,--quiet", quiet, "Warnings and errors only");
@@ -66,6 +67,7 @@ int main(int argc, char** argv) {
   };
   add(app::register_geometry);
   add(app::register_info);
+  add(app::register_export);
 
   try {
     app.parse(argc, argv);

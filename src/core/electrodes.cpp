@@ -48,8 +48,8 @@ struct Site {
 
 }  // namespace
 
-Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& config, const HeartFrame& frame) {
-  const double heart_z = frame.origin.z();
+Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& config, const Eigen::Vector3d& heart_centre) {
+  const double heart_z = heart_centre.z();
   std::vector<std::string> names;
   std::vector<SurfacePoint> points;
   auto add_grid = [&](char prefix, int rows, int columns, double phi_first, double phi_last) {
@@ -121,9 +121,9 @@ Electrodes attach_electrodes(const TriangleMesh& torso, const std::vector<std::s
   return electrodes;
 }
 
-TwelveLead derive_twelve_lead(const TriangleMesh& torso, const Electrodes& electrodes, const HeartFrame& frame,
-                              const ElectrodeConfig& config) {
-  const double heart_z = frame.origin.z();
+TwelveLead derive_twelve_lead(const TriangleMesh& torso, const Electrodes& electrodes,
+                              const Eigen::Vector3d& heart_centre, const ElectrodeConfig& config) {
+  const double heart_z = heart_centre.z();
   const double v_low = config.precordial_height_mm;
   // V1/V2: 4th intercostal space beside the sternum; V4: 5th space, mid-clavicular line; V3
   // between V2 and V4; V5/V6: anterior and mid-axillary lines at the level of V4.

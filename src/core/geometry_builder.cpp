@@ -79,8 +79,11 @@ Geometry build_geometry(const GeometryConfig& config) {
     }
   }
 
+  // Electrode heights follow the heart's centroid, which a generated and an imported copy of the
+  // same heart share (their frame origins need not coincide).
+  const Eigen::Vector3d heart_centre = geometry.heart.nodes.colwise().mean().transpose();
   if (config.import.electrodes_csv.empty()) {
-    geometry.electrodes = place_electrodes(geometry.torso, config.electrodes, geometry.heart.frame);
+    geometry.electrodes = place_electrodes(geometry.torso, config.electrodes, heart_centre);
   } else {
     const ElectrodeTable table = read_electrodes_csv(config.import.electrodes_csv);
     // Electrodes are glued to the skin: a few millimetres off the surface is digitisation error,
@@ -93,7 +96,7 @@ Geometry build_geometry(const GeometryConfig& config) {
     throw InputError("electrodes: " + std::to_string(geometry.electrodes.size()) +
                      " electrodes; at least 9 are needed for the 12-lead derivation");
   }
-  geometry.leads12 = derive_twelve_lead(geometry.torso, geometry.electrodes, geometry.heart.frame, config.electrodes);
+  geometry.leads12 = derive_twelve_lead(geometry.torso, geometry.electrodes, heart_centre, config.electrodes);
   return geometry;
 }
 
