@@ -46,6 +46,26 @@ struct Site {
   double azimuth_deg;
 };
 
+/// Electrodes at given surface points, each tied to its triangle and that triangle's nearest vertex.
+Electrodes electrodes_at(const TriangleMesh& torso, const std::vector<std::string>& names,
+                         const std::vector<SurfacePoint>& points) {
+  Electrodes electrodes;
+  electrodes.names = names;
+  const long l = static_cast<long>(points.size());
+  electrodes.positions.resize(l, 3);
+  electrodes.barycentric.resize(l, 3);
+  for (long e = 0; e < l; ++e) {
+    const SurfacePoint& s = points[static_cast<size_t>(e)];
+    electrodes.positions.row(e) = s.point.transpose();
+    electrodes.barycentric.row(e) = s.barycentric.transpose();
+    electrodes.triangle.push_back(static_cast<std::int32_t>(s.triangle));
+    long best = 0;
+    s.barycentric.maxCoeff(&best);
+    electrodes.vertex.push_back(torso.triangles(s.triangle, best));
+  }
+  return electrodes;
+}
+
 }  // namespace
 
 Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& config, const Eigen::Vector3d& heart_centre) {
@@ -76,31 +96,13 @@ Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& co
     points.push_back(surface_at(torso, heart_z + limb.height_mm, limb.azimuth_deg));
     names.push_back(limb.name);
   }
-  Electrodes electrodes;
-  electrodes.names = names;
-  const long l = static_cast<long>(points.size());
-  electrodes.positions.resize(l, 3);
-  electrodes.barycentric.resize(l, 3);
-  for (long e = 0; e < l; ++e) {
-    const SurfacePoint& s = points[static_cast<size_t>(e)];
-    electrodes.positions.row(e) = s.point.transpose();
-    electrodes.barycentric.row(e) = s.barycentric.transpose();
-    electrodes.triangle.push_back(static_cast<std::int32_t>(s.triangle));
-    long best = 0;
-    s.barycentric.maxCoeff(&best);
-    electrodes.vertex.push_back(torso.triangles(s.triangle, best));
-  }
-  return electrodes;
+  return electrodes_at(torso, names, points);
 }
 
 Electrodes attach_electrodes(const TriangleMesh& torso, const std::vector<std::string>& names, const Points& positions,
                              double tolerance_mm, const std::string& source) {
-  Electrodes electrodes;
-  electrodes.names = names;
-  const long l = positions.rows();
-  electrodes.positions.resize(l, 3);
-  electrodes.barycentric.resize(l, 3);
-  for (long e = 0; e < l; ++e) {
+  std::vector<SurfacePoint> points;
+  for (long e = 0; e < positions.rows(); ++e) {
     const Eigen::Vector3d p = positions.row(e).transpose();
     if (!p.allFinite()) throw InputError(source + ": electrode " + names[static_cast<size_t>(e)] + ": coordinate is not finite");
     const SurfacePoint s = closest_point(torso, p);
@@ -111,14 +113,9 @@ Electrodes attach_electrodes(const TriangleMesh& torso, const std::vector<std::s
                        (contains(torso, p) ? " inside" : " outside") + " the torso surface (tolerance " +
                        std::to_string(tolerance_mm) + " mm)");
     }
-    electrodes.positions.row(e) = s.point.transpose();
-    electrodes.barycentric.row(e) = s.barycentric.transpose();
-    electrodes.triangle.push_back(static_cast<std::int32_t>(s.triangle));
-    long best = 0;
-    s.barycentric.maxCoeff(&best);
-    electrodes.vertex.push_back(torso.triangles(s.triangle, best));
+    points.push_back(s);
   }
-  return electrodes;
+  return electrodes_at(torso, names, points);
 }
 
 TwelveLead derive_twelve_lead(const TriangleMesh& torso, const Electrodes& electrodes,

@@ -10,6 +10,7 @@
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cardiobo/progress.hpp"
 
 namespace cardiobo {
 
@@ -77,8 +78,10 @@ double spacing_for_target(const BiventricularShape& shape, long target, double j
   double h = std::cbrt(0.3 * extent.prod() / static_cast<double>(target));
   double best_h = h;
   long best_error = -1;
+  Progress progress("choosing the lattice spacing", 40, "passes");
   for (int iteration = 0; iteration < 40; ++iteration) {
     const long count = count_nodes(shape, h, jitter, seed);
+    progress.advance();
     const long error = std::labs(count - target);
     if (best_error < 0 || error < best_error) {
       best_error = error;
@@ -90,6 +93,7 @@ double spacing_for_target(const BiventricularShape& shape, long target, double j
     const double exponent = iteration < 10 ? 1.0 / 3.0 : 1.0 / 6.0;
     h *= std::pow(ratio, exponent);
   }
+  progress.finish();
   return best_h;
 }
 

@@ -15,6 +15,7 @@
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/kdtree.hpp"
 #include "cardiobo/opencarp.hpp"
+#include "cardiobo/progress.hpp"
 
 namespace cardiobo {
 
@@ -201,8 +202,10 @@ Heart import_heart(const ImportConfig& config, const FibreRule& rule) {
   const KdTree centre_tree(centres);
   const double reach = 2.0 * heart.spacing_mm;
   Points smooth_normals(normals.rows(), 3);
+  Progress progress("classifying boundary faces", static_cast<long>(faces.size()), "faces");
 #pragma omp parallel for schedule(dynamic, 64)
   for (long f = 0; f < static_cast<long>(faces.size()); ++f) {
+    progress.advance();
     const Eigen::Vector3d centre = centres.row(f).transpose();
     Eigen::Vector3d smooth = Eigen::Vector3d::Zero();
     for (const auto& [g, d2] : centre_tree.within_radius(centre, reach)) {
@@ -232,6 +235,7 @@ Heart import_heart(const ImportConfig& config, const FibreRule& rule) {
   for (size_t f = 0; f < faces.size(); ++f) {
     if (kind[f] == LvEndo) lv_endo_ids.insert(faces[f].nodes.begin(), faces[f].nodes.end());
   }
+  progress.finish();
   heart.frame = frame_from_cavity(heart.nodes, heart.region, std::vector<long>(lv_endo_ids.begin(), lv_endo_ids.end()));
   // Refine the axis on the base, when the mesh has a flat cut there: the area-weighted mean normal
   // of the outward faces that face up within the top layer (a few passes, as each sharpens the next).

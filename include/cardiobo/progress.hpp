@@ -1,0 +1,32 @@
+#pragma once
+/// @file progress.hpp
+/// @brief A progress line for long loops: done/total, rate and ETA, logged at most every few
+///        seconds (and never for loops that finish quickly). Safe to advance from OpenMP threads.
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <string>
+
+namespace cardiobo {
+
+/// @brief Reports "label: 42% (420/1000 unit), 85 unit/s, ETA 7 s" through the logger.
+class Progress {
+ public:
+  Progress(std::string label, long total, std::string unit, double interval_s = 5.0);
+  /// @brief Counts @p count more items done; logs when the interval has passed.
+  void advance(long count = 1);
+  /// @brief Logs the final rate when the loop took longer than one interval.
+  void finish();
+
+ private:
+  std::string label_, unit_;
+  long total_;
+  double interval_s_;
+  std::atomic<long> done_{0};
+  std::chrono::steady_clock::time_point start_, last_report_;
+  std::mutex report_mutex_;
+  bool reported_ = false;
+};
+
+}  // namespace cardiobo
