@@ -69,7 +69,9 @@ message(STATUS "cardiobo: CUDA backend ${CARDIOBO_HAVE_CUDA}, MPI ${CARDIOBO_HAV
 
 # ---- build-time facts and the embedded default config ----------------------------------------
 file(READ ${CMAKE_SOURCE_DIR}/configs/hearts/patient1.yaml CARDIOBO_DEFAULT_HEART_YAML)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/configs/hearts/patient1.yaml)
+file(READ ${CMAKE_SOURCE_DIR}/configs/simulation.yaml CARDIOBO_DEFAULT_SIMULATION_YAML)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/configs/hearts/patient1.yaml ${CMAKE_SOURCE_DIR}/configs/simulation.yaml)
 if(CARDIOBO_HAVE_CUDA)
   set(CARDIOBO_HAVE_CUDA_BOOL true)
 else()

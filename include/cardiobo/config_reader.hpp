@@ -55,11 +55,16 @@ class ConfigNode {
                                   long long max);
   /// @brief A nested mapping (an empty one, all defaults, when absent).
   ConfigNode child(const std::string& key);
+  /// @brief A sequence of mappings ("key[0]", "key[1]", ... in messages); @p present tells
+  ///        whether the key was given at all.
+  std::vector<ConfigNode> children(const std::string& key, bool* present = nullptr);
 
   /// @brief Throws ConfigError for the first key of this mapping that nothing asked for.
   void reject_unknown_keys() const;
   /// @brief Builds the "file:line: key.path: problem" message for @p key (line of the key when known).
   [[noreturn]] void fail(const std::string& key, const std::string& problem) const;
+  /// @brief True when @p key of this mapping was set on the command line (--set or a flag).
+  bool from_command_line(const std::string& key) const { return location(key) == "command line"; }
   /// @brief The dotted path of this mapping ("" at the top).
   const std::string& path() const { return path_; }
 

@@ -124,8 +124,9 @@ Eigen::Vector3d rule_based_fibre(const Eigen::Vector3d& transmural, double depth
 std::vector<std::uint8_t> assign_segments(const Points& heart_frame_nodes, const std::vector<std::uint8_t>& region,
                                           double cavity_apex_height, double base_height, double anterior_sign);
 
-/// @brief Generates the heart of @p config: a jittered lattice (spacing chosen to meet the node
-///        count within 1%, or given) clipped to the myocardium, deterministic for a seed.
+/// @brief Generates the heart of @p config: a jittered lattice (the spacing whose node count comes
+///        closest to the target, aiming at 0.5%; or the given spacing) clipped to the myocardium,
+///        deterministic for a seed.
 Heart generate_heart(const HeartConfig& config, std::uint64_t seed);
 
 /// @brief Builds the node cloud from an openCARP tetrahedral mesh (see docs/geometry.md for the
@@ -168,7 +169,8 @@ constexpr std::int64_t kHeartSchemaVersion = 1;
 void write_geometry(const std::string& path, const Geometry& geometry, const std::string& config_yaml,
                     std::uint64_t seed);
 
-/// @brief Reads a heart file, checking the schema and every dataset's shape and values.
+/// @brief Reads a heart file, checking the schema, every dataset's shape, finiteness of the
+///        coordinates, fibres and depths, and the range of every label and index.
 Geometry read_geometry(const std::string& path);
 
 /// @brief Lines describing a geometry (node count, spacing, regions, segments, torso, electrodes).

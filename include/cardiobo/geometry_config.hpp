@@ -47,7 +47,7 @@ struct HeartPlacement {
 
 /// @brief The biventricular heart node cloud.
 struct HeartConfig {
-  long long target_nodes = 1500;  ///< wanted node count (±1% is reached); 0 when spacing_mm is given
+  long long target_nodes = 1500;  ///< wanted node count (the spacing aims at 0.5%); 0 when spacing_mm is given
   double spacing_mm = 0.0;        ///< lattice spacing h instead of a node count; 0 when nodes is given
   double jitter = 0.15;           ///< lattice jitter, fraction of h (uniform in [−jitter, jitter]·h)
   double base_height_mm = 15.0;   ///< base plane above the LV centre

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <mutex>
 #include <string>
 
@@ -24,7 +25,8 @@ class Progress {
   long total_;
   double interval_s_;
   std::atomic<long> done_{0};
-  std::chrono::steady_clock::time_point start_, last_report_;
+  std::chrono::steady_clock::time_point start_;
+  std::atomic<std::int64_t> last_report_ns_{0};  ///< since start_; read by every thread, written under the mutex
   std::mutex report_mutex_;
   bool reported_ = false;
 };

@@ -12,5 +12,7 @@ bool built_with_cuda();
 bool built_with_mpi();
 /// @brief configs/hearts/patient1.yaml as it was at build time: the default a bare command uses.
 const char* embedded_default_heart_config();
+/// @brief configs/simulation.yaml as it was at build time: the forward model's defaults.
+const char* embedded_default_simulation_config();
 
 }  // namespace cardiobo

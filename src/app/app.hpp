@@ -19,14 +19,20 @@ struct CommonOptions {
   std::string device = "auto";           ///< --device
 };
 
-/// Adds --config, --set and --device to @p command, storing into @p options.
-void add_common_options(CLI::App& command, CommonOptions& options);
+/// Adds --config, --set and --device to @p command, storing into @p options; @p config_help
+/// says what --config defaults to.
+void add_common_options(CLI::App& command, CommonOptions& options,
+                        const std::string& config_help = "YAML config (default: the embedded patient1 config)");
 
 /// --set values as overrides (ConfigError for a malformed one).
 std::vector<ConfigOverride> overrides_of(const CommonOptions& options);
 
-/// The config tree the subcommand reads: the file given, or the embedded default heart config.
-ConfigNode load_config(const CommonOptions& options, const std::vector<ConfigOverride>& overrides);
+/// Which embedded config a subcommand falls back to without --config.
+enum class DefaultConfig { Heart, Simulation };
+
+/// The config tree the subcommand reads: the file given, or the embedded default.
+ConfigNode load_config(const CommonOptions& options, const std::vector<ConfigOverride>& overrides,
+                       DefaultConfig fallback = DefaultConfig::Heart);
 
 /// Folder that relative paths inside the config are resolved against.
 std::string config_folder(const CommonOptions& options);
@@ -37,5 +43,8 @@ using Runner = std::function<int()>;
 Runner register_geometry(CLI::App& app);
 Runner register_info(CLI::App& app);
 Runner register_export(CLI::App& app);
+Runner register_prepare(CLI::App& app);
+Runner register_simulate(CLI::App& app);
+Runner register_bench(CLI::App& app);
 
 }  // namespace cardiobo::app

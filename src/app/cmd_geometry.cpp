@@ -1,6 +1,7 @@
 // cardiobo geometry: build (or import) a patient's heart–torso geometry into a heart file.
 
 #include <spdlog/spdlog.h>
+#include <yaml-cpp/yaml.h>
 
 #include <chrono>
 #include <optional>
@@ -8,6 +9,7 @@
 #include "app/app.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/device.hpp"
+#include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
 
 namespace cardiobo::app {
@@ -26,6 +28,7 @@ struct GeometryOptions {
 int run_geometry(const GeometryOptions& options) {
   const Device device = resolve_device(options.common.device);
   spdlog::debug("device: {} (geometry runs on the CPU)", device.description);
+  if (options.nodes && options.spacing_mm) throw ConfigError("command line: --nodes and --spacing exclude each other");
   std::vector<ConfigOverride> overrides = overrides_of(options.common);
   // Dedicated flags come last, so they win over --set; a node count and a spacing exclude each other.
   if (options.nodes) {
@@ -37,7 +40,11 @@ int run_geometry(const GeometryOptions& options) {
     overrides.push_back({"heart.spacing_mm", std::to_string(*options.spacing_mm)});
   }
   if (options.seed) overrides.push_back({"seed", std::to_string(*options.seed)});
-  if (options.name) overrides.push_back({"name", "'" + *options.name + "'"});
+  if (options.name) {
+    YAML::Emitter quoted;  // a YAML scalar that reads back as exactly this text, quotes and all
+    quoted << YAML::DoubleQuoted << *options.name;
+    overrides.push_back({"name", quoted.c_str()});
+  }
   const GeometryConfig config =
       read_geometry_config(load_config(options.common, overrides), config_folder(options.common));
 

@@ -14,8 +14,8 @@
 
 namespace cardiobo::app {
 
-void add_common_options(CLI::App& command, CommonOptions& options) {
-  command.add_option("-c,--config", options.config_path, "YAML config (default: the embedded patient1 config)")
+void add_common_options(CLI::App& command, CommonOptions& options, const std::string& config_help) {
+  command.add_option("-c,--config", options.config_path, config_help)
       ->check(CLI::ExistingFile);
   command.add_option("--set", options.set_options, "Override a config key: --set heart.lv.wall_mm=12 (repeatable)")
       ->take_all();
@@ -28,8 +28,12 @@ std::vector<ConfigOverride> overrides_of(const CommonOptions& options) {
   return overrides;
 }
 
-ConfigNode load_config(const CommonOptions& options, const std::vector<ConfigOverride>& overrides) {
+ConfigNode load_config(const CommonOptions& options, const std::vector<ConfigOverride>& overrides,
+                       DefaultConfig fallback) {
   if (options.config_path.empty()) {
+    if (fallback == DefaultConfig::Simulation) {
+      return ConfigNode::parse(embedded_default_simulation_config(), "<embedded simulation.yaml>", overrides);
+    }
     return ConfigNode::parse(embedded_default_heart_config(), "<embedded patient1.yaml>", overrides);
   }
   return ConfigNode::load(options.config_path, overrides);
@@ -68,6 +72,9 @@ int main(int argc, char** argv) {
   add(app::register_geometry);
   add(app::register_info);
   add(app::register_export);
+  add(app::register_prepare);
+  add(app::register_simulate);
+  add(app::register_bench);
 
   try {
     app.parse(argc, argv);

@@ -9,18 +9,19 @@ Progress::Progress(std::string label, long total, std::string unit, double inter
       unit_(std::move(unit)),
       total_(total),
       interval_s_(interval_s),
-      start_(std::chrono::steady_clock::now()),
-      last_report_(start_) {}
+      start_(std::chrono::steady_clock::now()) {}
 
 void Progress::advance(long count) {
   const long done = done_.fetch_add(count) + count;
-  const auto now = std::chrono::steady_clock::now();
-  if (std::chrono::duration<double>(now - last_report_).count() < interval_s_) return;
+  const std::int64_t now_ns =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start_).count();
+  const auto interval_ns = static_cast<std::int64_t>(interval_s_ * 1e9);
+  if (now_ns - last_report_ns_.load(std::memory_order_relaxed) < interval_ns) return;
   std::unique_lock<std::mutex> lock(report_mutex_, std::try_to_lock);
-  if (!lock.owns_lock() || std::chrono::duration<double>(now - last_report_).count() < interval_s_) return;
-  last_report_ = now;
+  if (!lock.owns_lock() || now_ns - last_report_ns_.load() < interval_ns) return;
+  last_report_ns_.store(now_ns);
   reported_ = true;
-  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  const double elapsed = now_ns * 1e-9;
   const double rate = done / elapsed;
   const double eta = rate > 0.0 ? (total_ - done) / rate : 0.0;
   spdlog::info("{}: {:.0f}% ({}/{} {}), {:.3g} {}/s, ETA {:.0f} s", label_, 100.0 * done / std::max<long>(total_, 1), done,

@@ -299,6 +299,28 @@ ConfigNode ConfigNode::child(const std::string& key) {
   return ConfigNode(source_, overridden_, std::move(item), full_key(key), line);
 }
 
+std::vector<ConfigNode> ConfigNode::children(const std::string& key, bool* present) {
+  read_keys_.insert(key);
+  const YAML::Node& node = *node_;
+  const YAML::Node found = node[key];
+  const bool given = found.IsDefined() && !found.IsNull();
+  if (present) *present = given;
+  std::vector<ConfigNode> items;
+  if (!given) return items;
+  if (!found.IsSequence()) fail(key, "expected a list of mappings");
+  for (size_t i = 0; i < found.size(); ++i) {
+    const YAML::Node item = found[i];
+    const std::string item_key = full_key(key) + "[" + std::to_string(i) + "]";
+    if (!item.IsMap()) {
+      const int line = item.Mark().is_null() ? line_ : item.Mark().line;
+      throw ConfigError(*source_ + ":" + std::to_string(line + 1) + ": " + item_key + ": expected a mapping of keys");
+    }
+    const int line = item.Mark().is_null() ? line_ : item.Mark().line;
+    items.push_back(ConfigNode(source_, overridden_, std::make_unique<YAML::Node>(item), item_key, line));
+  }
+  return items;
+}
+
 void ConfigNode::reject_unknown_keys() const {
   std::string known;
   for (const auto& key : read_keys_) known += (known.empty() ? "" : ", ") + key;

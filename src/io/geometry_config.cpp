@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cstdio>
 #include <filesystem>
 
 #include "cardiobo/error.hpp"
@@ -44,7 +45,8 @@ void read_heart(ConfigNode node, HeartConfig& heart) {
                                     std::to_string(heart.lv.endo_half_length_mm) + ")");
   }
   if (heart.base_height_mm <= -0.5 * heart.lv.endo_half_length_mm) {
-    node.fail("base_height_mm", "the base plane leaves less than half of the LV cavity");
+    node.fail("base_height_mm", "the base plane leaves less than a quarter of the LV cavity (it must lie above −½ "
+                                "heart.lv.endo_half_length_mm)");
   }
 
   ConfigNode rv = node.child("rv");
@@ -100,21 +102,24 @@ void read_electrodes(ConfigNode node, ElectrodeConfig& electrodes) {
   electrodes.band_bottom_mm = node.number("band_bottom_mm", electrodes.band_bottom_mm, -1000.0, 1000.0);
   electrodes.band_top_mm = node.number("band_top_mm", electrodes.band_top_mm, -1000.0, 1000.0);
   if (electrodes.band_top_mm <= electrodes.band_bottom_mm + 10.0) {
-    node.fail("band_top_mm", "must lie at least 10 mm above electrodes.band_bottom_mm");
+    node.fail("band_top_mm", "must lie more than 10 mm above electrodes.band_bottom_mm");
   }
   electrodes.precordial_height_mm =
       node.number("precordial_height_mm", electrodes.precordial_height_mm, -300.0, 300.0);
   node.reject_unknown_keys();
 }
 
-void read_import(ConfigNode node, ImportConfig& import, const std::string& base_folder) {
-  import.heart_mesh = resolve_path(node.text("heart_mesh", ""), base_folder);
+void read_import(ConfigNode node, ImportConfig& import, const std::string& config_folder) {
+  // Paths in a config file are relative to that file; paths typed on the command line to the
+  // working folder.
+  auto folder = [&](const std::string& key) { return node.from_command_line(key) ? std::string() : config_folder; };
+  import.heart_mesh = resolve_path(node.text("heart_mesh", ""), folder("heart_mesh"));
   import.heart_units = node.text("heart_units", import.heart_units, {"um", "mm"});
   import.lv_tags = to_tags(node.integers("lv_tags", from_tags(import.lv_tags), -2147483647, 2147483647));
   import.rv_tags = to_tags(node.integers("rv_tags", from_tags(import.rv_tags), -2147483647, 2147483647));
   import.septum_tags = to_tags(node.integers("septum_tags", from_tags(import.septum_tags), -2147483647, 2147483647));
-  import.torso_surface = resolve_path(node.text("torso_surface", ""), base_folder);
-  import.electrodes_csv = resolve_path(node.text("electrodes_csv", ""), base_folder);
+  import.torso_surface = resolve_path(node.text("torso_surface", ""), folder("torso_surface"));
+  import.electrodes_csv = resolve_path(node.text("electrodes_csv", ""), folder("electrodes_csv"));
   node.reject_unknown_keys();
 }
 
@@ -136,9 +141,17 @@ GeometryConfig read_geometry_config(ConfigNode root, const std::string& base_fol
 
 namespace {
 
+/// A number as the shortest decimal that keeps 15 significant digits: yaml-cpp would store the
+/// binary value's 17 digits (0.14999999999999999) when given the double itself.
+YAML::Node number(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.15g", value);
+  return YAML::Node(std::string(buffer));
+}
+
 YAML::Node sequence(const std::array<double, 3>& values) {
   YAML::Node node(YAML::NodeType::Sequence);
-  for (double v : values) node.push_back(v);
+  for (double v : values) node.push_back(number(v));
   node.SetStyle(YAML::EmitterStyle::Flow);
   return node;
 }
@@ -160,41 +173,41 @@ std::string to_yaml(const GeometryConfig& config) {
   if (config.heart.target_nodes > 0) {
     heart["nodes"] = config.heart.target_nodes;
   } else {
-    heart["spacing_mm"] = config.heart.spacing_mm;
+    heart["spacing_mm"] = number(config.heart.spacing_mm);
   }
-  heart["jitter"] = config.heart.jitter;
-  heart["base_height_mm"] = config.heart.base_height_mm;
-  heart["lv"]["endo_radius_mm"] = config.heart.lv.endo_radius_mm;
-  heart["lv"]["endo_half_length_mm"] = config.heart.lv.endo_half_length_mm;
-  heart["lv"]["wall_mm"] = config.heart.lv.wall_mm;
-  heart["lv"]["apex_wall_mm"] = config.heart.lv.apex_wall_mm;
-  heart["rv"]["septal_offset_mm"] = config.heart.rv.septal_offset_mm;
-  heart["rv"]["centre_height_mm"] = config.heart.rv.centre_height_mm;
-  heart["rv"]["endo_half_width_mm"] = config.heart.rv.endo_half_width_mm;
-  heart["rv"]["endo_half_depth_mm"] = config.heart.rv.endo_half_depth_mm;
-  heart["rv"]["endo_half_length_mm"] = config.heart.rv.endo_half_length_mm;
-  heart["rv"]["wall_mm"] = config.heart.rv.wall_mm;
-  heart["fibres"]["helix_endo_deg"] = config.heart.fibres.helix_endo_deg;
-  heart["fibres"]["helix_epi_deg"] = config.heart.fibres.helix_epi_deg;
+  heart["jitter"] = number(config.heart.jitter);
+  heart["base_height_mm"] = number(config.heart.base_height_mm);
+  heart["lv"]["endo_radius_mm"] = number(config.heart.lv.endo_radius_mm);
+  heart["lv"]["endo_half_length_mm"] = number(config.heart.lv.endo_half_length_mm);
+  heart["lv"]["wall_mm"] = number(config.heart.lv.wall_mm);
+  heart["lv"]["apex_wall_mm"] = number(config.heart.lv.apex_wall_mm);
+  heart["rv"]["septal_offset_mm"] = number(config.heart.rv.septal_offset_mm);
+  heart["rv"]["centre_height_mm"] = number(config.heart.rv.centre_height_mm);
+  heart["rv"]["endo_half_width_mm"] = number(config.heart.rv.endo_half_width_mm);
+  heart["rv"]["endo_half_depth_mm"] = number(config.heart.rv.endo_half_depth_mm);
+  heart["rv"]["endo_half_length_mm"] = number(config.heart.rv.endo_half_length_mm);
+  heart["rv"]["wall_mm"] = number(config.heart.rv.wall_mm);
+  heart["fibres"]["helix_endo_deg"] = number(config.heart.fibres.helix_endo_deg);
+  heart["fibres"]["helix_epi_deg"] = number(config.heart.fibres.helix_epi_deg);
   heart["placement"]["centre_mm"] = sequence(config.heart.placement.centre_mm);
   heart["placement"]["apex_direction"] = sequence(config.heart.placement.apex_direction);
-  heart["placement"]["roll_deg"] = config.heart.placement.roll_deg;
+  heart["placement"]["roll_deg"] = number(config.heart.placement.roll_deg);
   YAML::Node torso = root["torso"];
-  torso["half_width_mm"] = config.torso.half_width_mm;
-  torso["half_depth_front_mm"] = config.torso.half_depth_front_mm;
-  torso["half_depth_back_mm"] = config.torso.half_depth_back_mm;
-  torso["half_height_mm"] = config.torso.half_height_mm;
-  torso["squareness"] = config.torso.squareness;
-  torso["height_exponent"] = config.torso.height_exponent;
+  torso["half_width_mm"] = number(config.torso.half_width_mm);
+  torso["half_depth_front_mm"] = number(config.torso.half_depth_front_mm);
+  torso["half_depth_back_mm"] = number(config.torso.half_depth_back_mm);
+  torso["half_height_mm"] = number(config.torso.half_height_mm);
+  torso["squareness"] = number(config.torso.squareness);
+  torso["height_exponent"] = number(config.torso.height_exponent);
   torso["subdivisions"] = config.torso.subdivisions;
   YAML::Node electrodes = root["electrodes"];
   electrodes["anterior_rows"] = config.electrodes.anterior_rows;
   electrodes["anterior_columns"] = config.electrodes.anterior_columns;
   electrodes["posterior_rows"] = config.electrodes.posterior_rows;
   electrodes["posterior_columns"] = config.electrodes.posterior_columns;
-  electrodes["band_bottom_mm"] = config.electrodes.band_bottom_mm;
-  electrodes["band_top_mm"] = config.electrodes.band_top_mm;
-  electrodes["precordial_height_mm"] = config.electrodes.precordial_height_mm;
+  electrodes["band_bottom_mm"] = number(config.electrodes.band_bottom_mm);
+  electrodes["band_top_mm"] = number(config.electrodes.band_top_mm);
+  electrodes["precordial_height_mm"] = number(config.electrodes.precordial_height_mm);
   YAML::Node import = root["import"];
   import["heart_mesh"] = config.import.heart_mesh;
   import["heart_units"] = config.import.heart_units;
@@ -204,7 +217,6 @@ std::string to_yaml(const GeometryConfig& config) {
   import["torso_surface"] = config.import.torso_surface;
   import["electrodes_csv"] = config.import.electrodes_csv;
   YAML::Emitter out;
-  out.SetDoublePrecision(15);  // enough for any decimal a user typed, without binary noise
   out << root;
   return std::string(out.c_str()) + "\n";
 }

@@ -1,0 +1,79 @@
+#pragma once
+/// @file backend.hpp
+/// @brief What the compute backends provide, stated once (DESIGN.md §3): the ensemble simulator
+///        advances B excitability fields of the Aliev–Panfilov model together and records ECG and
+///        activation. src/cpu says how on the CPU; src/cuda says how on a GPU.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cardiobo/aliev_panfilov.hpp"
+#include "cardiobo/device.hpp"
+#include "cardiobo/meshfree.hpp"
+#include "cardiobo/types.hpp"
+
+namespace cardiobo {
+
+/// @brief Applied current per node: amplitude during [onset, end) in dimensionless time; nodes
+///        without stimulus have onset = +∞.
+struct StimulusSchedule {
+  std::vector<double> onset, end, amplitude;
+};
+
+/// @brief Everything an ensemble run needs besides θ. Times are dimensionless (AP units).
+struct SimulationProblem {
+  SparseMatrixRM diffusion;       ///< A = −M⁻¹K, N×N
+  MatrixRM transfer;              ///< H, L×N (ECG = H u); 0 rows: no ECG
+  StimulusSchedule stimulus;
+  AlievPanfilovParameters model;
+  double dt = 0.0025;             ///< time step; divides sample_interval
+  double duration = 31.0;         ///< simulated time
+  double sample_interval = 0.0775;  ///< ECG sampling (1 ms at 12.9 ms per unit)
+  double snapshot_interval = 0.0;   ///< u snapshots every this much (0: none)
+  long nodes() const { return diffusion.rows(); }
+  long leads() const { return transfer.rows(); }
+  long steps() const;             ///< round(duration / dt)
+  long steps_per_sample() const;  ///< round(sample_interval / dt)
+};
+
+/// @brief Outputs of one ensemble run of B fields.
+struct SimulationResult {
+  long fields = 0, nodes = 0, leads = 0;
+  std::vector<double> sample_times;     ///< T instants (dimensionless), the first at t = 0
+  std::vector<float> ecg;               ///< B × T × L, row-major
+  std::vector<float> activation;        ///< N × B: first upward crossing of u = 0.5 (NaN: never)
+  std::vector<float> repolarisation;    ///< N × B: first downward crossing after activation (NaN: never)
+  std::vector<double> snapshot_times;   ///< S instants
+  std::vector<float> snapshots;         ///< S × N × B
+  long samples() const { return static_cast<long>(sample_times.size()); }
+};
+
+/// @brief Arithmetic of the state.
+enum class Precision { Float32, Float64 };
+
+/// @brief Advances B fields θ (N×B) from rest and records ECG and activation.
+class EnsembleSimulator {
+ public:
+  virtual ~EnsembleSimulator() = default;
+  /// @brief One run; InputError when θ has the wrong row count, values outside [0, 1] or NaN;
+  ///        NumericalError-style InputError naming the step and node when the state becomes
+  ///        non-finite.
+  virtual SimulationResult run(const MatrixRM& theta) = 0;
+  /// @brief "cpu (float32)", "cuda:0 (float32)", ...
+  virtual std::string description() const = 0;
+};
+
+/// @brief The simulator of @p device (DeviceError for a backend not compiled in).
+std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,
+                                                           Precision precision = Precision::Float32);
+
+/// @brief Checks θ (N×B): size, finiteness, range [0, 1]; InputError naming @p source otherwise.
+void validate_theta(const MatrixRM& theta, long nodes, const std::string& source);
+
+namespace cpu {
+/// @brief The CPU (OpenMP) ensemble simulator.
+std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision);
+}  // namespace cpu
+
+}  // namespace cardiobo

@@ -1,0 +1,42 @@
+#include "cardiobo/backend.hpp"
+
+#include <cmath>
+
+#include "cardiobo/error.hpp"
+
+namespace cardiobo {
+
+long SimulationProblem::steps() const { return std::lround(duration / dt); }
+
+long SimulationProblem::steps_per_sample() const { return std::max(1L, std::lround(sample_interval / dt)); }
+
+void validate_theta(const MatrixRM& theta, long nodes, const std::string& source) {
+  if (theta.rows() != nodes) {
+    throw InputError(source + ": θ has " + std::to_string(theta.rows()) + " values per field, the heart has " +
+                     std::to_string(nodes) + " nodes");
+  }
+  if (theta.cols() < 1) throw InputError(source + ": no θ field given");
+  for (long i = 0; i < theta.rows(); ++i) {
+    for (long b = 0; b < theta.cols(); ++b) {
+      const double value = theta(i, b);
+      if (!std::isfinite(value)) {
+        throw InputError(source + ": θ of field " + std::to_string(b) + " at node " + std::to_string(i) + " is not finite");
+      }
+      if (value < 0.0 || value > 1.0) {
+        throw InputError(source + ": θ of field " + std::to_string(b) + " at node " + std::to_string(i) + " = " +
+                         std::to_string(value) + " is outside [0, 1]");
+      }
+    }
+  }
+}
+
+std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,
+                                                           Precision precision) {
+  if (device.kind == DeviceKind::Cuda) {
+    // The CUDA ensemble simulator is the subject of the next release (docs/simulation.md).
+    throw DeviceError("--device cuda: this version of cardiobo simulates on the CPU only; use --device cpu");
+  }
+  return cpu::make_ensemble_simulator(problem, precision);
+}
+
+}  // namespace cardiobo

@@ -1,0 +1,207 @@
+// The forward model's assembly (DESIGN.md §2.2–2.4).
+
+#include "cardiobo/forward_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <spdlog/spdlog.h>
+
+#include "cardiobo/bem.hpp"
+#include "cardiobo/error.hpp"
+#include "cardiobo/kdtree.hpp"
+#include "cardiobo/progress.hpp"
+
+namespace cardiobo {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}
+
+double spectral_radius(const SparseMatrixRM& stiffness, const Eigen::VectorXd& lumped_mass, std::uint64_t seed) {
+  const long n = stiffness.rows();
+  const Eigen::VectorXd scale = lumped_mass.cwiseSqrt().cwiseInverse();
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Eigen::VectorXd x(n);
+  for (long i = 0; i < n; ++i) x[i] = normal(rng);
+  x.normalize();
+  double lambda = 0.0;
+  for (int iteration = 0; iteration < 5000; ++iteration) {
+    const Eigen::VectorXd y = scale.asDiagonal() * (stiffness * (scale.asDiagonal() * x));
+    const double next = x.dot(y);  // Rayleigh quotient of a symmetric PSD matrix
+    const double norm = y.norm();
+    if (norm == 0.0) return 0.0;
+    x = y / norm;
+    if (iteration > 10 && std::abs(next - lambda) <= 1e-6 * std::abs(next)) return next;
+    lambda = next;
+  }
+  return lambda;
+}
+
+PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& config) {
+  const Heart& heart = geometry.heart;
+  const double h = heart.spacing_mm;
+  PreparedHeart prepared;
+  prepared.ms_per_unit = config.model.ms_per_unit;
+  prepared.support_radius_mm = config.meshfree.support_factor * h;
+
+  const MlsBasis basis(heart.nodes, prepared.support_radius_mm);
+  const Quadrature quadrature =
+      background_quadrature(heart.nodes, config.meshfree.cell_factor * h, config.meshfree.quadrature_points,
+                            node_cloud_domain(heart.nodes, config.meshfree.domain_radius_factor * h));
+  prepared.quadrature_points = static_cast<long>(quadrature.weights.size());
+  // Diffusion in model time: D[mm²/unit] = D[mm²/ms] · ms per unit.
+  const Conductivity diffusion{config.conductivity.diffusion_longitudinal_mm2_per_ms * config.model.ms_per_unit,
+                               config.conductivity.diffusion_transverse_mm2_per_ms * config.model.ms_per_unit};
+  const MeshfreeOperators operators = assemble_meshfree(heart.nodes, heart.fibres, diffusion, basis, quadrature);
+  prepared.stiffness = operators.stiffness;
+  prepared.lumped_mass = operators.lumped_mass;
+  prepared.diffusion = diffusion_operator(operators);
+  prepared.spectral_radius = spectral_radius(prepared.stiffness, prepared.lumped_mass, config.seed);
+  spdlog::info("meshfree: {} nodes, {} quadrature points, support {:.2f} mm, {:.1f} non-zeros per row, ρ(A) = {:.4g}",
+               heart.size(), prepared.quadrature_points, prepared.support_radius_mm, prepared.nonzeros_per_row(),
+               prepared.spectral_radius);
+
+  // Source: φ∞(x) = (1/4πσ_t) Σ_q w_q J_q·(x − x_q)/|x − x_q|³ with J = −σ_i ∇V and V = 100 u − 80 mV
+  // (DESIGN.md §2.4), so each torso vertex's row of the source operator S is
+  // −(100/4πσ_t) Σ_q w_q (x − x_q)ᵀ σ_i(x_q) G_q / |x − x_q|³.
+  const TriangleMesh& torso = geometry.torso;
+  const long vertices = torso.vertices.rows(), n = heart.size();
+  const long q_count = prepared.quadrature_points;
+  const auto& cond = config.conductivity;
+  std::vector<Eigen::Matrix3d> sigma(static_cast<size_t>(q_count));
+  for (long q = 0; q < q_count; ++q) {
+    const Eigen::Vector3d f = operators.quadrature_fibres.row(q).transpose();
+    sigma[static_cast<size_t>(q)] = cond.intracellular_transverse_S_per_m * Eigen::Matrix3d::Identity() +
+                                    (cond.intracellular_longitudinal_S_per_m - cond.intracellular_transverse_S_per_m) * f * f.transpose();
+  }
+  const double factor = -100.0 / (4.0 * kPi * cond.torso_S_per_m);
+  Eigen::MatrixXd source = Eigen::MatrixXd::Zero(vertices, n);
+  const auto& gradient = operators.gradient;
+  Progress progress("ECG source operator", vertices, "torso vertices");
+#pragma omp parallel for schedule(dynamic, 16)
+  for (long v = 0; v < vertices; ++v) {
+    const Eigen::Vector3d x = torso.vertices.row(v).transpose();
+    for (long q = 0; q < q_count; ++q) {
+      const Eigen::Vector3d r = x - quadrature.points.row(q).transpose();
+      const double distance = r.norm();
+      const Eigen::Vector3d c = factor * quadrature.weights[static_cast<size_t>(q)] *
+                                (sigma[static_cast<size_t>(q)] * r) / (distance * distance * distance);
+      for (int d = 0; d < 3; ++d) {
+        for (SparseMatrixRM::InnerIterator it(gradient, 3 * q + d); it; ++it) source(v, it.col()) += c[d] * it.value();
+      }
+    }
+    progress.advance();
+  }
+  progress.finish();
+
+  const BemSolver bem(torso, "torso");
+  const Eigen::MatrixXd surface = bem.solve(source);  // V × N
+  const Electrodes& electrodes = geometry.electrodes;
+  const long leads = electrodes.size();
+  prepared.transfer = MatrixRM::Zero(leads, n);
+  for (long e = 0; e < leads; ++e) {
+    for (int c = 0; c < 3; ++c) {
+      const long vertex = torso.triangles(electrodes.triangle[static_cast<size_t>(e)], c);
+      prepared.transfer.row(e) += electrodes.barycentric(e, c) * surface.row(vertex);
+    }
+  }
+  // Average reference over the electrodes: what a 120-lead system referenced to its mean records.
+  prepared.transfer.rowwise() -= prepared.transfer.colwise().mean();
+  return prepared;
+}
+
+StimulusSchedule make_stimulus(const Heart& heart, const StimulusConfig& config, const AlievPanfilovParameters& model) {
+  const long n = heart.size();
+  StimulusSchedule schedule;
+  schedule.onset.assign(static_cast<size_t>(n), INFINITY);
+  schedule.end.assign(static_cast<size_t>(n), INFINITY);
+  schedule.amplitude.assign(static_cast<size_t>(n), 0.0);
+  const double duration = config.duration_ms / model.ms_per_unit;
+  for (size_t s = 0; s < config.sites.size(); ++s) {
+    const StimulusSite& site = config.sites[s];
+    std::vector<long> selected;
+    if (!site.nodes.empty()) {
+      for (long id : site.nodes) {
+        if (id < 0 || id >= n) {
+          throw InputError("stimulus.sites[" + std::to_string(s) + "].nodes: node " + std::to_string(id) +
+                           " does not exist (the heart has " + std::to_string(n) + " nodes)");
+        }
+        selected.push_back(id);
+      }
+    } else {
+      for (long i = 0; i < n; ++i) {
+        const int segment = heart.segment[static_cast<size_t>(i)];
+        if (std::find(site.segments.begin(), site.segments.end(), segment) == site.segments.end()) continue;
+        const double depth = heart.depth[static_cast<size_t>(i)];
+        if ((site.layer == "endo" && depth >= 0.25) || (site.layer == "epi" && depth <= 0.75)) continue;
+        selected.push_back(i);
+      }
+      if (site.radius_mm > 0.0 && !selected.empty()) {
+        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+        for (long i : selected) centre += heart.nodes.row(i).transpose();
+        centre /= static_cast<double>(selected.size());
+        std::vector<long> near;
+        for (long i : selected) {
+          if ((heart.nodes.row(i).transpose() - centre).norm() <= site.radius_mm) near.push_back(i);
+        }
+        selected = near;
+      }
+    }
+    if (selected.empty()) {
+      throw InputError("stimulus.sites[" + std::to_string(s) + "]: selects no node of the heart (segments, layer '" +
+                       site.layer + "', radius " + std::to_string(site.radius_mm) + " mm)");
+    }
+    const double onset = site.onset_ms / model.ms_per_unit;
+    for (long i : selected) {
+      // A node in two sites is stimulated from the earlier onset.
+      if (onset < schedule.onset[static_cast<size_t>(i)]) {
+        schedule.onset[static_cast<size_t>(i)] = onset;
+        schedule.end[static_cast<size_t>(i)] = onset + duration;
+        schedule.amplitude[static_cast<size_t>(i)] = config.amplitude;
+      }
+    }
+  }
+  return schedule;
+}
+
+double choose_time_step(const PreparedHeart& prepared, const ForwardConfig& config) {
+  const double to_units = 1.0 / config.model.ms_per_unit;
+  // Forward Euler on du/dt = A u is stable for dt ≤ 2/ρ(A).
+  const double stable = prepared.spectral_radius > 0.0 ? 2.0 / prepared.spectral_radius : INFINITY;
+  const double sample = config.time.sample_interval_ms * to_units;
+  double dt = 0.0;
+  if (config.time.dt_ms > 0.0) {
+    dt = config.time.dt_ms * to_units;
+    if (dt > stable) {
+      throw InputError("time.dt_ms: " + std::to_string(config.time.dt_ms) + " ms is above the explicit stability limit " +
+                       std::to_string(stable * config.model.ms_per_unit) + " ms of this heart's diffusion operator");
+    }
+  } else {
+    dt = std::min(config.time.safety * stable, config.time.max_dt_ms * to_units);
+  }
+  const double per_sample = std::ceil(sample / dt - 1e-9);
+  return sample / per_sample;
+}
+
+SimulationProblem make_problem(const Heart& heart, const PreparedHeart& prepared, const ForwardConfig& config) {
+  if (std::abs(prepared.ms_per_unit - config.model.ms_per_unit) > 1e-12 * prepared.ms_per_unit) {
+    throw InputError("model.ms_per_unit: " + std::to_string(config.model.ms_per_unit) +
+                     " differs from the " + std::to_string(prepared.ms_per_unit) +
+                     " the heart file was prepared with; run cardiobo prepare again");
+  }
+  SimulationProblem problem;
+  problem.diffusion = prepared.diffusion;
+  problem.transfer = prepared.transfer;
+  problem.model = config.model;
+  problem.stimulus = make_stimulus(heart, config.stimulus, config.model);
+  problem.dt = choose_time_step(prepared, config);
+  problem.duration = config.time.duration_ms / config.model.ms_per_unit;
+  problem.sample_interval = config.time.sample_interval_ms / config.model.ms_per_unit;
+  problem.snapshot_interval = config.time.snapshot_interval_ms / config.model.ms_per_unit;
+  return problem;
+}
+
+}  // namespace cardiobo

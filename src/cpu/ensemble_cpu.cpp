@@ -1,0 +1,164 @@
+// The CPU ensemble simulator: state N×B node-major (the B fields of a node side by side), so that
+// one sweep over the CSR rows applies the diffusion operator to every field with unit-stride,
+// vectorisable inner loops, and the reaction update is fused into the same sweep (forward Euler).
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "cardiobo/backend.hpp"
+#include "cardiobo/error.hpp"
+
+namespace cardiobo::cpu {
+
+namespace {
+
+template <class Scalar>
+class CpuEnsembleSimulator final : public EnsembleSimulator {
+ public:
+  explicit CpuEnsembleSimulator(const SimulationProblem& problem) : problem_(problem) {
+    const auto& a = problem.diffusion;
+    row_start_.assign(a.outerIndexPtr(), a.outerIndexPtr() + a.rows() + 1);
+    column_.assign(a.innerIndexPtr(), a.innerIndexPtr() + a.nonZeros());
+    value_.resize(static_cast<size_t>(a.nonZeros()));
+    for (long k = 0; k < a.nonZeros(); ++k) value_[static_cast<size_t>(k)] = static_cast<Scalar>(a.valuePtr()[k]);
+    transfer_ = problem.transfer.template cast<Scalar>();
+  }
+
+  std::string description() const override {
+    return std::string("cpu (") + (sizeof(Scalar) == 4 ? "float32" : "float64") + ", " +
+           std::to_string(omp_get_max_threads()) + " threads)";
+  }
+
+  SimulationResult run(const MatrixRM& theta) override;
+
+ private:
+  SimulationProblem problem_;
+  std::vector<std::int32_t> row_start_, column_;
+  std::vector<Scalar> value_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> transfer_;
+};
+
+template <class Scalar>
+SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
+  const long n = problem_.nodes();
+  validate_theta(theta_in, n, "simulate");
+  const long fields = theta_in.cols();
+  using State = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const State theta = theta_in.template cast<Scalar>();
+  State u = State::Zero(n, fields), u_next = State::Zero(n, fields), v = State::Zero(n, fields);
+  constexpr Scalar kNaN = std::numeric_limits<Scalar>::quiet_NaN();
+  State activation = State::Constant(n, fields, kNaN), repolarisation = State::Constant(n, fields, kNaN);
+
+  SimulationResult result;
+  result.fields = fields;
+  result.nodes = n;
+  result.leads = problem_.leads();
+  const long steps = problem_.steps();
+  const long per_sample = problem_.steps_per_sample();
+  const long per_snapshot =
+      problem_.snapshot_interval > 0.0 ? std::max(1L, std::lround(problem_.snapshot_interval / problem_.dt)) : 0;
+  const Scalar dt = static_cast<Scalar>(problem_.dt);
+  const AlievPanfilovParameters& model = problem_.model;
+  const auto& stimulus = problem_.stimulus;
+  std::vector<std::vector<Scalar>> ecg_samples;  // per sample: L × B
+
+  auto record = [&](long step) {
+    const double t = step * problem_.dt;
+    if (step % per_sample == 0) {
+      for (long i = 0; i < n; ++i) {
+        for (long b = 0; b < fields; ++b) {
+          if (!std::isfinite(static_cast<double>(u(i, b)))) {
+            throw InputError("simulate: the state became non-finite at step " + std::to_string(step) + " (t = " +
+                             std::to_string(t * model.ms_per_unit) + " ms), node " + std::to_string(i) + ", field " +
+                             std::to_string(b) + "; reduce the time step");
+          }
+        }
+      }
+      result.sample_times.push_back(t);
+      if (result.leads > 0) {
+        State y = transfer_ * u;  // L × B
+        ecg_samples.emplace_back(y.data(), y.data() + y.size());
+      }
+    }
+    if (per_snapshot > 0 && step % per_snapshot == 0) {
+      result.snapshot_times.push_back(t);
+      for (long i = 0; i < n; ++i) {
+        for (long b = 0; b < fields; ++b) result.snapshots.push_back(static_cast<float>(u(i, b)));
+      }
+    }
+  };
+
+  record(0);
+  for (long step = 0; step < steps; ++step) {
+    const double t = step * problem_.dt;
+    const Scalar* u_data = u.data();
+#pragma omp parallel for schedule(static)
+    for (long i = 0; i < n; ++i) {
+      // Row i of A u for all fields, kept in a small buffer, then the fused reaction update.
+      Scalar diffusion[256];
+      const bool stimulated = t >= stimulus.onset[static_cast<size_t>(i)] && t < stimulus.end[static_cast<size_t>(i)];
+      const Scalar current = stimulated ? static_cast<Scalar>(stimulus.amplitude[static_cast<size_t>(i)]) : Scalar(0);
+      for (long b0 = 0; b0 < fields; b0 += 256) {
+        const long width = std::min<long>(256, fields - b0);
+        for (long b = 0; b < width; ++b) diffusion[b] = Scalar(0);
+        for (std::int32_t k = row_start_[static_cast<size_t>(i)]; k < row_start_[static_cast<size_t>(i) + 1]; ++k) {
+          const Scalar a = value_[static_cast<size_t>(k)];
+          const Scalar* u_j = u_data + static_cast<long>(column_[static_cast<size_t>(k)]) * fields + b0;
+#pragma omp simd
+          for (long b = 0; b < width; ++b) diffusion[b] += a * u_j[b];
+        }
+        for (long b = b0; b < b0 + width; ++b) {
+          const Scalar ui = u(i, b), vi = v(i, b);
+          Scalar du, dv;
+          aliev_panfilov_rates(ui, vi, theta(i, b), current, model, du, dv);
+          const Scalar un = ui + dt * (diffusion[b - b0] + du);
+          u_next(i, b) = un;
+          v(i, b) = vi + dt * dv;
+          if (ui < Scalar(0.5) && un >= Scalar(0.5) && std::isnan(activation(i, b))) {
+            activation(i, b) = static_cast<Scalar>(t) + dt * (Scalar(0.5) - ui) / (un - ui);
+          } else if (ui >= Scalar(0.5) && un < Scalar(0.5) && !std::isnan(activation(i, b)) &&
+                     std::isnan(repolarisation(i, b))) {
+            repolarisation(i, b) = static_cast<Scalar>(t) + dt * (ui - Scalar(0.5)) / (ui - un);
+          }
+        }
+      }
+    }
+    u.swap(u_next);
+    record(step + 1);
+  }
+
+  const long samples = result.samples();
+  result.ecg.resize(static_cast<size_t>(fields * samples * result.leads));
+  for (long s = 0; s < static_cast<long>(ecg_samples.size()); ++s) {
+    for (long l = 0; l < result.leads; ++l) {
+      for (long b = 0; b < fields; ++b) {
+        result.ecg[static_cast<size_t>((b * samples + s) * result.leads + l)] =
+            static_cast<float>(ecg_samples[static_cast<size_t>(s)][static_cast<size_t>(l * fields + b)]);
+      }
+    }
+  }
+  result.activation.assign(activation.data(), activation.data() + activation.size());
+  result.repolarisation.assign(repolarisation.data(), repolarisation.data() + repolarisation.size());
+  return result;
+}
+
+}  // namespace
+
+std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision) {
+  if (problem.stimulus.onset.size() != static_cast<size_t>(problem.nodes()) ||
+      problem.stimulus.end.size() != static_cast<size_t>(problem.nodes()) ||
+      problem.stimulus.amplitude.size() != static_cast<size_t>(problem.nodes())) {
+    throw InputError("simulate: the stimulus schedule does not cover every node");
+  }
+  if (problem.leads() > 0 && problem.transfer.cols() != problem.nodes()) {
+    throw InputError("simulate: the ECG transfer matrix has " + std::to_string(problem.transfer.cols()) +
+                     " columns for " + std::to_string(problem.nodes()) + " nodes");
+  }
+  if (precision == Precision::Float64) return std::make_unique<CpuEnsembleSimulator<double>>(problem);
+  return std::make_unique<CpuEnsembleSimulator<float>>(problem);
+}
+
+}  // namespace cardiobo::cpu

@@ -1,0 +1,179 @@
+#include "cardiobo/simulation_file.hpp"
+
+#include <filesystem>
+#include <sstream>
+
+#include "cardiobo/atomic_file.hpp"
+#include "cardiobo/error.hpp"
+#include "cardiobo/hdf5.hpp"
+#include "cardiobo/xdmf.hpp"
+
+namespace cardiobo {
+
+Eigen::VectorXd infarct_theta(const Heart& heart, const std::string& specification) {
+  std::vector<int> segments;
+  double theta = kInfarctTheta, healthy = kHealthyTheta;
+  std::string layer = "all";
+  std::istringstream words(specification);
+  std::string word;
+  auto fail = [&](const std::string& problem) -> void {
+    throw InputError("--infarct \"" + specification + "\": " + problem);
+  };
+  auto number = [&](const std::string& text) {
+    try {
+      size_t used = 0;
+      const double value = std::stod(text, &used);
+      if (used != text.size()) fail("'" + text + "' is not a number");
+      return value;
+    } catch (const std::logic_error&) {
+      fail("'" + text + "' is not a number");
+    }
+    return 0.0;
+  };
+  while (words >> word) {
+    const auto eq = word.find('=');
+    if (eq == std::string::npos) fail("expected key=value, got '" + word + "'");
+    const std::string key = word.substr(0, eq), value = word.substr(eq + 1);
+    if (key == "segments") {
+      std::istringstream list(value);
+      std::string item;
+      while (std::getline(list, item, ',')) {
+        const double segment = number(item);
+        if (segment < 1 || segment > kSegmentCount || segment != static_cast<int>(segment)) {
+          fail("segment " + item + " is not one of 1–18");
+        }
+        segments.push_back(static_cast<int>(segment));
+      }
+    } else if (key == "theta") {
+      theta = number(value);
+    } else if (key == "healthy") {
+      healthy = number(value);
+    } else if (key == "layer") {
+      if (value != "all" && value != "endo" && value != "epi") fail("layer must be all, endo or epi");
+      layer = value;
+    } else {
+      fail("unknown key '" + key + "' (segments, theta, healthy, layer)");
+    }
+  }
+  if (segments.empty()) fail("no segments=... given");
+  if (theta < 0.0 || theta > 1.0 || healthy < 0.0 || healthy > 1.0) fail("θ values must lie in [0, 1]");
+  Eigen::VectorXd field = Eigen::VectorXd::Constant(heart.size(), healthy);
+  long count = 0;
+  for (long i = 0; i < heart.size(); ++i) {
+    const int segment = heart.segment[static_cast<size_t>(i)];
+    const double depth = heart.depth[static_cast<size_t>(i)];
+    if (std::find(segments.begin(), segments.end(), segment) == segments.end()) continue;
+    if ((layer == "endo" && depth >= 0.5) || (layer == "epi" && depth < 0.5)) continue;
+    field[i] = theta;
+    ++count;
+  }
+  if (count == 0) fail("selects no node");
+  return field;
+}
+
+MatrixRM read_theta(const std::string& path, long nodes) {
+  h5::File file = h5::File::open_read(path);
+  h5::require_schema(file, kThetaSchema, 1);
+  std::vector<std::uint64_t> dims;
+  const auto values = file.read<double>("/theta", &dims);
+  long fields = 0;
+  if (dims.size() == 1 && static_cast<long>(dims[0]) == nodes) {
+    fields = 1;
+  } else if (dims.size() == 2 && static_cast<long>(dims[1]) == nodes) {
+    fields = static_cast<long>(dims[0]);
+  } else {
+    std::string shape;
+    for (size_t d = 0; d < dims.size(); ++d) shape += (d ? "×" : "") + std::to_string(dims[d]);
+    throw FileError(path + ": /theta: shape " + shape + ", expected " + std::to_string(nodes) + " or B×" +
+                    std::to_string(nodes) + " (one value per heart node)");
+  }
+  MatrixRM theta(nodes, fields);
+  for (long b = 0; b < fields; ++b) {
+    for (long i = 0; i < nodes; ++i) theta(i, b) = values[static_cast<size_t>(b * nodes + i)];
+  }
+  return theta;
+}
+
+void write_theta(const std::string& path, const MatrixRM& theta, const std::string& config_yaml, std::uint64_t seed) {
+  AtomicOutput output(path);
+  {
+    h5::File file = h5::File::create(output.temporary_path());
+    file.set_display_name(path);
+    h5::write_meta(file, kThetaSchema, 1, config_yaml, seed);
+    const MatrixRM field_major = theta.transpose();
+    file.write_matrix("/theta", field_major);
+    file.set_attribute("/theta", "layout", std::string("fields x nodes; healthy 0.15, infarct 0.5"));
+  }
+  output.commit();
+}
+
+void write_simulation(const std::string& path, const Geometry& geometry, const MatrixRM& theta,
+                      const SimulationResult& result, const SimulationProblem& problem, const std::string& simulator,
+                      const std::string& config_yaml, std::uint64_t seed) {
+  const double ms = problem.model.ms_per_unit;
+  const long n = result.nodes, fields = result.fields, samples = result.samples(), leads = result.leads;
+  const long snapshots = static_cast<long>(result.snapshot_times.size());
+  AtomicOutput output(path);
+  const std::string h5_name = std::filesystem::path(path).filename().string();
+  XdmfWriter xdmf(h5_name);
+  xdmf.add_point_cloud("heart", "/heart/nodes", static_cast<std::size_t>(n));
+  {
+    h5::File file = h5::File::create(output.temporary_path());
+    file.set_display_name(path);
+    h5::write_meta(file, kSimulationSchema, 1, config_yaml, seed);
+    file.set_attribute("/meta", "simulator", simulator);
+    file.set_attribute("/meta", "heart", geometry.name);
+    file.write_matrix("/heart/nodes", geometry.heart.nodes);
+    file.write("/heart/segment", geometry.heart.segment);
+    xdmf.add_attribute("heart", "segment", "/heart/segment", XdmfNumber::UInt8);
+    std::vector<double> times_ms;
+    for (double t : result.sample_times) times_ms.push_back(t * ms);
+    file.write("/ecg/times_ms", times_ms);
+    file.write_strings("/ecg/electrode_names", geometry.electrodes.names);
+    file.write_strings("/ecg/leads12_names", geometry.leads12.lead_names);
+    file.set_attribute("/ecg", "units", std::string("mV, average-referenced over the electrodes"));
+    file.create_group("/fields");
+    file.set_attribute("/fields", "count", static_cast<std::int64_t>(fields));
+    file.set_attribute("/fields", "dt_ms", problem.dt * ms);
+    file.set_attribute("/fields", "duration_ms", problem.duration * ms);
+    for (long b = 0; b < fields; ++b) {
+      const std::string group = "/fields/" + std::to_string(b);
+      std::vector<double> theta_b(static_cast<size_t>(n)), activation(static_cast<size_t>(n)), repolarisation(static_cast<size_t>(n));
+      for (long i = 0; i < n; ++i) {
+        theta_b[static_cast<size_t>(i)] = theta(i, b);
+        activation[static_cast<size_t>(i)] = result.activation[static_cast<size_t>(i * fields + b)] * ms;
+        repolarisation[static_cast<size_t>(i)] = result.repolarisation[static_cast<size_t>(i * fields + b)] * ms;
+      }
+      file.write(group + "/theta", theta_b);
+      file.write(group + "/activation_ms", activation);
+      file.write(group + "/repolarisation_ms", repolarisation);
+      const std::string suffix = fields > 1 ? "_" + std::to_string(b) : "";
+      xdmf.add_attribute("heart", "theta" + suffix, group + "/theta", XdmfNumber::Float64);
+      xdmf.add_attribute("heart", "activation_ms" + suffix, group + "/activation_ms", XdmfNumber::Float64);
+      xdmf.add_attribute("heart", "repolarisation_ms" + suffix, group + "/repolarisation_ms", XdmfNumber::Float64);
+      if (leads > 0) {
+        Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> ecg(
+            result.ecg.data() + b * samples * leads, samples, leads);
+        file.write_matrix(group + "/ecg", ecg);
+        const Eigen::MatrixXd ecg12 = ecg.cast<double>() * geometry.leads12.matrix.transpose();
+        file.write_matrix(group + "/ecg12", ecg12);
+      }
+      if (snapshots > 0) {
+        std::vector<float> u(static_cast<size_t>(snapshots * n));
+        for (long s = 0; s < snapshots; ++s) {
+          for (long i = 0; i < n; ++i) u[static_cast<size_t>(s * n + i)] = result.snapshots[static_cast<size_t>((s * n + i) * fields + b)];
+        }
+        file.write(group + "/u", u.data(), {static_cast<std::uint64_t>(snapshots), static_cast<std::uint64_t>(n)});
+        std::vector<double> snapshot_ms;
+        for (double t : result.snapshot_times) snapshot_ms.push_back(t * ms);
+        file.write(group + "/u_times_ms", snapshot_ms);
+        xdmf.add_time_series("heart", "u" + suffix, group + "/u", XdmfNumber::Float32, snapshot_ms);
+      }
+    }
+    file.close();
+  }
+  xdmf.write(std::filesystem::path(path).replace_extension(".xdmf").string());
+  output.commit();
+}
+
+}  // namespace cardiobo
