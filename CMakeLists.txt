@@ -17,6 +17,9 @@ set_property(CACHE CARDIOBO_CUDA PROPERTY STRINGS AUTO ON OFF)
 set(CARDIOBO_MPI AUTO CACHE STRING "Build with MPI: AUTO (when found), ON or OFF")
 set_property(CACHE CARDIOBO_MPI PROPERTY STRINGS AUTO ON OFF)
 option(CARDIOBO_TESTS "Build the tests" ON)
+# The CPU kernels are written for wide SIMD; x86-64-v3 (AVX2 + FMA) runs on every x86 server of the
+# last decade. Set to "" for a baseline build or "native" for this machine only.
+set(CARDIOBO_CPU_ARCH "x86-64-v3" CACHE STRING "-march= for the CPU code (empty: compiler default)")
 
 # ---- dependencies: imported targets only, nothing downloaded --------------------------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -90,6 +93,15 @@ add_library(cardiobo_lib ${CARDIOBO_CORE_SOURCES} ${CMAKE_BINARY_DIR}/generated/
 set_target_properties(cardiobo_lib PROPERTIES OUTPUT_NAME cardiobo POSITION_INDEPENDENT_CODE ON)
 target_include_directories(cardiobo_lib PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(cardiobo_lib PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic>)
+if(CARDIOBO_CPU_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag("-march=${CARDIOBO_CPU_ARCH}" CARDIOBO_HAVE_MARCH)
+  if(CARDIOBO_HAVE_MARCH)
+    # PUBLIC: Eigen's alignment and vector types depend on it, so every translation unit that
+    # shares Eigen objects with the library must be compiled the same way.
+    target_compile_options(cardiobo_lib PUBLIC $<$<COMPILE_LANGUAGE:CXX>:-march=${CARDIOBO_CPU_ARCH}>)
+  endif()
+endif()
 target_link_libraries(cardiobo_lib
   PUBLIC Eigen3::Eigen spdlog::spdlog fmt::fmt
   PRIVATE HDF5::HDF5 ${CARDIOBO_YAML_TARGET} nanoflann::nanoflann OpenMP::OpenMP_CXX)
@@ -110,7 +122,7 @@ file(GLOB CARDIOBO_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 add_executable(cardiobo ${CARDIOBO_APP_SOURCES})
 target_include_directories(cardiobo PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(cardiobo PRIVATE -Wall -Wextra -Wpedantic)
-target_link_libraries(cardiobo PRIVATE cardiobo_lib CLI11::CLI11 ${CARDIOBO_YAML_TARGET})
+target_link_libraries(cardiobo PRIVATE cardiobo_lib CLI11::CLI11 ${CARDIOBO_YAML_TARGET} OpenMP::OpenMP_CXX)
 
 if(CARDIOBO_TESTS)
   enable_testing()

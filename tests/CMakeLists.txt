@@ -10,7 +10,7 @@ function(cardiobo_test_binary label)
   set(target cardiobo_${label}_tests)
   add_executable(${target} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
   target_include_directories(${target} PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(${target} PRIVATE cardiobo_lib GTest::gtest_main HDF5::HDF5 ${CARDIOBO_YAML_TARGET})
+  target_link_libraries(${target} PRIVATE cardiobo_lib GTest::gtest_main HDF5::HDF5 ${CARDIOBO_YAML_TARGET} OpenMP::OpenMP_CXX)
   target_compile_definitions(${target} PRIVATE
     CARDIOBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     CARDIOBO_EXECUTABLE="$<TARGET_FILE:cardiobo>")

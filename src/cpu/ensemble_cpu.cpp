@@ -15,6 +15,46 @@ namespace cardiobo::cpu {
 
 namespace {
 
+/// Fields per register block: 16 floats are two AVX2 (one AVX-512) registers of accumulators.
+constexpr long kChunk = 16;
+
+/// One row of A times a block of W fields: the W accumulators stay in registers across the row's
+/// non-zeros, and each non-zero costs one broadcast and W/lanes fused multiply-adds.
+template <class Scalar, long W>
+inline void row_times_chunk(const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
+                            const Scalar* u, long stride, long b0, Scalar* out) {
+  Scalar acc[W] = {};
+  for (std::int32_t k = k0; k < k1; ++k) {
+    const Scalar a = value[k];
+    const Scalar* u_j = u + static_cast<long>(column[k]) * stride + b0;
+#pragma omp simd
+    for (long b = 0; b < W; ++b) acc[b] += a * u_j[b];
+  }
+  for (long b = 0; b < W; ++b) out[b] = acc[b];
+}
+
+template <class Scalar>
+inline void row_times_remainder(const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
+                                const Scalar* u, long stride, long b0, long width, Scalar* out) {
+  for (long b = 0; b < width; ++b) out[b] = Scalar(0);
+  for (std::int32_t k = k0; k < k1; ++k) {
+    const Scalar a = value[k];
+    const Scalar* u_j = u + static_cast<long>(column[k]) * stride + b0;
+    for (long b = 0; b < width; ++b) out[b] += a * u_j[b];
+  }
+}
+
+/// A single field: a dot product of the row with gathered state, with independent partial sums so
+/// that the additions do not wait on each other.
+template <class Scalar>
+inline Scalar row_times_vector(const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
+                               const Scalar* u) {
+  Scalar sum = Scalar(0);
+#pragma omp simd reduction(+ : sum)
+  for (std::int32_t k = k0; k < k1; ++k) sum += value[k] * u[column[k]];
+  return sum;
+}
+
 template <class Scalar>
 class CpuEnsembleSimulator final : public EnsembleSimulator {
  public:
@@ -92,23 +132,28 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
   };
 
   record(0);
+  const std::int32_t* row_start = row_start_.data();
+  const std::int32_t* column = column_.data();
+  const Scalar* value = value_.data();
   for (long step = 0; step < steps; ++step) {
     const double t = step * problem_.dt;
     const Scalar* u_data = u.data();
 #pragma omp parallel for schedule(static)
     for (long i = 0; i < n; ++i) {
-      // Row i of A u for all fields, kept in a small buffer, then the fused reaction update.
-      Scalar diffusion[256];
       const bool stimulated = t >= stimulus.onset[static_cast<size_t>(i)] && t < stimulus.end[static_cast<size_t>(i)];
       const Scalar current = stimulated ? static_cast<Scalar>(stimulus.amplitude[static_cast<size_t>(i)]) : Scalar(0);
-      for (long b0 = 0; b0 < fields; b0 += 256) {
-        const long width = std::min<long>(256, fields - b0);
-        for (long b = 0; b < width; ++b) diffusion[b] = Scalar(0);
-        for (std::int32_t k = row_start_[static_cast<size_t>(i)]; k < row_start_[static_cast<size_t>(i) + 1]; ++k) {
-          const Scalar a = value_[static_cast<size_t>(k)];
-          const Scalar* u_j = u_data + static_cast<long>(column_[static_cast<size_t>(k)]) * fields + b0;
-#pragma omp simd
-          for (long b = 0; b < width; ++b) diffusion[b] += a * u_j[b];
+      const std::int32_t k0 = row_start[i], k1 = row_start[i + 1];
+      Scalar diffusion[kChunk];
+      for (long b0 = 0; b0 < fields; b0 += kChunk) {
+        const long width = std::min<long>(kChunk, fields - b0);
+        if (fields == 1) {
+          diffusion[0] = row_times_vector(column, value, k0, k1, u_data);
+        } else if (width == kChunk) {
+          row_times_chunk<Scalar, kChunk>(column, value, k0, k1, u_data, fields, b0, diffusion);
+        } else if (width == kChunk / 2) {
+          row_times_chunk<Scalar, kChunk / 2>(column, value, k0, k1, u_data, fields, b0, diffusion);
+        } else {
+          row_times_remainder(column, value, k0, k1, u_data, fields, b0, width, diffusion);
         }
         for (long b = b0; b < b0 + width; ++b) {
           const Scalar ui = u(i, b), vi = v(i, b);
