@@ -8,7 +8,10 @@ meshfree:
   cell_factor: 1.0           # background cell size / h
   domain_radius_factor: 0.62 # quadrature points within this · h of a node are in the myocardium
 conductivity:
-  diffusion_longitudinal_mm2_per_ms: 2.4
+  calibrate: true            # prepare fits the two diffusion coefficients below to these velocities
+  target_velocity_longitudinal_m_per_s: 0.6
+  target_velocity_transverse_m_per_s: 0.3
+  diffusion_longitudinal_mm2_per_ms: 2.4   # used as given when calibrate is false, else the first guess
   diffusion_transverse_mm2_per_ms: 0.6
   intracellular_longitudinal_S_per_m: 0.174
   intracellular_transverse_S_per_m: 0.019
@@ -29,7 +32,7 @@ time:
   sample_interval_ms: 1.0
   snapshot_interval_ms: 0
 stimulus:
-  amplitude: 2.0
+  amplitude: 8.0              # du/dt units: lifts an uncoupled cell by 1.24 in 2 ms; weaker stimuli fail against the load of the surrounding tissue
   duration_ms: 2.0
   sites:
     - {segments: [8, 9], layer: endo, onset_ms: 0}

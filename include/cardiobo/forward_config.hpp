@@ -29,6 +29,11 @@ struct ConductivityConfig {
   double intracellular_longitudinal_S_per_m = 0.174;  ///< Clerc 1976
   double intracellular_transverse_S_per_m = 0.019;
   double torso_S_per_m = 0.22;
+  /// @brief When true, `prepare` replaces the diffusion coefficients by those for which a slab of
+  ///        the heart's spacing conducts at the target velocities (calibration.hpp).
+  bool calibrate = true;
+  double target_velocity_longitudinal_m_per_s = 0.6;
+  double target_velocity_transverse_m_per_s = 0.3;  ///< √(d_l/d_t) = 2 in the continuum
 };
 
 /// @brief Time stepping (forward Euler).
@@ -53,7 +58,7 @@ struct StimulusSite {
 
 /// @brief The stimulus protocol.
 struct StimulusConfig {
-  double amplitude = 2.0;       ///< du/dt units
+  double amplitude = 8.0;       ///< du/dt units (a weaker stimulus fails against the electrotonic load of a calibrated heart)
   double duration_ms = 2.0;
   std::vector<StimulusSite> sites;  ///< default: Durrer-like early activation (docs/simulation.md)
 };

@@ -23,6 +23,7 @@ struct PreparedHeart {
   double spectral_radius = 0.0;    ///< ρ(A), 1/unit, by power iteration
   double support_radius_mm = 0.0;
   double ms_per_unit = 12.9;       ///< the time scale A was built with
+  ConductivityConfig conductivity; ///< the coefficients used (after calibration)
   long quadrature_points = 0;
   double nonzeros_per_row() const {
     return stiffness.rows() ? static_cast<double>(stiffness.nonZeros()) / stiffness.rows() : 0.0;

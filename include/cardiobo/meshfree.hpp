@@ -76,7 +76,7 @@ struct Conductivity {
 /// @brief The assembled EFG operators of one node cloud.
 struct MeshfreeOperators {
   SparseMatrixRM stiffness;        ///< K_ij = Σ_q w_q ∇φ_iᵀ D ∇φ_j: N×N, symmetric, PSD, K·1 = 0
-  Eigen::VectorXd lumped_mass;     ///< HRZ lumping M_i = V m_ii / Σ m_jj, m_ii = Σ_q w_q φ_i(x_q)², V = Σ_q w_q (mm³)
+  Eigen::VectorXd lumped_mass;     ///< M_i = Σ_q w_q ψ_i(x_q), ψ the Shepard functions of the weight (mm³)
   Quadrature quadrature;           ///< the points used (Q of them)
   SparseMatrixRM gradient;         ///< 3Q×N: rows 3q..3q+2 give ∇u(x_q) = Σ_j ∇φ_j(x_q) u_j
   Points quadrature_fibres;        ///< Q×3 principal eigenvector of the interpolated fibre tensor

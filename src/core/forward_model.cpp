@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cardiobo/bem.hpp"
+#include "cardiobo/calibration.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/kdtree.hpp"
 #include "cardiobo/progress.hpp"
@@ -40,10 +41,19 @@ double spectral_radius(const SparseMatrixRM& stiffness, const Eigen::VectorXd& l
   return lambda;
 }
 
-PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& config) {
+PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& given) {
   const Heart& heart = geometry.heart;
   const double h = heart.spacing_mm;
+  ForwardConfig config = given;
+  if (config.conductivity.calibrate) {
+    config.conductivity = calibrate_diffusion(h, config, config.conductivity.target_velocity_longitudinal_m_per_s,
+                                              config.conductivity.target_velocity_transverse_m_per_s);
+    spdlog::info("calibrated at h = {:.2f} mm: D = {:.4g} mm²/ms along fibres ({} m/s), {:.4g} across ({} m/s)", h,
+                 config.conductivity.diffusion_longitudinal_mm2_per_ms, config.conductivity.target_velocity_longitudinal_m_per_s,
+                 config.conductivity.diffusion_transverse_mm2_per_ms, config.conductivity.target_velocity_transverse_m_per_s);
+  }
   PreparedHeart prepared;
+  prepared.conductivity = config.conductivity;
   prepared.ms_per_unit = config.model.ms_per_unit;
   prepared.support_radius_mm = config.meshfree.support_factor * h;
 

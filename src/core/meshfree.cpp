@@ -25,6 +25,9 @@ namespace {
 /// rejected (meshfree.hpp). The basis is scaled by r_s (see evaluate), so the figure does not
 /// depend on the unit of length or on r_s itself, only on how the supports are arranged.
 constexpr double min_reciprocal_condition = 1e-10;
+/// Below this reciprocal condition number of the moment matrix the linear basis is replaced by the
+/// constant one (see MlsBasis::evaluate); above it every linear field is reproduced exactly.
+constexpr double kLinearBasisConditioning = 1e-4;
 
 std::string point_text(const Eigen::Vector3d& x) {
   return fmt::format("({:.4f}, {:.4f}, {:.4f})", x.x(), x.y(), x.z());
@@ -92,6 +95,7 @@ struct PointData {
   std::vector<double> values;
   std::vector<double> gradients;  ///< 3 per support
   std::vector<double> scaled;     ///< h_j, 3 per support
+  std::vector<double> shepard;    ///< W_j / Σ_k W_k, the positive partition of unity of the weights
 };
 
 }  // namespace
@@ -179,6 +183,25 @@ ShapeFunctions MlsBasis::evaluate(const Eigen::Vector3d& x) const {
         "meshfree.support_factor",
         point_text(x), n, r, rcond, min_reciprocal_condition));
   }
+  ShapeFunctions out;
+  out.nodes.resize(n);
+  out.values.resize(n);
+  out.gradients.resize(n);
+  if (rcond < kLinearBasisConditioning) {
+    // Nearly coplanar supports (a wall under about two spacings thick): the linear basis leaves the
+    // normal derivative undetermined and its gradients grow without bound, which would make K and
+    // ρ(A) explode. Drop to the constant basis there — Shepard functions ψ_j = w_j / Σ w_k, still a
+    // partition of unity (K·1 = 0 holds), bounded, but reproducing constants only.
+    double sum = 0.0;
+    Eigen::Vector3d dsum = Eigen::Vector3d::Zero();
+    for (std::size_t j = 0; j < n; ++j) sum += w[j], dsum += dw[j];
+    for (std::size_t j = 0; j < n; ++j) {
+      out.nodes[j] = supports[j].node;
+      out.values[j] = w[j] / sum;
+      out.gradients[j] = (dw[j] * sum - w[j] * dsum) / (sum * sum);
+    }
+    return out;
+  }
   const Eigen::LLT<Eigen::Matrix4d> chol(A);
 
   // γ = A⁻¹ p(x) with p(x) = e₀. Differentiating φ_j = γᵀ p_j w_j in the unshifted basis (where
@@ -194,10 +217,6 @@ ShapeFunctions MlsBasis::evaluate(const Eigen::Vector3d& x) const {
     dgamma[k] = chol.solve(Eigen::Vector4d::Unit(k + 1) / r - dA[k] * gamma);
   }
 
-  ShapeFunctions out;
-  out.nodes.resize(n);
-  out.values.resize(n);
-  out.gradients.resize(n);
   for (std::size_t j = 0; j < n; ++j) {
     const double gp = gamma.dot(p[j]);
     out.nodes[j] = supports[j].node;
@@ -373,6 +392,14 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
       PointData& pd = data[static_cast<std::size_t>(q)];
       pd.nodes = std::move(sf.nodes);
       pd.values = std::move(sf.values);
+      pd.shepard.resize(n);
+      double weight_sum = 0.0;
+      for (std::size_t j = 0; j < n; ++j) {
+        const double distance = (nodes.row(pd.nodes[j]).transpose() - x).norm();
+        pd.shepard[j] = cubic_spline(distance / basis.support_radius()).first;
+        weight_sum += pd.shepard[j];
+      }
+      for (double& value : pd.shepard) value /= weight_sum;
       pd.gradients.resize(3 * n);
       pd.scaled.resize(3 * n);
       for (std::size_t j = 0; j < n; ++j) {
@@ -412,11 +439,12 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
     }
   }
 
-  // Pass 2, per row i: K_ij = Σ_q h_i · h_j and the diagonal of the consistent mass
-  // m_ii = Σ_q w_q φ_i(x_q)². The lumped mass is its HRZ scaling (Hinton, Rock & Zienkiewicz 1976)
-  // M_i = V m_ii / Σ_j m_jj with V = Σ_q w_q: positive for every node and of the right total. The
-  // row sum Σ_q w_q φ_i turns negative at boundary nodes, where MLS functions dip below zero over
-  // the few quadrature points of their support, and would make A = −M⁻¹K anti-diffusive there. A dot product of two
+  // Pass 2, per row i: K_ij = Σ_q h_i · h_j and the lumped mass M_i = Σ_q w_q ψ_i(x_q) with ψ the
+  // Shepard partition of unity ψ_i = W_i / Σ_j W_j of the same weight: positive, bounded by the
+  // support's volume, and summing to the domain volume. The row sum Σ_q w_q φ_i turns negative at
+  // boundary nodes, where MLS functions dip below zero over the few quadrature points of their
+  // support (A = −M⁻¹K would be anti-diffusive there), and HRZ's Σ_q w_q φ_i² explodes where a wall
+  // is under a spacing thick and |φ| grows large (a node would then barely couple). A dot product of two
   // 3-vectors is the same bit pattern either way round (each product commutes, and the sum runs
   // over k in one order), and K_ij and K_ji add the same terms in the same q order, so K comes
   // out exactly symmetric; no (K + Kᵀ)/2 is needed.
@@ -435,8 +463,7 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
       for (long t = touch_start[i]; t < touch_start[i + 1]; ++t) {
         const auto [q, a] = touches[static_cast<std::size_t>(t)];
         const PointData& pd = data[static_cast<std::size_t>(q)];
-        const double phi = pd.values[static_cast<std::size_t>(a)];
-        mass += quadrature.weights[static_cast<std::size_t>(q)] * phi * phi;
+        mass += quadrature.weights[static_cast<std::size_t>(q)] * pd.shepard[static_cast<std::size_t>(a)];
         const double* hi = &pd.scaled[3 * static_cast<std::size_t>(a)];
         for (std::size_t b = 0; b < pd.nodes.size(); ++b) {
           const double* hj = &pd.scaled[3 * b];
@@ -461,9 +488,6 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
       ops.lumped_mass(i) = mass;
     }
   }
-  double volume = 0.0;
-  for (double w : quadrature.weights) volume += w;
-  ops.lumped_mass *= volume / ops.lumped_mass.sum();
 
   // CSR arrays, concatenated in row order.
   auto build = [](long rows, long cols, std::vector<std::int32_t>& outer, std::vector<std::int32_t>& inner,

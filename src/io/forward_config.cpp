@@ -41,6 +41,11 @@ ForwardConfig read_forward_config(ConfigNode root) {
   c.intracellular_transverse_S_per_m =
       conductivity.number("intracellular_transverse_S_per_m", c.intracellular_transverse_S_per_m, 1e-4, 10.0);
   c.torso_S_per_m = conductivity.number("torso_S_per_m", c.torso_S_per_m, 1e-4, 10.0);
+  c.calibrate = conductivity.flag("calibrate", c.calibrate);
+  c.target_velocity_longitudinal_m_per_s =
+      conductivity.number("target_velocity_longitudinal_m_per_s", c.target_velocity_longitudinal_m_per_s, 0.01, 10.0);
+  c.target_velocity_transverse_m_per_s =
+      conductivity.number("target_velocity_transverse_m_per_s", c.target_velocity_transverse_m_per_s, 0.01, 10.0);
   conductivity.reject_unknown_keys();
 
   ConfigNode model = root.child("model");
@@ -117,6 +122,9 @@ std::string to_yaml(const ForwardConfig& config) {
   root["conductivity"]["intracellular_longitudinal_S_per_m"] = number(c.intracellular_longitudinal_S_per_m);
   root["conductivity"]["intracellular_transverse_S_per_m"] = number(c.intracellular_transverse_S_per_m);
   root["conductivity"]["torso_S_per_m"] = number(c.torso_S_per_m);
+  root["conductivity"]["calibrate"] = c.calibrate;
+  root["conductivity"]["target_velocity_longitudinal_m_per_s"] = number(c.target_velocity_longitudinal_m_per_s);
+  root["conductivity"]["target_velocity_transverse_m_per_s"] = number(c.target_velocity_transverse_m_per_s);
   const auto& p = config.model;
   root["model"]["k"] = number(p.k);
   root["model"]["epsilon0"] = number(p.epsilon0);

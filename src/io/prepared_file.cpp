@@ -74,6 +74,9 @@ void write_prepared(const std::string& path, const PreparedHeart& prepared, cons
     file.set_attribute("/operators", "nonzeros_per_row", prepared.nonzeros_per_row());
     file.set_attribute("/operators", "stable_dt_ms", 2.0 / prepared.spectral_radius * prepared.ms_per_unit);
     file.set_attribute("/operators", "config", config_yaml);
+    file.set_attribute("/operators", "diffusion_longitudinal_mm2_per_ms", prepared.conductivity.diffusion_longitudinal_mm2_per_ms);
+    file.set_attribute("/operators", "diffusion_transverse_mm2_per_ms", prepared.conductivity.diffusion_transverse_mm2_per_ms);
+    file.set_attribute("/operators", "calibrated", static_cast<std::int64_t>(prepared.conductivity.calibrate ? 1 : 0));
     file.set_attribute("/operators", "meaning",
                        std::string("element-free Galerkin stiffness K, lumped mass M (mm^3), diffusion A = -M^-1 K in "
                                    "dimensionless time (1/unit; ms = unit * ms_per_unit)"));
@@ -104,6 +107,8 @@ PreparedHeart read_prepared(const std::string& path) {
   prepared.support_radius_mm = file.attribute_double("/operators", "support_radius_mm");
   prepared.ms_per_unit = file.attribute_double("/operators", "ms_per_unit");
   prepared.quadrature_points = file.attribute_int("/operators", "quadrature_points");
+  prepared.conductivity.diffusion_longitudinal_mm2_per_ms = file.attribute_double("/operators", "diffusion_longitudinal_mm2_per_ms");
+  prepared.conductivity.diffusion_transverse_mm2_per_ms = file.attribute_double("/operators", "diffusion_transverse_mm2_per_ms");
   prepared.transfer = file.read_matrix<double>("/ecg/transfer", -1, n);
   for (long k = 0; k < prepared.transfer.size(); ++k) {
     if (!std::isfinite(prepared.transfer.data()[k])) throw FileError(path + ": /ecg/transfer: entry " + std::to_string(k) + " is not finite");

@@ -1,0 +1,127 @@
+#include "cardiobo/calibration.hpp"
+
+#include <cmath>
+#include <random>
+
+#include <spdlog/spdlog.h>
+
+#include "cardiobo/backend.hpp"
+#include "cardiobo/error.hpp"
+#include "cardiobo/forward_model.hpp"
+#include "cardiobo/meshfree.hpp"
+
+namespace cardiobo {
+
+SlabMeasurement measure_slab_velocity(const SlabSpec& slab, const ForwardConfig& config) {
+  const double h = slab.spacing_mm;
+  const long nx = std::lround(slab.length_mm / h), ny = std::lround(slab.width_mm / h);
+  std::mt19937_64 rng(slab.seed);
+  std::uniform_real_distribution<double> jitter(-slab.jitter * h, slab.jitter * h);
+  Points nodes(nx * ny * ny, 3);
+  long count = 0;
+  for (long i = 0; i < nx; ++i) {
+    for (long j = 0; j < ny; ++j) {
+      for (long k = 0; k < ny; ++k) {
+        nodes.row(count++) = Eigen::RowVector3d((i + 0.5) * h + jitter(rng), (j + 0.5) * h + jitter(rng),
+                                                (k + 0.5) * h + jitter(rng));
+      }
+    }
+  }
+  const double length = nx * h, width = ny * h;
+  Points fibres(count, 3);
+  fibres.rowwise() = slab.fibres_along_x ? Eigen::RowVector3d(1, 0, 0) : Eigen::RowVector3d(0, 1, 0);
+  const MlsBasis basis(nodes, config.meshfree.support_factor * h);
+  const Quadrature quadrature = background_quadrature(
+      nodes, config.meshfree.cell_factor * h, config.meshfree.quadrature_points, [&](const Eigen::Vector3d& x) {
+        return x.x() >= 0.0 && x.x() <= length && x.y() >= 0.0 && x.y() <= width && x.z() >= 0.0 && x.z() <= width;
+      });
+  const Conductivity diffusion{config.conductivity.diffusion_longitudinal_mm2_per_ms * config.model.ms_per_unit,
+                               config.conductivity.diffusion_transverse_mm2_per_ms * config.model.ms_per_unit};
+  const MeshfreeOperators operators = assemble_meshfree(nodes, fibres, diffusion, basis, quadrature);
+  PreparedHeart prepared;
+  prepared.stiffness = operators.stiffness;
+  prepared.lumped_mass = operators.lumped_mass;
+  prepared.diffusion = diffusion_operator(operators);
+  prepared.spectral_radius = spectral_radius(prepared.stiffness, prepared.lumped_mass, slab.seed);
+  prepared.ms_per_unit = config.model.ms_per_unit;
+
+  SimulationProblem problem;
+  problem.diffusion = prepared.diffusion;
+  problem.model = config.model;
+  problem.dt = choose_time_step(prepared, config);
+  // Long enough for a front at 0.2 m/s to cross; slower ones are reported as no propagation.
+  problem.duration = (length / 0.2) / config.model.ms_per_unit;
+  problem.sample_interval = config.time.sample_interval_ms / config.model.ms_per_unit;
+  problem.stimulus.onset.assign(static_cast<size_t>(count), INFINITY);
+  problem.stimulus.end.assign(static_cast<size_t>(count), INFINITY);
+  problem.stimulus.amplitude.assign(static_cast<size_t>(count), 0.0);
+  // A stimulated layer at least 3 mm thick: a thinner one cannot depolarise against the
+  // electrotonic load of a fine, well-coupled mesh (source–sink mismatch).
+  const double stimulated_depth = std::max(1.5 * h, 3.0);
+  for (long n = 0; n < count; ++n) {
+    if (nodes(n, 0) < stimulated_depth) {
+      problem.stimulus.onset[static_cast<size_t>(n)] = 0.0;
+      problem.stimulus.end[static_cast<size_t>(n)] = config.stimulus.duration_ms / config.model.ms_per_unit;
+      problem.stimulus.amplitude[static_cast<size_t>(n)] = config.stimulus.amplitude;
+    }
+  }
+  const SimulationResult result =
+      cpu::make_ensemble_simulator(problem, Precision::Float64)->run(MatrixRM::Constant(count, 1, 0.15));
+
+  // Least-squares slope of activation time against x over the middle of the slab.
+  double sx = 0, st = 0, sxx = 0, sxt = 0;
+  long used = 0;
+  for (long n = 0; n < count; ++n) {
+    const double x = nodes(n, 0), y = nodes(n, 1), z = nodes(n, 2);
+    if (x < length / 3.0 || x > 2.0 * length / 3.0) continue;
+    if (std::abs(y - width / 2) > width / 4 || std::abs(z - width / 2) > width / 4) continue;
+    const double t = result.activation[static_cast<size_t>(n)] * config.model.ms_per_unit;
+    if (!std::isfinite(t)) return SlabMeasurement{0.0, count, problem.dt * config.model.ms_per_unit, prepared.nonzeros_per_row()};
+    sx += x, st += t, sxx += x * x, sxt += x * t;
+    ++used;
+  }
+  SlabMeasurement measurement{0.0, count, problem.dt * config.model.ms_per_unit, prepared.nonzeros_per_row()};
+  if (used < 3) throw InputError("calibration: the slab is too small to measure a velocity (" + std::to_string(used) + " nodes in the window)");
+  const double slope = (used * sxt - sx * st) / (used * sxx - sx * sx);  // ms per mm
+  measurement.velocity_m_per_s = slope > 0.0 ? 1.0 / slope : 0.0;     // mm/ms = m/s
+  return measurement;
+}
+
+ConductivityConfig calibrate_diffusion(double spacing_mm, const ForwardConfig& config, double target_longitudinal,
+                                       double target_transverse) {
+  ConductivityConfig calibrated = config.conductivity;
+  // The slab: 6 spacings wide (its centre then lies a support radius from the sides at α ≤ 2.5)
+  // and 20 long, so the front settles before the measuring window (the middle third).
+  SlabSpec slab;
+  slab.spacing_mm = spacing_mm;
+  slab.width_mm = 6.0 * spacing_mm;
+  slab.length_mm = 20.0 * spacing_mm;
+  slab.seed = config.seed;
+  for (bool along : {true, false}) {
+    const double target = along ? target_longitudinal : target_transverse;
+    double& d = along ? calibrated.diffusion_longitudinal_mm2_per_ms : calibrated.diffusion_transverse_mm2_per_ms;
+    slab.fibres_along_x = along;
+    bool reached = false;
+    for (int iteration = 0; iteration < 20 && !reached; ++iteration) {
+      ForwardConfig trial = config;
+      trial.conductivity = calibrated;
+      const double velocity = measure_slab_velocity(slab, trial).velocity_m_per_s;
+      spdlog::debug("calibration {}: D = {:.4g} mm²/ms gives {:.4f} m/s (target {:.3f})",
+                    along ? "longitudinal" : "transverse", d, velocity, target);
+      if (velocity <= 0.0) {
+        d *= 4.0;  // the front failed to propagate: far too little coupling
+        continue;
+      }
+      reached = std::abs(velocity / target - 1.0) < 0.01;
+      // Continuum speed ∝ √D (Nagumo), so D ← D (target / v)² is Newton's step for that law.
+      if (!reached) d *= (target / velocity) * (target / velocity);
+    }
+    if (!reached) {
+      throw InputError("conductivity: calibration to " + std::to_string(target) + " m/s did not converge at h = " +
+                       std::to_string(spacing_mm) + " mm");
+    }
+  }
+  return calibrated;
+}
+
+}  // namespace cardiobo
