@@ -15,7 +15,9 @@ function(cardiobo_test_binary label)
     CARDIOBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     CARDIOBO_EXECUTABLE="$<TARGET_FILE:cardiobo>")
   add_dependencies(${target} cardiobo)
-  gtest_discover_tests(${target} PROPERTIES LABELS ${label} DISCOVERY_MODE PRE_TEST ${ARGN})
+  # ctest runs tests side by side on every core; OpenMP threads that spin at each time step's
+  # barrier would then fight over the cores and run many times slower. One thread per test.
+  gtest_discover_tests(${target} PROPERTIES LABELS ${label} ENVIRONMENT OMP_NUM_THREADS=1 DISCOVERY_MODE PRE_TEST ${ARGN})
 endfunction()
 
 cardiobo_test_binary(unit)
@@ -38,4 +40,10 @@ if(CARDIOBO_HAVE_MPI)
     PASS_REGULAR_EXPRESSION "cardiobo.heart v1")
   set_tests_properties(mpi.communicator mpi.geometry_under_mpirun PROPERTIES
     LABELS mpi ENVIRONMENT "${CARDIOBO_MPI_ENV}" PROCESSORS 2)
+endif()
+
+# The plotting tools, on synthetic files the test writes itself (Debian's python3 with h5py).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME python.plot_tools COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_tools.py)
+  set_tests_properties(python.plot_tools PROPERTIES LABELS unit)
 endif()

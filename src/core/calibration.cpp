@@ -101,25 +101,51 @@ ConductivityConfig calibrate_diffusion(double spacing_mm, const ForwardConfig& c
     const double target = along ? target_longitudinal : target_transverse;
     double& d = along ? calibrated.diffusion_longitudinal_mm2_per_ms : calibrated.diffusion_transverse_mm2_per_ms;
     slab.fibres_along_x = along;
-    bool reached = false;
-    for (int iteration = 0; iteration < 20 && !reached; ++iteration) {
+    auto misfit = [&](double log_d) {  // log(v / target); −∞ → a large negative number when v = 0
       ForwardConfig trial = config;
       trial.conductivity = calibrated;
+      (along ? trial.conductivity.diffusion_longitudinal_mm2_per_ms : trial.conductivity.diffusion_transverse_mm2_per_ms) =
+          std::exp(log_d);
       const double velocity = measure_slab_velocity(slab, trial).velocity_m_per_s;
-      spdlog::debug("calibration {}: D = {:.4g} mm²/ms gives {:.4f} m/s (target {:.3f})",
-                    along ? "longitudinal" : "transverse", d, velocity, target);
-      if (velocity <= 0.0) {
-        d *= 4.0;  // the front failed to propagate: far too little coupling
-        continue;
+      spdlog::debug("calibration {}: D = {:.4g} mm²/ms gives {:.4f} m/s (target {:.3f})", along ? "longitudinal" : "transverse",
+                    std::exp(log_d), velocity, target);
+      return velocity > 0.0 ? std::log(velocity / target) : -10.0;
+    };
+    // Bracket the target (speed grows with D), then the Illinois variant of regula falsi on
+    // log v against log D, where the continuum law v ∝ √D is a straight line: a few steps.
+    double a = std::log(d), fa = misfit(a);
+    double b = a + (fa < 0.0 ? std::log(2.0) : -std::log(2.0)), fb = misfit(b);
+    for (int expand = 0; fa * fb > 0.0; ++expand) {
+      if (expand == 12) {
+        throw InputError("conductivity: no diffusion coefficient within a factor 4096 of the first guess gives " +
+                         std::to_string(target) + " m/s at h = " + std::to_string(spacing_mm) + " mm");
       }
-      reached = std::abs(velocity / target - 1.0) < 0.01;
-      // Continuum speed ∝ √D (Nagumo), so D ← D (target / v)² is Newton's step for that law.
-      if (!reached) d *= (target / velocity) * (target / velocity);
+      a = b, fa = fb;
+      b = a + (fa < 0.0 ? std::log(2.0) : -std::log(2.0));
+      fb = misfit(b);
+    }
+    int side = 0;
+    bool reached = std::abs(fb) < std::log(1.01);
+    double c = b;
+    for (int iteration = 0; iteration < 30 && !reached; ++iteration) {
+      c = (a * fb - b * fa) / (fb - fa);
+      const double fc = misfit(c);
+      reached = std::abs(fc) < std::log(1.01);
+      if (fc * fb > 0.0) {
+        b = c, fb = fc;
+        if (side == -1) fa *= 0.5;  // Illinois: halve the stale end's weight
+        side = -1;
+      } else {
+        a = b, fa = fb;
+        b = c, fb = fc;
+        side = 1;
+      }
     }
     if (!reached) {
       throw InputError("conductivity: calibration to " + std::to_string(target) + " m/s did not converge at h = " +
                        std::to_string(spacing_mm) + " mm");
     }
+    d = std::exp(c);
   }
   return calibrated;
 }

@@ -1,0 +1,570 @@
+// `cardiobo prepare` and `cardiobo simulate` end to end: the happy path on a small heart (the
+// files it writes, their shapes and the XDMF beside them), every class of bad input (one error
+// line naming the file and field, non-zero exit, no output written), existing files left byte for
+// byte unchanged by a failed run, and the calibration of the diffusion coefficients.
+//
+// One geometry (600 nodes) is prepared once for the whole suite without calibration (prepare costs
+// a few seconds, almost all of it the BEM); tests that damage a heart file work on a copy. The
+// simulations run 60 ms, enough for the stimulus and the first activation, so the file takes
+// seconds, not minutes.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <unistd.h>
+
+#include "cardiobo/device.hpp"
+#include "cardiobo/geometry.hpp"
+#include "cardiobo/hdf5.hpp"
+#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/version.hpp"
+#include "test_support.hpp"
+
+namespace cardiobo {
+namespace {
+
+namespace fs = std::filesystem;
+using test::run_cardiobo;
+
+constexpr double kDurationMs = 60.0;
+constexpr double kSampleMs = 1.0;  // time.sample_interval_ms of the embedded simulation.yaml
+constexpr long kElectrodes = 120;
+constexpr const char* kNoCalibration = " --set conductivity.calibrate=false";
+
+std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+void write_bytes(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
+
+/// Runs a command that must fail: exit ≠ 0, exactly one "cardiobo: error:" line containing every
+/// fragment, and @p output (when given) and "<output>.tmp" not created. Returns the error line.
+std::string expect_forward_failure(const std::string& arguments, const std::vector<std::string>& fragments,
+                                   const std::string& output = "") {
+  const auto result = run_cardiobo(arguments);
+  EXPECT_NE(result.exit_code, 0) << arguments << "\n" << result.output;
+  std::istringstream lines(result.output);
+  std::string line, error_line;
+  int error_lines = 0;
+  while (std::getline(lines, line)) {
+    if (line.rfind("cardiobo: error: ", 0) == 0) {
+      ++error_lines;
+      error_line = line;
+    }
+  }
+  EXPECT_EQ(error_lines, 1) << arguments << "\n" << result.output;
+  for (const auto& fragment : fragments) {
+    EXPECT_NE(error_line.find(fragment), std::string::npos) << "missing '" << fragment << "' in: " << error_line;
+  }
+  if (!output.empty()) {
+    EXPECT_FALSE(fs::exists(output)) << output << " was written by: " << arguments;
+    EXPECT_FALSE(fs::exists(output + ".tmp")) << output << ".tmp left behind by: " << arguments;
+  }
+  return error_line;
+}
+
+/// The suite's shared heart: `geometry --nodes 600`, kept unprepared as well as prepared.
+struct SharedHeart {
+  bool ok = false;
+  std::string log;        ///< output of the commands, for the failure message
+  std::string folder;
+  std::string geometry;   ///< straight from `cardiobo geometry`
+  std::string prepared;   ///< the same file after `cardiobo prepare` (calibrate=false)
+  long nodes = 0;
+};
+
+const SharedHeart& shared_heart() {
+  static const SharedHeart heart = [] {
+    SharedHeart h;
+    h.folder = (fs::temp_directory_path() / ("cardiobo_test_" + std::to_string(::getpid())) / "CliForward.shared").string();
+    fs::remove_all(h.folder);
+    fs::create_directories(h.folder);
+    h.geometry = h.folder + "/geometry.h5";
+    h.prepared = h.folder + "/prepared.h5";
+    const auto built = run_cardiobo("geometry -q --nodes 600 -o " + h.geometry);
+    h.log = built.output;
+    if (built.exit_code != 0) return h;
+    fs::copy_file(h.geometry, h.prepared);
+    const auto prepared = run_cardiobo("prepare -q " + h.prepared + kNoCalibration);
+    h.log += prepared.output;
+    if (prepared.exit_code != 0) return h;
+    h.nodes = static_cast<long>(h5::File::open_read(h.geometry).shape("/heart/nodes").at(0));
+    h.ok = h.nodes > 0;
+    return h;
+  }();
+  return heart;
+}
+
+class CliForward : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir = test::scratch_dir();
+    ASSERT_TRUE(shared_heart().ok) << shared_heart().log;
+    heart = shared_heart().prepared;
+    nodes = shared_heart().nodes;
+  }
+  /// A private copy of the prepared heart (for tests that damage it).
+  std::string copy_of_heart(const std::string& name = "heart.h5") const {
+    const std::string path = dir + "/" + name;
+    fs::copy_file(heart, path, fs::copy_options::overwrite_existing);
+    return path;
+  }
+  /// `simulate` of the shared heart with a short duration and the given extra arguments.
+  std::string simulate(const std::string& arguments) const {
+    return "simulate -q " + heart + " --duration " + std::to_string(static_cast<int>(kDurationMs)) + " " + arguments;
+  }
+  std::string theta_file(const std::string& name, const MatrixRM& theta) const {
+    const std::string path = dir + "/" + name;
+    write_theta(path, theta, "", 1);
+    return path;
+  }
+  std::string dir, heart;
+  long nodes = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// The happy path
+
+TEST_F(CliForward, PrepareThenSimulateTwoInfarctFields) {
+  // Reference: the file-format contract (docs/file-formats.md) — T = duration / sample + 1 samples
+  // at 0, 1, …, 60 ms; θ per field exactly the infarct rule (θ = 0.5 on the listed segments,
+  // healthy 0.15 elsewhere), compared exactly since both are the same literal doubles.
+  const std::string out = dir + "/S.h5";
+  const auto run = run_cardiobo(simulate("--infarct \"segments=7,8 theta=0.5\" --infarct \"segments=13 theta=0.4\" -o " + out));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  ASSERT_TRUE(fs::exists(dir + "/S.xdmf"));
+
+  const Geometry geometry = read_geometry(heart);
+  const h5::File file = h5::File::open_read(out);
+  EXPECT_EQ(h5::read_meta(file).schema, kSimulationSchema);
+  EXPECT_EQ(file.attribute_int("/fields", "count"), 2);
+  EXPECT_FALSE(file.exists("/fields/2"));
+  const long samples = std::lround(kDurationMs / kSampleMs) + 1;
+  const auto times = file.read_vector<double>("/ecg/times_ms", samples);
+  for (long s = 0; s < samples; ++s) EXPECT_NEAR(times[static_cast<size_t>(s)], s * kSampleMs, 1e-9) << "sample " << s;
+  EXPECT_EQ(file.read_strings("/ecg/electrode_names"), geometry.electrodes.names);
+
+  const std::vector<std::vector<int>> infarct_segments = {{7, 8}, {13}};
+  const std::vector<double> infarct_theta_value = {0.5, 0.4};
+  for (long b = 0; b < 2; ++b) {
+    SCOPED_TRACE("field " + std::to_string(b));
+    const std::string group = "/fields/" + std::to_string(b);
+    const auto theta = file.read_vector<double>(group + "/theta", nodes);
+    long infarcted = 0;
+    for (long i = 0; i < nodes; ++i) {
+      const int segment = geometry.heart.segment[static_cast<size_t>(i)];
+      const auto& listed = infarct_segments[static_cast<size_t>(b)];
+      const bool in_infarct = std::find(listed.begin(), listed.end(), segment) != listed.end();
+      infarcted += in_infarct ? 1 : 0;
+      EXPECT_EQ(theta[static_cast<size_t>(i)], in_infarct ? infarct_theta_value[static_cast<size_t>(b)] : kHealthyTheta)
+          << "node " << i << " (segment " << segment << ")";
+    }
+    EXPECT_GT(infarcted, 0);
+    const auto ecg = file.read_matrix<double>(group + "/ecg", samples, kElectrodes);
+    EXPECT_TRUE(ecg.allFinite());
+    EXPECT_GT(ecg.cwiseAbs().maxCoeff(), 0.0) << "a silent ECG: the stimulus did not excite the heart";
+    const auto ecg12 = file.read_matrix<double>(group + "/ecg12", samples, 12);
+    EXPECT_TRUE(ecg12.allFinite());
+    // 12-lead = Mason-Likar matrix · the 120 stored electrodes, both products in double from the
+    // same float32 values: only the summation order can differ.
+    const Eigen::MatrixXd expected12 = ecg * geometry.leads12.matrix.transpose();
+    EXPECT_LT((ecg12 - expected12).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + expected12.cwiseAbs().maxCoeff()));
+    const auto activation = file.read_vector<double>(group + "/activation_ms", nodes);
+    const auto repolarisation = file.read_vector<double>(group + "/repolarisation_ms", nodes);
+    long activated = 0;
+    for (long i = 0; i < nodes; ++i) {
+      const double t = activation[static_cast<size_t>(i)];
+      if (std::isnan(t)) continue;  // not reached within 60 ms
+      ++activated;
+      EXPECT_GE(t, 0.0) << "node " << i;
+      EXPECT_LE(t, kDurationMs) << "node " << i;
+      const double r = repolarisation[static_cast<size_t>(i)];
+      if (!std::isnan(r)) EXPECT_GT(r, t) << "node " << i;
+    }
+    EXPECT_GT(activated, 0) << "no node activated";
+  }
+
+  // `info` describes both files; the heart file still carries a complete, valid geometry.
+  const auto heart_info = run_cardiobo("info " + heart);
+  ASSERT_EQ(heart_info.exit_code, 0) << heart_info.output;
+  for (const std::string expected : {"cardiobo.heart v1", "/operators/", "/operators/diffusion/", "/ecg/transfer  float64  [120 x",
+                                     "/heart/nodes  float64"}) {
+    EXPECT_NE(heart_info.output.find(expected), std::string::npos) << expected << "\n" << heart_info.output;
+  }
+  const auto sim_info = run_cardiobo("info " + out);
+  ASSERT_EQ(sim_info.exit_code, 0) << sim_info.output;
+  const std::string ecg_shape = "[" + std::to_string(samples) + " x 120]";
+  for (const std::string& expected : std::vector<std::string>{"cardiobo.simulation v1", "/fields/0/ecg  float32  " + ecg_shape,
+                                                              "/fields/1/ecg  float32  " + ecg_shape, "/ecg/times_ms  float64"}) {
+    EXPECT_NE(sim_info.output.find(expected), std::string::npos) << expected << "\n" << sim_info.output;
+  }
+  const auto exported = run_cardiobo("export -q " + heart + " --torso " + dir + "/t.obj");
+  EXPECT_EQ(exported.exit_code, 0) << exported.output;
+  EXPECT_TRUE(fs::exists(dir + "/t.obj"));
+  // prepare left every geometry dataset as geometry wrote it (exact: a copy, not a recomputation).
+  const Geometry before = read_geometry(shared_heart().geometry);
+  EXPECT_EQ(before.heart.nodes, geometry.heart.nodes);
+  EXPECT_EQ(before.heart.segment, geometry.heart.segment);
+  EXPECT_EQ(before.torso.triangles, geometry.torso.triangles);
+  EXPECT_EQ(before.electrodes.positions, geometry.electrodes.positions);
+
+  if (fs::exists("/usr/bin/python3")) {
+    EXPECT_EQ(std::system(("/usr/bin/python3 " + test::source_path("tools/check_xdmf.py") + " " + dir + "/S.xdmf > /dev/null").c_str()),
+              0);
+  }
+}
+
+TEST_F(CliForward, ThetaFileFieldsMatchTheSameInfarcts) {
+  // Reference: the --infarct run. A 2×N θ file holding the same two fields in swapped order must
+  // give the same fields swapped: each field is simulated independently, so only summation order
+  // in the ECG product can differ (float32: a few ulp of the peak, 1e-5 is ample). Also checks
+  // float64 against float32: both resolve the same wave, so the ECGs agree to well within 1% of
+  // the peak (float32 rounding, 6e-8 per step, grows over 1920 steps but stays far below that).
+  const std::string by_infarct = dir + "/infarct.h5";
+  ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7,8\" --infarct \"segments=15,16 theta=0.45\" -o " + by_infarct)).exit_code, 0);
+  const Geometry geometry = read_geometry(heart);
+  MatrixRM theta(nodes, 2);
+  theta.col(0) = infarct_theta(geometry.heart, "segments=15,16 theta=0.45");
+  theta.col(1) = infarct_theta(geometry.heart, "segments=7,8");
+  const std::string thetas = theta_file("theta.h5", theta);
+  const std::string by_file = dir + "/file.h5";
+  const auto run = run_cardiobo(simulate("--theta " + thetas + " -o " + by_file));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const std::string by_file64 = dir + "/file64.h5";
+  ASSERT_EQ(run_cardiobo(simulate("--theta " + thetas + " --precision float64 -o " + by_file64)).exit_code, 0);
+
+  const h5::File a = h5::File::open_read(by_infarct), b = h5::File::open_read(by_file), c = h5::File::open_read(by_file64);
+  const long samples = std::lround(kDurationMs / kSampleMs) + 1;
+  for (long field = 0; field < 2; ++field) {
+    SCOPED_TRACE("field " + std::to_string(field));
+    const std::string mine = "/fields/" + std::to_string(field), theirs = "/fields/" + std::to_string(1 - field);
+    EXPECT_EQ(b.read_vector<double>(mine + "/theta", nodes), a.read_vector<double>(theirs + "/theta", nodes));
+    const auto ecg_a = a.read_matrix<double>(theirs + "/ecg", samples, kElectrodes);
+    const auto ecg_b = b.read_matrix<double>(mine + "/ecg", samples, kElectrodes);
+    const auto ecg_c = c.read_matrix<double>(mine + "/ecg", samples, kElectrodes);
+    const double peak = ecg_a.cwiseAbs().maxCoeff();
+    ASSERT_GT(peak, 0.0);
+    EXPECT_LE((ecg_a - ecg_b).cwiseAbs().maxCoeff(), 1e-5 * peak);
+    EXPECT_LE((ecg_c - ecg_b).cwiseAbs().maxCoeff(), 1e-2 * peak);
+    const auto act_a = a.read_vector<double>(theirs + "/activation_ms", nodes);
+    const auto act_b = b.read_vector<double>(mine + "/activation_ms", nodes);
+    for (long i = 0; i < nodes; ++i) {
+      const double ta = act_a[static_cast<size_t>(i)], tb = act_b[static_cast<size_t>(i)];
+      EXPECT_EQ(std::isnan(ta), std::isnan(tb)) << "node " << i;
+      if (!std::isnan(ta) && !std::isnan(tb)) EXPECT_NEAR(ta, tb, 1e-3) << "node " << i;
+    }
+  }
+}
+
+TEST_F(CliForward, CalibrationFitsTheDiffusionCoefficients) {
+  // Reference: the config's first guess (2.4 mm²/ms along fibres, embedded simulation.yaml); at
+  // h ≈ 6.5 mm the calibrated value to reach 0.6 m/s differs from it by far more than rounding.
+  const std::string h = dir + "/calibrated.h5";
+  fs::copy_file(shared_heart().geometry, h);
+  const auto run = run_cardiobo("prepare " + h);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("calibrated at h ="), std::string::npos) << run.output;
+  const h5::File file = h5::File::open_read(h);
+  EXPECT_EQ(file.attribute_int("/operators", "calibrated"), 1);
+  const double longitudinal = file.attribute_double("/operators", "diffusion_longitudinal_mm2_per_ms");
+  const double transverse = file.attribute_double("/operators", "diffusion_transverse_mm2_per_ms");
+  EXPECT_TRUE(std::isfinite(longitudinal) && longitudinal > 0.0) << longitudinal;
+  EXPECT_TRUE(std::isfinite(transverse) && transverse > 0.0) << transverse;
+  EXPECT_GT(std::abs(longitudinal - 2.4), 1e-3) << longitudinal;
+  // The uncalibrated heart stores the config's values as given.
+  const h5::File plain = h5::File::open_read(heart);
+  EXPECT_EQ(plain.attribute_int("/operators", "calibrated"), 0);
+  EXPECT_EQ(plain.attribute_double("/operators", "diffusion_longitudinal_mm2_per_ms"), 2.4);
+  EXPECT_EQ(plain.attribute_double("/operators", "diffusion_transverse_mm2_per_ms"), 0.6);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad θ
+
+TEST_F(CliForward, ThetaOfTheWrongShapeNamesFileAndDataset) {
+  const std::string out = dir + "/S.h5";
+  const std::string short_theta = theta_file("short.h5", MatrixRM::Constant(nodes - 1, 1, kHealthyTheta));
+  expect_forward_failure(simulate("--theta " + short_theta + " -o " + out),
+                         {short_theta + ": /theta: shape 1×" + std::to_string(nodes - 1), std::to_string(nodes)}, out);
+  // 1-D of N−1 and 3-D, written by hand.
+  const std::string flat = dir + "/flat.h5";
+  {
+    h5::File file = h5::File::create(flat);
+    h5::write_meta(file, kThetaSchema, 1, "", 0);
+    file.write("/theta", std::vector<double>(static_cast<size_t>(nodes - 1), kHealthyTheta));
+  }
+  expect_forward_failure(simulate("--theta " + flat + " -o " + out), {flat + ": /theta: shape " + std::to_string(nodes - 1)}, out);
+  const std::string cube = dir + "/cube.h5";
+  {
+    h5::File file = h5::File::create(cube);
+    h5::write_meta(file, kThetaSchema, 1, "", 0);
+    const std::vector<double> values(static_cast<size_t>(2 * nodes), kHealthyTheta);
+    file.write("/theta", values.data(), {1, 2, static_cast<std::uint64_t>(nodes)});
+  }
+  expect_forward_failure(simulate("--theta " + cube + " -o " + out), {cube + ": /theta: shape 1×2×"}, out);
+  const std::string empty = dir + "/empty.h5";
+  {
+    h5::File file = h5::File::create(empty);
+    h5::write_meta(file, kThetaSchema, 1, "", 0);
+  }
+  expect_forward_failure(simulate("--theta " + empty + " -o " + out), {empty, "/theta"}, out);
+}
+
+TEST_F(CliForward, ThetaOutOfRangeOrNotFiniteNamesFileFieldAndNode) {
+  // Node 17 of field 1: an index that neither the first node nor the first field would hide.
+  const std::string out = dir + "/S.h5";
+  MatrixRM theta = MatrixRM::Constant(nodes, 2, kHealthyTheta);
+  theta(17, 1) = 1.5;
+  const std::string high = theta_file("high.h5", theta);
+  expect_forward_failure(simulate("--theta " + high + " -o " + out), {high + ":", "field 1 at node 17", "outside [0, 1]"}, out);
+  theta(17, 1) = -0.01;
+  const std::string low = theta_file("low.h5", theta);
+  expect_forward_failure(simulate("--theta " + low + " -o " + out), {low + ":", "outside [0, 1]"}, out);
+  theta(17, 1) = std::numeric_limits<double>::quiet_NaN();
+  const std::string nan = theta_file("nan.h5", theta);
+  expect_forward_failure(simulate("--theta " + nan + " -o " + out), {nan + ":", "field 1 at node 17", "not finite"}, out);
+  theta(17, 1) = std::numeric_limits<double>::infinity();
+  const std::string inf = theta_file("inf.h5", theta);
+  expect_forward_failure(simulate("--theta " + inf + " -o " + out), {inf + ":", "not finite"}, out);
+}
+
+TEST_F(CliForward, ThetaFileMissingOrOfAnotherSchema) {
+  const std::string out = dir + "/S.h5";
+  expect_forward_failure(simulate("--theta " + dir + "/missing.h5 -o " + out), {dir + "/missing.h5: no such file"}, out);
+  write_bytes(dir + "/text.h5", "0.15 0.15 0.15\n");
+  expect_forward_failure(simulate("--theta " + dir + "/text.h5 -o " + out), {dir + "/text.h5: not an HDF5 file"}, out);
+  expect_forward_failure(simulate("--theta " + heart + " -o " + out),
+                         {heart + ": /meta/schema: is 'cardiobo.heart', expected 'cardiobo.theta'"}, out);
+}
+
+TEST_F(CliForward, EitherThetaOrInfarct) {
+  const std::string out = dir + "/S.h5";
+  const std::string thetas = theta_file("theta.h5", MatrixRM::Constant(nodes, 1, kHealthyTheta));
+  expect_forward_failure(simulate("--theta " + thetas + " --infarct \"segments=7\" -o " + out), {"either --theta"}, out);
+  expect_forward_failure(simulate("-o " + out), {"either --theta"}, out);
+}
+
+TEST_F(CliForward, MalformedInfarctNamesTheSpecification) {
+  const std::string out = dir + "/S.h5";
+  expect_forward_failure(simulate("--infarct \"segments=99\" -o " + out), {"--infarct \"segments=99\"", "segment 99"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=0\" -o " + out), {"--infarct \"segments=0\"", "1–18"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7.5\" -o " + out), {"--infarct", "segment 7.5"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7,x\" -o " + out), {"--infarct", "'x' is not a number"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7 theta=abc\" -o " + out), {"--infarct", "'abc' is not a number"}, out);
+  expect_forward_failure(simulate("--infarct \"theta=0.5\" -o " + out), {"--infarct \"theta=0.5\"", "no segments"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7 theta=1.5\" -o " + out), {"--infarct", "[0, 1]"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7 colour=red\" -o " + out), {"--infarct", "unknown key 'colour'"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7 layer=mid\" -o " + out), {"--infarct", "layer"}, out);
+  expect_forward_failure(simulate("--infarct \"segments 7\" -o " + out), {"--infarct", "expected key=value"}, out);
+  // The second of two fields is named, not the first.
+  expect_forward_failure(simulate("--infarct \"segments=7\" --infarct \"segments=42\" -o " + out), {"--infarct \"segments=42\""},
+                         out);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad heart files
+
+TEST_F(CliForward, SimulateNeedsAPreparedHeart) {
+  const std::string out = dir + "/S.h5";
+  const std::string unprepared = shared_heart().geometry;
+  expect_forward_failure("simulate -q " + unprepared + " --duration 60 --infarct \"segments=7\" -o " + out,
+                         {unprepared + ": /operators: missing; run `cardiobo prepare"}, out);
+  expect_forward_failure("simulate -q " + dir + "/none.h5 --infarct \"segments=7\" -o " + out, {dir + "/none.h5: no such file"},
+                         out);
+  // A simulation file or a θ file given as the heart.
+  const std::string thetas = theta_file("theta.h5", MatrixRM::Constant(nodes, 1, kHealthyTheta));
+  expect_forward_failure("simulate -q " + thetas + " --infarct \"segments=7\" -o " + out,
+                         {thetas + ": /meta/schema: is 'cardiobo.theta', expected 'cardiobo.heart'"}, out);
+}
+
+TEST_F(CliForward, DamagedOperatorsAreNamed) {
+  const std::string out = dir + "/S.h5";
+  const std::string damaged = copy_of_heart();
+  {
+    h5::File file = h5::File::open_write(damaged);
+    auto data = file.read_vector<double>("/operators/diffusion/data", -1);
+    data[5] = std::numeric_limits<double>::quiet_NaN();
+    file.write("/operators/diffusion/data", data);
+  }
+  expect_forward_failure("simulate -q " + damaged + " --infarct \"segments=7\" -o " + out,
+                         {damaged + ": /operators/diffusion/data: entry 5 is not finite"}, out);
+  const std::string bad_index = copy_of_heart("bad_index.h5");
+  {
+    h5::File file = h5::File::open_write(bad_index);
+    auto indices = file.read_vector<std::int32_t>("/operators/stiffness/indices", -1);
+    indices[3] = static_cast<std::int32_t>(nodes + 7);
+    file.write("/operators/stiffness/indices", indices);
+  }
+  expect_forward_failure("simulate -q " + bad_index + " --infarct \"segments=7\" -o " + out,
+                         {bad_index + ": /operators/stiffness/indices: column " + std::to_string(nodes + 7) + " out of range"}, out);
+}
+
+TEST_F(CliForward, PrepareOnFilesThatAreNotHearts) {
+  write_bytes(dir + "/text.h5", "not hdf5\n");
+  expect_forward_failure("prepare -q " + dir + "/text.h5" + kNoCalibration, {dir + "/text.h5: not an HDF5 file"});
+  EXPECT_EQ(read_bytes(dir + "/text.h5"), "not hdf5\n");
+  EXPECT_FALSE(fs::exists(dir + "/text.h5.tmp"));
+  expect_forward_failure("prepare -q " + dir + "/missing.h5" + kNoCalibration, {dir + "/missing.h5: no such file"},
+                         dir + "/missing.h5");
+  const std::string thetas = theta_file("theta.h5", MatrixRM::Constant(nodes, 1, kHealthyTheta));
+  const std::string theta_bytes = read_bytes(thetas);
+  expect_forward_failure("prepare -q " + thetas + kNoCalibration,
+                         {thetas + ": /meta/schema: is 'cardiobo.theta', expected 'cardiobo.heart'"});
+  EXPECT_EQ(read_bytes(thetas), theta_bytes);
+  EXPECT_FALSE(fs::exists(thetas + ".tmp"));
+  const std::string sim = dir + "/S.h5";
+  ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7\" -o " + sim)).exit_code, 0);
+  const std::string sim_bytes = read_bytes(sim);
+  expect_forward_failure("prepare -q " + sim + kNoCalibration,
+                         {sim + ": /meta/schema: is 'cardiobo.simulation', expected 'cardiobo.heart'"});
+  EXPECT_EQ(read_bytes(sim), sim_bytes);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad configuration and options
+
+TEST_F(CliForward, UnstableTimeStepNamesTheKeyAndTheLimit) {
+  // The stable explicit step of this heart is 2/ρ(A) ≈ 0.5 ms: 5 ms passes the key's range
+  // [0, 10] and fails the stability check; 50 ms fails the range check first.
+  const std::string out = dir + "/S.h5";
+  const double stable_ms = h5::File::open_read(heart).attribute_double("/operators", "stable_dt_ms");
+  ASSERT_LT(stable_ms, 5.0);
+  expect_forward_failure(simulate("--infarct \"segments=7\" --dt 5 -o " + out), {"time.dt_ms", "stability limit"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7\" --dt 50 -o " + out), {"time.dt_ms", "out of range"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7\" --set time.dt_ms=5 -o " + out), {"time.dt_ms", "stability limit"}, out);
+}
+
+TEST_F(CliForward, StimulusSiteWithoutNodesIsNamed) {
+  const std::string out = dir + "/S.h5";
+  expect_forward_failure(
+      simulate("--infarct \"segments=7\" --set 'stimulus.sites=[{segments: [18], layer: epi, radius_mm: 0.001}]' -o " + out),
+      {"stimulus.sites[0]", "selects no node"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[{nodes: [0, 1]}, {nodes: [3, " +
+                                  std::to_string(nodes) + "]}]' -o " + out),
+                         {"stimulus.sites[1].nodes: node " + std::to_string(nodes) + " does not exist"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[{segments: [3], nodes: [1]}]' -o " + out),
+                         {"stimulus.sites", "either segments or nodes"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[]' -o " + out), {"stimulus.sites"}, out);
+}
+
+TEST_F(CliForward, UnknownKeysAndMismatchedModelAreNamed) {
+  const std::string out = dir + "/S.h5";
+  expect_forward_failure(simulate("--infarct \"segments=7\" --set model.kk=3 -o " + out), {"model.kk: unknown key"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7\" --set time.durration_ms=3 -o " + out), {"time.durration_ms: unknown key"},
+                         out);
+  // ms_per_unit is baked into the stored operators: a different value must be refused.
+  expect_forward_failure(simulate("--infarct \"segments=7\" --set model.ms_per_unit=10 -o " + out),
+                         {"model.ms_per_unit", "prepare again"}, out);
+  expect_forward_failure("simulate -q " + heart + " --infarct \"segments=7\" --duration 0.5 -o " + out, {"time.duration_ms"}, out);
+  expect_forward_failure(simulate("--infarct \"segments=7\" -o " + dir + "/no/such/folder/S.h5"),
+                         {"no/such/folder", "does not exist"}, dir + "/no/such/folder/S.h5");
+  const std::string h = copy_of_heart();
+  const std::string bytes = read_bytes(h);
+  expect_forward_failure("prepare -q " + h + " --set conductivity.calibrat=false", {"conductivity.calibrat: unknown key"});
+  expect_forward_failure("prepare -q " + h + " --set meshfree.support_factor=0.5", {"meshfree.support_factor", "out of range"});
+  EXPECT_EQ(read_bytes(h), bytes);
+}
+
+TEST_F(CliForward, PrecisionAndDeviceOptions) {
+  const std::string out = dir + "/S.h5";
+  // CLI11 rejects the value while parsing (its own message, not a cardiobo error line).
+  const auto precision = run_cardiobo(simulate("--infarct \"segments=7\" --precision float16 -o " + out));
+  EXPECT_NE(precision.exit_code, 0) << precision.output;
+  EXPECT_NE(precision.output.find("--precision"), std::string::npos) << precision.output;
+  EXPECT_NE(precision.output.find("float16"), std::string::npos) << precision.output;
+  EXPECT_FALSE(fs::exists(out));
+  if (!built_with_cuda()) {
+    expect_forward_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda", "built without CUDA"}, out);
+    expect_forward_failure("prepare -q " + copy_of_heart() + " --device cuda", {"--device cuda", "built without CUDA"});
+  } else if (cuda_device_count() == 0) {
+    expect_forward_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda", "no CUDA device"}, out);
+  } else {
+    // The CUDA ensemble simulator does not exist yet: a clean one-line refusal that says so.
+    expect_forward_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda"}, out);
+  }
+  expect_forward_failure(simulate("--infarct \"segments=7\" --device tpu -o " + out), {"--device: unknown device 'tpu'"}, out);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Existing files survive failed runs
+
+TEST_F(CliForward, FailedSimulateLeavesAnExistingOutputUnchanged) {
+  const std::string out = dir + "/S.h5";
+  ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7\" -o " + out)).exit_code, 0);
+  const std::string bytes = read_bytes(out), xdmf = read_bytes(dir + "/S.xdmf");
+  ASSERT_FALSE(bytes.empty());
+  MatrixRM theta = MatrixRM::Constant(nodes, 1, kHealthyTheta);
+  theta(3, 0) = 1.5;
+  const std::string bad = theta_file("bad.h5", theta);
+  expect_forward_failure(simulate("--theta " + bad + " -o " + out), {"outside [0, 1]"});
+  expect_forward_failure(simulate("--infarct \"segments=7\" --dt 5 -o " + out), {"stability limit"});
+  // A failure late in the run, after the stepping has started: a stiff reaction (k = 100) at a
+  // step just inside the diffusion limit overflows within a few ms.
+  expect_forward_failure(simulate("--infarct \"segments=7\" --dt 0.49 --set model.k=100 -o " + out),
+                         {"became non-finite", "reduce the time step"});
+  EXPECT_EQ(read_bytes(out), bytes);
+  EXPECT_EQ(read_bytes(dir + "/S.xdmf"), xdmf);
+  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  // A non-HDF5 file in the output's place is also left alone.
+  write_bytes(dir + "/notes.h5", "previous result");
+  expect_forward_failure(simulate("--theta " + bad + " -o " + dir + "/notes.h5"), {"outside [0, 1]"});
+  EXPECT_EQ(read_bytes(dir + "/notes.h5"), "previous result");
+  EXPECT_FALSE(fs::exists(dir + "/notes.h5.tmp"));
+}
+
+TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
+  // Both an unprepared heart and a prepared one (whose /operators a failed re-prepare must keep).
+  for (const std::string& source : {shared_heart().geometry, heart}) {
+    SCOPED_TRACE(source);
+    const std::string h = dir + "/h.h5";
+    fs::copy_file(source, h, fs::copy_options::overwrite_existing);
+    const std::string bytes = read_bytes(h);
+    expect_forward_failure("prepare -q " + h + " --set model.kk=3", {"model.kk: unknown key"});
+    expect_forward_failure("prepare -q " + h + " --set 'stimulus.sites=[{nodes: [1], segments: [2]}]'", {"stimulus.sites"});
+    expect_forward_failure("prepare -q " + h + " --device frobnicator", {"--device"});
+    EXPECT_EQ(read_bytes(h), bytes);
+    EXPECT_FALSE(fs::exists(h + ".tmp"));
+  }
+  // A heart whose geometry is damaged is refused before anything is written.
+  const std::string h = dir + "/broken.h5";
+  fs::copy_file(shared_heart().geometry, h, fs::copy_options::overwrite_existing);
+  {
+    h5::File file = h5::File::open_write(h);
+    auto nodes_xyz = file.read_matrix<double>("/heart/nodes", -1, 3);
+    nodes_xyz(4, 2) = std::numeric_limits<double>::quiet_NaN();
+    file.write_matrix("/heart/nodes", nodes_xyz);
+  }
+  const std::string bytes = read_bytes(h);
+  expect_forward_failure("prepare -q " + h + kNoCalibration, {h + ": /heart/nodes", "not finite"});
+  EXPECT_EQ(read_bytes(h), bytes);
+  EXPECT_FALSE(fs::exists(h + ".tmp"));
+}
+
+// Library bugs found while writing this file (see the report): enable once fixed.
+TEST_F(CliForward, DISABLED_OutputThatIsTheHeartFileIsRefused) {
+  // `simulate H.h5 -o H.h5` currently replaces the prepared heart by the simulation file.
+  const std::string h = copy_of_heart();
+  const std::string bytes = read_bytes(h);
+  expect_forward_failure("simulate -q " + h + " --duration 60 --infarct \"segments=7\" -o " + h, {h});
+  EXPECT_EQ(read_bytes(h), bytes);
+}
+
+TEST_F(CliForward, DISABLED_MissingOutputFolderIsFoundBeforeSimulating) {
+  // The output folder is only checked when the result is written, after the whole simulation.
+  const auto run = run_cardiobo("simulate " + heart + " --duration 60 --infarct \"segments=7\" -o " + dir + "/no/S.h5");
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_EQ(run.output.find("simulating"), std::string::npos) << run.output;
+}
+
+}  // namespace
+}  // namespace cardiobo
