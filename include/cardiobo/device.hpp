@@ -14,6 +14,7 @@ struct Device {
   DeviceKind kind = DeviceKind::Cpu;
   int cuda_ordinal = -1;
   std::string description;
+  bool automatic = false;  ///< chosen by "auto": a backend without this capability may fall back to the CPU
 };
 
 /// @brief Number of CUDA devices visible (0 in a build without CUDA or without a driver).

@@ -4,10 +4,12 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <filesystem>
 #include <cmath>
 #include <optional>
 
 #include "app/app.hpp"
+#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
@@ -30,14 +32,22 @@ struct SimulateOptions {
 int run_simulate(const SimulateOptions& options) {
   const Device device = resolve_device(options.common.device);
   std::vector<ConfigOverride> overrides = overrides_of(options.common);
-  if (options.duration_ms) overrides.push_back({"time.duration_ms", std::to_string(*options.duration_ms)});
-  if (options.dt_ms) overrides.push_back({"time.dt_ms", std::to_string(*options.dt_ms)});
-  if (options.snapshot_ms) overrides.push_back({"time.snapshot_interval_ms", std::to_string(*options.snapshot_ms)});
+  // Full precision: std::to_string keeps six decimals and would turn --dt 1e-7 into 0 (automatic).
+  if (options.duration_ms) overrides.push_back({"time.duration_ms", fmt::format("{:.17g}", *options.duration_ms)});
+  if (options.dt_ms) overrides.push_back({"time.dt_ms", fmt::format("{:.17g}", *options.dt_ms)});
+  if (options.snapshot_ms) overrides.push_back({"time.snapshot_interval_ms", fmt::format("{:.17g}", *options.snapshot_ms)});
   const ForwardConfig config = read_forward_config(load_config(options.common, overrides, DefaultConfig::Simulation));
   if (!Communicator::world().is_root()) return 0;
   if (options.theta_file.empty() == options.infarcts.empty()) {
     throw InputError("simulate: give either --theta FILE or --infarct SPEC (repeatable)");
   }
+  std::error_code ec;
+  for (const std::string& input : {options.heart_file, options.theta_file}) {
+    if (!input.empty() && std::filesystem::exists(options.output, ec) && std::filesystem::equivalent(options.output, input, ec)) {
+      throw InputError(options.output + ": is an input of this run; choose another output name");
+    }
+  }
+  { const AtomicOutput probe(options.output); }  // a bad output folder is found before the run, not after it
   const Geometry geometry = read_geometry(options.heart_file);
   const PreparedHeart prepared = read_prepared(options.heart_file);
   MatrixRM theta;

@@ -78,8 +78,16 @@ int main(int argc, char** argv) {
 
   try {
     app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return world.is_root() ? app.exit(e) : 0;
+  } catch (const CLI::CallForAllHelp& e) {
+    return world.is_root() ? app.exit(e) : 0;
+  } catch (const CLI::CallForVersion& e) {
+    return world.is_root() ? app.exit(e) : 0;
   } catch (const CLI::ParseError& e) {
-    return world.is_root() ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 2);
+    // The same one-line form as every other error; --help says what is accepted.
+    if (world.is_root()) std::cerr << "cardiobo: error: " << e.what() << " (see --help)\n";
+    return 2;
   }
   configure_logging(quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal), world.rank());
   try {

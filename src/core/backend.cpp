@@ -4,6 +4,8 @@
 
 #include "cardiobo/error.hpp"
 
+#include <spdlog/spdlog.h>
+
 namespace cardiobo {
 
 long SimulationProblem::steps() const { return std::lround(duration / dt); }
@@ -34,7 +36,10 @@ std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device,
                                                            Precision precision) {
   if (device.kind == DeviceKind::Cuda) {
     // The CUDA ensemble simulator is the subject of the next release (docs/simulation.md).
-    throw DeviceError("--device cuda: this version of cardiobo simulates on the CPU only; use --device cpu");
+    if (!device.automatic) {
+      throw DeviceError("--device cuda: this version of cardiobo simulates on the CPU only; use --device cpu");
+    }
+    spdlog::info("--device auto: no CUDA ensemble simulator in this version; simulating on the CPU");
   }
   return cpu::make_ensemble_simulator(problem, precision);
 }

@@ -26,6 +26,7 @@ Device resolve_device(const std::string& request, int rank) {
     throw DeviceError("--device: unknown device '" + request + "' (expected auto, cpu or cuda)");
   }
   Device device;
+  device.automatic = request == "auto";
   if (request == "cuda" || request == "auto") {
     if (!built_with_cuda()) {
       if (request == "cuda") {

@@ -135,10 +135,13 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
   const std::int32_t* row_start = row_start_.data();
   const std::int32_t* column = column_.data();
   const Scalar* value = value_.data();
+  // Threads pay off only above a few hundred thousand multiply-adds per step; below that the
+  // fork–join of every step costs more than it saves, and far more when the cores are shared.
+  const bool threaded = static_cast<double>(value_.size()) * static_cast<double>(fields) > 1e6;
   for (long step = 0; step < steps; ++step) {
     const double t = step * problem_.dt;
     const Scalar* u_data = u.data();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (threaded)
     for (long i = 0; i < n; ++i) {
       const bool stimulated = t >= stimulus.onset[static_cast<size_t>(i)] && t < stimulus.end[static_cast<size_t>(i)];
       const Scalar current = stimulated ? static_cast<Scalar>(stimulus.amplitude[static_cast<size_t>(i)]) : Scalar(0);

@@ -3,10 +3,10 @@
 // line naming the file and field, non-zero exit, no output written), existing files left byte for
 // byte unchanged by a failed run, and the calibration of the diffusion coefficients.
 //
-// One geometry (600 nodes) is prepared once for the whole suite without calibration (prepare costs
-// a few seconds, almost all of it the BEM); tests that damage a heart file work on a copy. The
-// simulations run 60 ms, enough for the stimulus and the first activation, so the file takes
-// seconds, not minutes.
+// One geometry (600 nodes) is prepared once without calibration and shared (prepare costs ~3 s,
+// almost all of it the BEM; calibration adds ~20 s and runs in one test only); tests that damage
+// a heart file work on a copy. The simulations run 60 ms, enough for the stimulus and the first
+// activation, so everything but the calibration takes a few seconds.
 
 #include <gtest/gtest.h>
 
@@ -44,6 +44,9 @@ std::string read_bytes(const std::string& path) {
   return bytes.str();
 }
 
+/// True when @p path holds exactly @p bytes (a bool, so that a failure does not print megabytes).
+bool unchanged(const std::string& path, const std::string& bytes) { return read_bytes(path) == bytes; }
+
 void write_bytes(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
 /// Runs a command that must fail: exit ≠ 0, exactly one "cardiobo: error:" line containing every
@@ -72,31 +75,72 @@ std::string expect_forward_failure(const std::string& arguments, const std::vect
   return error_line;
 }
 
-/// The suite's shared heart: `geometry --nodes 600`, kept unprepared as well as prepared.
+/// Sets an environment variable for the commands a test runs, restoring it afterwards.
+class ScopedEnvironment {
+ public:
+  ScopedEnvironment(const char* name, const char* value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    ::setenv(name, value, 1);
+  }
+  ~ScopedEnvironment() {
+    if (old_.empty()) {
+      ::unsetenv(name_.c_str());
+    } else {
+      ::setenv(name_.c_str(), old_.c_str(), 1);
+    }
+  }
+  ScopedEnvironment(const ScopedEnvironment&) = delete;
+  ScopedEnvironment& operator=(const ScopedEnvironment&) = delete;
+
+ private:
+  std::string name_, old_;
+};
+
+/// The suite's shared heart: `geometry --nodes 600`, kept unprepared as well as prepared. Tests
+/// only read these two files (a test that damages a heart works on a copy).
 struct SharedHeart {
   bool ok = false;
   std::string log;        ///< output of the commands, for the failure message
-  std::string folder;
   std::string geometry;   ///< straight from `cardiobo geometry`
   std::string prepared;   ///< the same file after `cardiobo prepare` (calibrate=false)
   long nodes = 0;
 };
 
+/// Builds the shared heart in @p folder; false (with the commands' output in @p log) on failure.
+bool build_shared_heart(const fs::path& folder, std::string& log) {
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  const std::string geometry = (folder / "geometry.h5").string(), prepared = (folder / "prepared.h5").string();
+  const auto built = run_cardiobo("geometry -q --nodes 600 -o " + geometry);
+  log += built.output;
+  if (built.exit_code != 0) return false;
+  fs::copy_file(geometry, prepared);
+  const auto run = run_cardiobo("prepare -q " + prepared + kNoCalibration);
+  log += run.output;
+  return run.exit_code == 0;
+}
+
+/// ctest runs every test in a process of its own, so a heart prepared once per process would be
+/// prepared 18 times (3 s each). It is kept instead in a folder named after the size and time of
+/// the cardiobo executable, so that a rebuilt cardiobo prepares afresh; the folder appears by one
+/// atomic rename, so tests running side by side see it complete or not at all.
 const SharedHeart& shared_heart() {
   static const SharedHeart heart = [] {
     SharedHeart h;
-    h.folder = (fs::temp_directory_path() / ("cardiobo_test_" + std::to_string(::getpid())) / "CliForward.shared").string();
-    fs::remove_all(h.folder);
-    fs::create_directories(h.folder);
-    h.geometry = h.folder + "/geometry.h5";
-    h.prepared = h.folder + "/prepared.h5";
-    const auto built = run_cardiobo("geometry -q --nodes 600 -o " + h.geometry);
-    h.log = built.output;
-    if (built.exit_code != 0) return h;
-    fs::copy_file(h.geometry, h.prepared);
-    const auto prepared = run_cardiobo("prepare -q " + h.prepared + kNoCalibration);
-    h.log += prepared.output;
-    if (prepared.exit_code != 0) return h;
+    std::error_code ec;
+    const auto size = fs::file_size(CARDIOBO_EXECUTABLE, ec);
+    const auto time = fs::last_write_time(CARDIOBO_EXECUTABLE, ec).time_since_epoch().count();
+    const fs::path cache =
+        fs::temp_directory_path() / ("cardiobo_cli_forward_" + std::to_string(size) + "_" + std::to_string(time));
+    fs::path folder = cache;
+    if (!fs::exists(cache / "prepared.h5")) {
+      folder = fs::temp_directory_path() / ("cardiobo_test_" + std::to_string(::getpid())) / "CliForward.shared";
+      if (!build_shared_heart(folder, h.log)) return h;
+      fs::rename(folder, cache, ec);  // fails harmlessly when another test got there first
+      if (fs::exists(cache / "prepared.h5")) folder = cache;
+    }
+    h.geometry = (folder / "geometry.h5").string();
+    h.prepared = (folder / "prepared.h5").string();
     h.nodes = static_cast<long>(h5::File::open_read(h.geometry).shape("/heart/nodes").at(0));
     h.ok = h.nodes > 0;
     return h;
@@ -127,6 +171,11 @@ class CliForward : public ::testing::Test {
     write_theta(path, theta, "", 1);
     return path;
   }
+  // The commands run on one OpenMP thread, as ctest runs every test (tests/CMakeLists.txt), also
+  // when the binary is run by hand: a 600-node heart (or the 720-node calibration slab) is too
+  // little work per time step for a second thread to pay off, and when the second core is busy
+  // every step's barrier waits for the scheduler (a 60 ms simulation took 5-15 s, not 0.1 s).
+  ScopedEnvironment one_thread{"OMP_NUM_THREADS", "1"};
   std::string dir, heart;
   long nodes = 0;
 };
@@ -226,10 +275,12 @@ TEST_F(CliForward, PrepareThenSimulateTwoInfarctFields) {
 
 TEST_F(CliForward, ThetaFileFieldsMatchTheSameInfarcts) {
   // Reference: the --infarct run. A 2×N θ file holding the same two fields in swapped order must
-  // give the same fields swapped: each field is simulated independently, so only summation order
-  // in the ECG product can differ (float32: a few ulp of the peak, 1e-5 is ample). Also checks
-  // float64 against float32: both resolve the same wave, so the ECGs agree to well within 1% of
-  // the peak (float32 rounding, 6e-8 per step, grows over 1920 steps but stays far below that).
+  // give the same fields swapped. Every field goes through the same per-node, per-field
+  // operations whatever its column, so activation times agree exactly; the ECG product H·u may
+  // sum in another order by column (1e-6 of the peak covers float32 reordering of N = 600 terms).
+  // float64 against float32: both resolve the same wave; float32 rounding (6e-8 per operation)
+  // accumulated over 1920 steps stays below 1e-4 of the ECG peak and 0.01 ms in activation
+  // (a third of the 0.031 ms step).
   const std::string by_infarct = dir + "/infarct.h5";
   ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7,8\" --infarct \"segments=15,16 theta=0.45\" -o " + by_infarct)).exit_code, 0);
   const Geometry geometry = read_geometry(heart);
@@ -254,21 +305,29 @@ TEST_F(CliForward, ThetaFileFieldsMatchTheSameInfarcts) {
     const auto ecg_c = c.read_matrix<double>(mine + "/ecg", samples, kElectrodes);
     const double peak = ecg_a.cwiseAbs().maxCoeff();
     ASSERT_GT(peak, 0.0);
-    EXPECT_LE((ecg_a - ecg_b).cwiseAbs().maxCoeff(), 1e-5 * peak);
-    EXPECT_LE((ecg_c - ecg_b).cwiseAbs().maxCoeff(), 1e-2 * peak);
+    EXPECT_LE((ecg_a - ecg_b).cwiseAbs().maxCoeff(), 1e-6 * peak);
+    EXPECT_LE((ecg_c - ecg_b).cwiseAbs().maxCoeff(), 1e-4 * peak);
     const auto act_a = a.read_vector<double>(theirs + "/activation_ms", nodes);
     const auto act_b = b.read_vector<double>(mine + "/activation_ms", nodes);
+    const auto act_c = c.read_vector<double>(mine + "/activation_ms", nodes);
+    long activated = 0;
     for (long i = 0; i < nodes; ++i) {
-      const double ta = act_a[static_cast<size_t>(i)], tb = act_b[static_cast<size_t>(i)];
-      EXPECT_EQ(std::isnan(ta), std::isnan(tb)) << "node " << i;
-      if (!std::isnan(ta) && !std::isnan(tb)) EXPECT_NEAR(ta, tb, 1e-3) << "node " << i;
+      const double ta = act_a[static_cast<size_t>(i)], tb = act_b[static_cast<size_t>(i)], tc = act_c[static_cast<size_t>(i)];
+      ASSERT_EQ(std::isnan(ta), std::isnan(tb)) << "node " << i;
+      ASSERT_EQ(std::isnan(tc), std::isnan(tb)) << "node " << i;
+      if (std::isnan(tb)) continue;
+      ++activated;
+      EXPECT_EQ(ta, tb) << "node " << i;
+      EXPECT_NEAR(tc, tb, 0.01) << "node " << i;
     }
+    EXPECT_GT(activated, 0);
   }
 }
 
 TEST_F(CliForward, CalibrationFitsTheDiffusionCoefficients) {
-  // Reference: the config's first guess (2.4 mm²/ms along fibres, embedded simulation.yaml); at
-  // h ≈ 6.5 mm the calibrated value to reach 0.6 m/s differs from it by far more than rounding.
+  // Reference: the config's first guess (2.4 mm²/ms along fibres, 0.6 across; embedded
+  // simulation.yaml). The calibrated values differ from it by far more than rounding: at this
+  // heart's h ≈ 6.5 mm a front does not even propagate across the fibres at 0.6 mm²/ms.
   const std::string h = dir + "/calibrated.h5";
   fs::copy_file(shared_heart().geometry, h);
   const auto run = run_cardiobo("prepare " + h);
@@ -281,6 +340,11 @@ TEST_F(CliForward, CalibrationFitsTheDiffusionCoefficients) {
   EXPECT_TRUE(std::isfinite(longitudinal) && longitudinal > 0.0) << longitudinal;
   EXPECT_TRUE(std::isfinite(transverse) && transverse > 0.0) << transverse;
   EXPECT_GT(std::abs(longitudinal - 2.4), 1e-3) << longitudinal;
+  EXPECT_GT(std::abs(transverse - 0.6), 1e-3) << transverse;
+  // Faster along fibres than across them (0.6 vs 0.3 m/s) needs the larger coefficient along.
+  EXPECT_GT(longitudinal, transverse);
+  // The geometry is untouched by a calibrated prepare too.
+  EXPECT_EQ(read_geometry(h).heart.nodes, read_geometry(shared_heart().geometry).heart.nodes);
   // The uncalibrated heart stores the config's values as given.
   const h5::File plain = h5::File::open_read(heart);
   EXPECT_EQ(plain.attribute_int("/operators", "calibrated"), 0);
@@ -412,7 +476,7 @@ TEST_F(CliForward, DamagedOperatorsAreNamed) {
 TEST_F(CliForward, PrepareOnFilesThatAreNotHearts) {
   write_bytes(dir + "/text.h5", "not hdf5\n");
   expect_forward_failure("prepare -q " + dir + "/text.h5" + kNoCalibration, {dir + "/text.h5: not an HDF5 file"});
-  EXPECT_EQ(read_bytes(dir + "/text.h5"), "not hdf5\n");
+  EXPECT_TRUE(unchanged(dir + "/text.h5", "not hdf5\n")) << dir + "/text.h5" << " was changed";
   EXPECT_FALSE(fs::exists(dir + "/text.h5.tmp"));
   expect_forward_failure("prepare -q " + dir + "/missing.h5" + kNoCalibration, {dir + "/missing.h5: no such file"},
                          dir + "/missing.h5");
@@ -420,14 +484,14 @@ TEST_F(CliForward, PrepareOnFilesThatAreNotHearts) {
   const std::string theta_bytes = read_bytes(thetas);
   expect_forward_failure("prepare -q " + thetas + kNoCalibration,
                          {thetas + ": /meta/schema: is 'cardiobo.theta', expected 'cardiobo.heart'"});
-  EXPECT_EQ(read_bytes(thetas), theta_bytes);
+  EXPECT_TRUE(unchanged(thetas, theta_bytes)) << thetas << " was changed";
   EXPECT_FALSE(fs::exists(thetas + ".tmp"));
   const std::string sim = dir + "/S.h5";
   ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7\" -o " + sim)).exit_code, 0);
   const std::string sim_bytes = read_bytes(sim);
   expect_forward_failure("prepare -q " + sim + kNoCalibration,
                          {sim + ": /meta/schema: is 'cardiobo.simulation', expected 'cardiobo.heart'"});
-  EXPECT_EQ(read_bytes(sim), sim_bytes);
+  EXPECT_TRUE(unchanged(sim, sim_bytes)) << sim << " was changed";
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -472,7 +536,7 @@ TEST_F(CliForward, UnknownKeysAndMismatchedModelAreNamed) {
   const std::string bytes = read_bytes(h);
   expect_forward_failure("prepare -q " + h + " --set conductivity.calibrat=false", {"conductivity.calibrat: unknown key"});
   expect_forward_failure("prepare -q " + h + " --set meshfree.support_factor=0.5", {"meshfree.support_factor", "out of range"});
-  EXPECT_EQ(read_bytes(h), bytes);
+  EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
 }
 
 TEST_F(CliForward, PrecisionAndDeviceOptions) {
@@ -512,13 +576,13 @@ TEST_F(CliForward, FailedSimulateLeavesAnExistingOutputUnchanged) {
   // step just inside the diffusion limit overflows within a few ms.
   expect_forward_failure(simulate("--infarct \"segments=7\" --dt 0.49 --set model.k=100 -o " + out),
                          {"became non-finite", "reduce the time step"});
-  EXPECT_EQ(read_bytes(out), bytes);
-  EXPECT_EQ(read_bytes(dir + "/S.xdmf"), xdmf);
+  EXPECT_TRUE(unchanged(out, bytes)) << out << " was changed";
+  EXPECT_TRUE(unchanged(dir + "/S.xdmf", xdmf)) << dir + "/S.xdmf" << " was changed";
   EXPECT_FALSE(fs::exists(out + ".tmp"));
   // A non-HDF5 file in the output's place is also left alone.
   write_bytes(dir + "/notes.h5", "previous result");
   expect_forward_failure(simulate("--theta " + bad + " -o " + dir + "/notes.h5"), {"outside [0, 1]"});
-  EXPECT_EQ(read_bytes(dir + "/notes.h5"), "previous result");
+  EXPECT_TRUE(unchanged(dir + "/notes.h5", "previous result")) << dir + "/notes.h5" << " was changed";
   EXPECT_FALSE(fs::exists(dir + "/notes.h5.tmp"));
 }
 
@@ -532,7 +596,7 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
     expect_forward_failure("prepare -q " + h + " --set model.kk=3", {"model.kk: unknown key"});
     expect_forward_failure("prepare -q " + h + " --set 'stimulus.sites=[{nodes: [1], segments: [2]}]'", {"stimulus.sites"});
     expect_forward_failure("prepare -q " + h + " --device frobnicator", {"--device"});
-    EXPECT_EQ(read_bytes(h), bytes);
+    EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
     EXPECT_FALSE(fs::exists(h + ".tmp"));
   }
   // A heart whose geometry is damaged is refused before anything is written.
@@ -546,20 +610,20 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
   }
   const std::string bytes = read_bytes(h);
   expect_forward_failure("prepare -q " + h + kNoCalibration, {h + ": /heart/nodes", "not finite"});
-  EXPECT_EQ(read_bytes(h), bytes);
+  EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
   EXPECT_FALSE(fs::exists(h + ".tmp"));
 }
 
 // Library bugs found while writing this file (see the report): enable once fixed.
-TEST_F(CliForward, DISABLED_OutputThatIsTheHeartFileIsRefused) {
+TEST_F(CliForward, OutputThatIsTheHeartFileIsRefused) {
   // `simulate H.h5 -o H.h5` currently replaces the prepared heart by the simulation file.
   const std::string h = copy_of_heart();
   const std::string bytes = read_bytes(h);
   expect_forward_failure("simulate -q " + h + " --duration 60 --infarct \"segments=7\" -o " + h, {h});
-  EXPECT_EQ(read_bytes(h), bytes);
+  EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
 }
 
-TEST_F(CliForward, DISABLED_MissingOutputFolderIsFoundBeforeSimulating) {
+TEST_F(CliForward, MissingOutputFolderIsFoundBeforeSimulating) {
   // The output folder is only checked when the result is written, after the whole simulation.
   const auto run = run_cardiobo("simulate " + heart + " --duration 60 --infarct \"segments=7\" -o " + dir + "/no/S.h5");
   EXPECT_NE(run.exit_code, 0);
