@@ -4,6 +4,7 @@
 ///        diffusion operator and the BEM heart-to-torso ECG transfer of a heart file, the stimulus
 ///        protocol, the stable time step, and the problem the ensemble simulator runs.
 
+#include <functional>
 #include <string>
 
 #include "cardiobo/backend.hpp"
@@ -33,6 +34,13 @@ struct PreparedHeart {
 /// @brief Largest |eigenvalue| of A = −M⁻¹K by power iteration on the symmetric similar matrix
 ///        M^{-1/2} K M^{-1/2} (its eigenvalues are real and non-negative), to relative 1e-6.
 double spectral_radius(const SparseMatrixRM& stiffness, const Eigen::VectorXd& lumped_mass, std::uint64_t seed);
+
+/// @brief The diffusion half of a PreparedHeart (K, M, A, ρ; no ECG) for a node cloud of spacing
+///        @p spacing_mm whose domain is @p inside, with @p config's meshfree settings and diffusion
+///        coefficients as given (no calibration). @p operators_out receives the full EFG operators.
+PreparedHeart prepare_diffusion(const Points& nodes, const Points& fibres, double spacing_mm,
+                                const std::function<bool(const Eigen::Vector3d&)>& inside, const ForwardConfig& config,
+                                MeshfreeOperators* operators_out = nullptr);
 
 /// @brief Assembles the operators and the ECG transfer matrix of @p geometry.
 PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& config);

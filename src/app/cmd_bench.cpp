@@ -75,21 +75,10 @@ int run_bench_simulate(const BenchOptions& options) {
     geometry.heart = generate_heart(heart_config.heart, config.seed);
     const Heart& heart = geometry.heart;
     // The ECG transfer of a real heart needs the BEM; for throughput any dense 120×N matrix does.
-    PreparedHeart prepared;
+    PreparedHeart prepared = prepare_diffusion(
+        heart.nodes, heart.fibres, heart.spacing_mm,
+        node_cloud_domain(heart.nodes, config.meshfree.domain_radius_factor * heart.spacing_mm), config);
     {
-      const double h = heart.spacing_mm;
-      const MlsBasis basis(heart.nodes, config.meshfree.support_factor * h);
-      const Quadrature quadrature = background_quadrature(heart.nodes, config.meshfree.cell_factor * h,
-                                                          config.meshfree.quadrature_points,
-                                                          node_cloud_domain(heart.nodes, config.meshfree.domain_radius_factor * h));
-      const Conductivity diffusion{config.conductivity.diffusion_longitudinal_mm2_per_ms * config.model.ms_per_unit,
-                                   config.conductivity.diffusion_transverse_mm2_per_ms * config.model.ms_per_unit};
-      const MeshfreeOperators operators = assemble_meshfree(heart.nodes, heart.fibres, diffusion, basis, quadrature);
-      prepared.stiffness = operators.stiffness;
-      prepared.lumped_mass = operators.lumped_mass;
-      prepared.diffusion = diffusion_operator(operators);
-      prepared.spectral_radius = spectral_radius(prepared.stiffness, prepared.lumped_mass, config.seed);
-      prepared.ms_per_unit = config.model.ms_per_unit;
       std::mt19937_64 rng(config.seed);
       std::normal_distribution<double> normal(0.0, 1e-3);
       prepared.transfer.resize(120, heart.size());

@@ -30,20 +30,9 @@ SlabMeasurement measure_slab_velocity(const SlabSpec& slab, const ForwardConfig&
   const double length = nx * h, width = ny * h;
   Points fibres(count, 3);
   fibres.rowwise() = slab.fibres_along_x ? Eigen::RowVector3d(1, 0, 0) : Eigen::RowVector3d(0, 1, 0);
-  const MlsBasis basis(nodes, config.meshfree.support_factor * h);
-  const Quadrature quadrature = background_quadrature(
-      nodes, config.meshfree.cell_factor * h, config.meshfree.quadrature_points, [&](const Eigen::Vector3d& x) {
-        return x.x() >= 0.0 && x.x() <= length && x.y() >= 0.0 && x.y() <= width && x.z() >= 0.0 && x.z() <= width;
-      });
-  const Conductivity diffusion{config.conductivity.diffusion_longitudinal_mm2_per_ms * config.model.ms_per_unit,
-                               config.conductivity.diffusion_transverse_mm2_per_ms * config.model.ms_per_unit};
-  const MeshfreeOperators operators = assemble_meshfree(nodes, fibres, diffusion, basis, quadrature);
-  PreparedHeart prepared;
-  prepared.stiffness = operators.stiffness;
-  prepared.lumped_mass = operators.lumped_mass;
-  prepared.diffusion = diffusion_operator(operators);
-  prepared.spectral_radius = spectral_radius(prepared.stiffness, prepared.lumped_mass, slab.seed);
-  prepared.ms_per_unit = config.model.ms_per_unit;
+  const PreparedHeart prepared = prepare_diffusion(nodes, fibres, h, [&](const Eigen::Vector3d& x) {
+    return x.x() >= 0.0 && x.x() <= length && x.y() >= 0.0 && x.y() <= width && x.z() >= 0.0 && x.z() <= width;
+  }, config);
 
   SimulationProblem problem;
   problem.diffusion = prepared.diffusion;

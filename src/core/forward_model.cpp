@@ -41,6 +41,29 @@ double spectral_radius(const SparseMatrixRM& stiffness, const Eigen::VectorXd& l
   return lambda;
 }
 
+PreparedHeart prepare_diffusion(const Points& nodes, const Points& fibres, double spacing_mm,
+                                const std::function<bool(const Eigen::Vector3d&)>& inside, const ForwardConfig& config,
+                                MeshfreeOperators* operators_out) {
+  PreparedHeart prepared;
+  prepared.conductivity = config.conductivity;
+  prepared.ms_per_unit = config.model.ms_per_unit;
+  prepared.support_radius_mm = config.meshfree.support_factor * spacing_mm;
+  const MlsBasis basis(nodes, prepared.support_radius_mm);
+  const Quadrature quadrature = background_quadrature(nodes, config.meshfree.cell_factor * spacing_mm,
+                                                      config.meshfree.quadrature_points, inside);
+  prepared.quadrature_points = static_cast<long>(quadrature.weights.size());
+  // Diffusion in model time: D[mm²/unit] = D[mm²/ms] · ms per unit.
+  const Conductivity diffusion{config.conductivity.diffusion_longitudinal_mm2_per_ms * config.model.ms_per_unit,
+                               config.conductivity.diffusion_transverse_mm2_per_ms * config.model.ms_per_unit};
+  MeshfreeOperators operators = assemble_meshfree(nodes, fibres, diffusion, basis, quadrature);
+  prepared.stiffness = operators.stiffness;
+  prepared.lumped_mass = operators.lumped_mass;
+  prepared.diffusion = diffusion_operator(operators);
+  prepared.spectral_radius = spectral_radius(prepared.stiffness, prepared.lumped_mass, config.seed);
+  if (operators_out) *operators_out = std::move(operators);
+  return prepared;
+}
+
 PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& given) {
   const Heart& heart = geometry.heart;
   const double h = heart.spacing_mm;
@@ -52,24 +75,11 @@ PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& given
                  config.conductivity.diffusion_longitudinal_mm2_per_ms, config.conductivity.target_velocity_longitudinal_m_per_s,
                  config.conductivity.diffusion_transverse_mm2_per_ms, config.conductivity.target_velocity_transverse_m_per_s);
   }
-  PreparedHeart prepared;
-  prepared.conductivity = config.conductivity;
-  prepared.ms_per_unit = config.model.ms_per_unit;
-  prepared.support_radius_mm = config.meshfree.support_factor * h;
-
-  const MlsBasis basis(heart.nodes, prepared.support_radius_mm);
-  const Quadrature quadrature =
-      background_quadrature(heart.nodes, config.meshfree.cell_factor * h, config.meshfree.quadrature_points,
-                            node_cloud_domain(heart.nodes, config.meshfree.domain_radius_factor * h));
-  prepared.quadrature_points = static_cast<long>(quadrature.weights.size());
-  // Diffusion in model time: D[mm²/unit] = D[mm²/ms] · ms per unit.
-  const Conductivity diffusion{config.conductivity.diffusion_longitudinal_mm2_per_ms * config.model.ms_per_unit,
-                               config.conductivity.diffusion_transverse_mm2_per_ms * config.model.ms_per_unit};
-  const MeshfreeOperators operators = assemble_meshfree(heart.nodes, heart.fibres, diffusion, basis, quadrature);
-  prepared.stiffness = operators.stiffness;
-  prepared.lumped_mass = operators.lumped_mass;
-  prepared.diffusion = diffusion_operator(operators);
-  prepared.spectral_radius = spectral_radius(prepared.stiffness, prepared.lumped_mass, config.seed);
+  MeshfreeOperators operators;
+  PreparedHeart prepared = prepare_diffusion(heart.nodes, heart.fibres, h,
+                                             node_cloud_domain(heart.nodes, config.meshfree.domain_radius_factor * h),
+                                             config, &operators);
+  const Quadrature& quadrature = operators.quadrature;
   spdlog::info("meshfree: {} nodes, {} quadrature points, support {:.2f} mm, {:.1f} non-zeros per row, ρ(A) = {:.4g}",
                heart.size(), prepared.quadrature_points, prepared.support_radius_mm, prepared.nonzeros_per_row(),
                prepared.spectral_radius);

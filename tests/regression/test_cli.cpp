@@ -19,6 +19,7 @@ namespace cardiobo {
 namespace {
 
 namespace fs = std::filesystem;
+using test::expect_clean_failure;
 using test::run_cardiobo;
 
 std::string read_text(const std::string& path) {
@@ -30,30 +31,6 @@ std::string read_text(const std::string& path) {
 
 void write_text(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 
-/// Runs a command that must fail: exit ≠ 0, exactly one "cardiobo: error:" line containing every
-/// fragment, and @p output (when given) not created.
-void expect_clean_failure(const std::string& arguments, const std::vector<std::string>& fragments,
-                          const std::string& output = "") {
-  const auto result = run_cardiobo(arguments);
-  EXPECT_NE(result.exit_code, 0) << arguments << "\n" << result.output;
-  std::istringstream lines(result.output);
-  std::string line, error_line;
-  int error_lines = 0;
-  while (std::getline(lines, line)) {
-    if (line.rfind("cardiobo: error: ", 0) == 0) {
-      ++error_lines;
-      error_line = line;
-    }
-  }
-  EXPECT_EQ(error_lines, 1) << arguments << "\n" << result.output;
-  for (const auto& fragment : fragments) {
-    EXPECT_NE(error_line.find(fragment), std::string::npos) << "missing '" << fragment << "' in: " << error_line;
-  }
-  if (!output.empty()) {
-    EXPECT_FALSE(fs::exists(output)) << output << " was written";
-    EXPECT_FALSE(fs::exists(output + ".tmp")) << output << ".tmp left behind";
-  }
-}
 
 TEST(Cli, VersionAndHelpOfEverySubcommand) {
   auto version = run_cardiobo("--version");

@@ -49,31 +49,6 @@ bool unchanged(const std::string& path, const std::string& bytes) { return read_
 
 void write_bytes(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
-/// Runs a command that must fail: exit ≠ 0, exactly one "cardiobo: error:" line containing every
-/// fragment, and @p output (when given) and "<output>.tmp" not created. Returns the error line.
-std::string expect_forward_failure(const std::string& arguments, const std::vector<std::string>& fragments,
-                                   const std::string& output = "") {
-  const auto result = run_cardiobo(arguments);
-  EXPECT_NE(result.exit_code, 0) << arguments << "\n" << result.output;
-  std::istringstream lines(result.output);
-  std::string line, error_line;
-  int error_lines = 0;
-  while (std::getline(lines, line)) {
-    if (line.rfind("cardiobo: error: ", 0) == 0) {
-      ++error_lines;
-      error_line = line;
-    }
-  }
-  EXPECT_EQ(error_lines, 1) << arguments << "\n" << result.output;
-  for (const auto& fragment : fragments) {
-    EXPECT_NE(error_line.find(fragment), std::string::npos) << "missing '" << fragment << "' in: " << error_line;
-  }
-  if (!output.empty()) {
-    EXPECT_FALSE(fs::exists(output)) << output << " was written by: " << arguments;
-    EXPECT_FALSE(fs::exists(output + ".tmp")) << output << ".tmp left behind by: " << arguments;
-  }
-  return error_line;
-}
 
 /// Sets an environment variable for the commands a test runs, restoring it afterwards.
 class ScopedEnvironment {
@@ -358,7 +333,7 @@ TEST_F(CliForward, CalibrationFitsTheDiffusionCoefficients) {
 TEST_F(CliForward, ThetaOfTheWrongShapeNamesFileAndDataset) {
   const std::string out = dir + "/S.h5";
   const std::string short_theta = theta_file("short.h5", MatrixRM::Constant(nodes - 1, 1, kHealthyTheta));
-  expect_forward_failure(simulate("--theta " + short_theta + " -o " + out),
+  test::expect_clean_failure(simulate("--theta " + short_theta + " -o " + out),
                          {short_theta + ": /theta: shape 1×" + std::to_string(nodes - 1), std::to_string(nodes)}, out);
   // 1-D of N−1 and 3-D, written by hand.
   const std::string flat = dir + "/flat.h5";
@@ -367,7 +342,7 @@ TEST_F(CliForward, ThetaOfTheWrongShapeNamesFileAndDataset) {
     h5::write_meta(file, kThetaSchema, 1, "", 0);
     file.write("/theta", std::vector<double>(static_cast<size_t>(nodes - 1), kHealthyTheta));
   }
-  expect_forward_failure(simulate("--theta " + flat + " -o " + out), {flat + ": /theta: shape " + std::to_string(nodes - 1)}, out);
+  test::expect_clean_failure(simulate("--theta " + flat + " -o " + out), {flat + ": /theta: shape " + std::to_string(nodes - 1)}, out);
   const std::string cube = dir + "/cube.h5";
   {
     h5::File file = h5::File::create(cube);
@@ -375,13 +350,13 @@ TEST_F(CliForward, ThetaOfTheWrongShapeNamesFileAndDataset) {
     const std::vector<double> values(static_cast<size_t>(2 * nodes), kHealthyTheta);
     file.write("/theta", values.data(), {1, 2, static_cast<std::uint64_t>(nodes)});
   }
-  expect_forward_failure(simulate("--theta " + cube + " -o " + out), {cube + ": /theta: shape 1×2×"}, out);
+  test::expect_clean_failure(simulate("--theta " + cube + " -o " + out), {cube + ": /theta: shape 1×2×"}, out);
   const std::string empty = dir + "/empty.h5";
   {
     h5::File file = h5::File::create(empty);
     h5::write_meta(file, kThetaSchema, 1, "", 0);
   }
-  expect_forward_failure(simulate("--theta " + empty + " -o " + out), {empty, "/theta"}, out);
+  test::expect_clean_failure(simulate("--theta " + empty + " -o " + out), {empty, "/theta"}, out);
 }
 
 TEST_F(CliForward, ThetaOutOfRangeOrNotFiniteNamesFileFieldAndNode) {
@@ -390,48 +365,48 @@ TEST_F(CliForward, ThetaOutOfRangeOrNotFiniteNamesFileFieldAndNode) {
   MatrixRM theta = MatrixRM::Constant(nodes, 2, kHealthyTheta);
   theta(17, 1) = 1.5;
   const std::string high = theta_file("high.h5", theta);
-  expect_forward_failure(simulate("--theta " + high + " -o " + out), {high + ":", "field 1 at node 17", "outside [0, 1]"}, out);
+  test::expect_clean_failure(simulate("--theta " + high + " -o " + out), {high + ":", "field 1 at node 17", "outside [0, 1]"}, out);
   theta(17, 1) = -0.01;
   const std::string low = theta_file("low.h5", theta);
-  expect_forward_failure(simulate("--theta " + low + " -o " + out), {low + ":", "outside [0, 1]"}, out);
+  test::expect_clean_failure(simulate("--theta " + low + " -o " + out), {low + ":", "outside [0, 1]"}, out);
   theta(17, 1) = std::numeric_limits<double>::quiet_NaN();
   const std::string nan = theta_file("nan.h5", theta);
-  expect_forward_failure(simulate("--theta " + nan + " -o " + out), {nan + ":", "field 1 at node 17", "not finite"}, out);
+  test::expect_clean_failure(simulate("--theta " + nan + " -o " + out), {nan + ":", "field 1 at node 17", "not finite"}, out);
   theta(17, 1) = std::numeric_limits<double>::infinity();
   const std::string inf = theta_file("inf.h5", theta);
-  expect_forward_failure(simulate("--theta " + inf + " -o " + out), {inf + ":", "not finite"}, out);
+  test::expect_clean_failure(simulate("--theta " + inf + " -o " + out), {inf + ":", "not finite"}, out);
 }
 
 TEST_F(CliForward, ThetaFileMissingOrOfAnotherSchema) {
   const std::string out = dir + "/S.h5";
-  expect_forward_failure(simulate("--theta " + dir + "/missing.h5 -o " + out), {dir + "/missing.h5: no such file"}, out);
+  test::expect_clean_failure(simulate("--theta " + dir + "/missing.h5 -o " + out), {dir + "/missing.h5: no such file"}, out);
   write_bytes(dir + "/text.h5", "0.15 0.15 0.15\n");
-  expect_forward_failure(simulate("--theta " + dir + "/text.h5 -o " + out), {dir + "/text.h5: not an HDF5 file"}, out);
-  expect_forward_failure(simulate("--theta " + heart + " -o " + out),
+  test::expect_clean_failure(simulate("--theta " + dir + "/text.h5 -o " + out), {dir + "/text.h5: not an HDF5 file"}, out);
+  test::expect_clean_failure(simulate("--theta " + heart + " -o " + out),
                          {heart + ": /meta/schema: is 'cardiobo.heart', expected 'cardiobo.theta'"}, out);
 }
 
 TEST_F(CliForward, EitherThetaOrInfarct) {
   const std::string out = dir + "/S.h5";
   const std::string thetas = theta_file("theta.h5", MatrixRM::Constant(nodes, 1, kHealthyTheta));
-  expect_forward_failure(simulate("--theta " + thetas + " --infarct \"segments=7\" -o " + out), {"either --theta"}, out);
-  expect_forward_failure(simulate("-o " + out), {"either --theta"}, out);
+  test::expect_clean_failure(simulate("--theta " + thetas + " --infarct \"segments=7\" -o " + out), {"either --theta"}, out);
+  test::expect_clean_failure(simulate("-o " + out), {"either --theta"}, out);
 }
 
 TEST_F(CliForward, MalformedInfarctNamesTheSpecification) {
   const std::string out = dir + "/S.h5";
-  expect_forward_failure(simulate("--infarct \"segments=99\" -o " + out), {"--infarct \"segments=99\"", "segment 99"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=0\" -o " + out), {"--infarct \"segments=0\"", "1–18"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7.5\" -o " + out), {"--infarct", "segment 7.5"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7,x\" -o " + out), {"--infarct", "'x' is not a number"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7 theta=abc\" -o " + out), {"--infarct", "'abc' is not a number"}, out);
-  expect_forward_failure(simulate("--infarct \"theta=0.5\" -o " + out), {"--infarct \"theta=0.5\"", "no segments"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7 theta=1.5\" -o " + out), {"--infarct", "[0, 1]"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7 colour=red\" -o " + out), {"--infarct", "unknown key 'colour'"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7 layer=mid\" -o " + out), {"--infarct", "layer"}, out);
-  expect_forward_failure(simulate("--infarct \"segments 7\" -o " + out), {"--infarct", "expected key=value"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=99\" -o " + out), {"--infarct \"segments=99\"", "segment 99"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=0\" -o " + out), {"--infarct \"segments=0\"", "1–18"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7.5\" -o " + out), {"--infarct", "segment 7.5"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7,x\" -o " + out), {"--infarct", "'x' is not a number"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7 theta=abc\" -o " + out), {"--infarct", "'abc' is not a number"}, out);
+  test::expect_clean_failure(simulate("--infarct \"theta=0.5\" -o " + out), {"--infarct \"theta=0.5\"", "no segments"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7 theta=1.5\" -o " + out), {"--infarct", "[0, 1]"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7 colour=red\" -o " + out), {"--infarct", "unknown key 'colour'"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7 layer=mid\" -o " + out), {"--infarct", "layer"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments 7\" -o " + out), {"--infarct", "expected key=value"}, out);
   // The second of two fields is named, not the first.
-  expect_forward_failure(simulate("--infarct \"segments=7\" --infarct \"segments=42\" -o " + out), {"--infarct \"segments=42\""},
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --infarct \"segments=42\" -o " + out), {"--infarct \"segments=42\""},
                          out);
 }
 
@@ -441,13 +416,13 @@ TEST_F(CliForward, MalformedInfarctNamesTheSpecification) {
 TEST_F(CliForward, SimulateNeedsAPreparedHeart) {
   const std::string out = dir + "/S.h5";
   const std::string unprepared = shared_heart().geometry;
-  expect_forward_failure("simulate -q " + unprepared + " --duration 60 --infarct \"segments=7\" -o " + out,
+  test::expect_clean_failure("simulate -q " + unprepared + " --duration 60 --infarct \"segments=7\" -o " + out,
                          {unprepared + ": /operators: missing; run `cardiobo prepare"}, out);
-  expect_forward_failure("simulate -q " + dir + "/none.h5 --infarct \"segments=7\" -o " + out, {dir + "/none.h5: no such file"},
+  test::expect_clean_failure("simulate -q " + dir + "/none.h5 --infarct \"segments=7\" -o " + out, {dir + "/none.h5: no such file"},
                          out);
   // A simulation file or a θ file given as the heart.
   const std::string thetas = theta_file("theta.h5", MatrixRM::Constant(nodes, 1, kHealthyTheta));
-  expect_forward_failure("simulate -q " + thetas + " --infarct \"segments=7\" -o " + out,
+  test::expect_clean_failure("simulate -q " + thetas + " --infarct \"segments=7\" -o " + out,
                          {thetas + ": /meta/schema: is 'cardiobo.theta', expected 'cardiobo.heart'"}, out);
 }
 
@@ -460,7 +435,7 @@ TEST_F(CliForward, DamagedOperatorsAreNamed) {
     data[5] = std::numeric_limits<double>::quiet_NaN();
     file.write("/operators/diffusion/data", data);
   }
-  expect_forward_failure("simulate -q " + damaged + " --infarct \"segments=7\" -o " + out,
+  test::expect_clean_failure("simulate -q " + damaged + " --infarct \"segments=7\" -o " + out,
                          {damaged + ": /operators/diffusion/data: entry 5 is not finite"}, out);
   const std::string bad_index = copy_of_heart("bad_index.h5");
   {
@@ -469,27 +444,27 @@ TEST_F(CliForward, DamagedOperatorsAreNamed) {
     indices[3] = static_cast<std::int32_t>(nodes + 7);
     file.write("/operators/stiffness/indices", indices);
   }
-  expect_forward_failure("simulate -q " + bad_index + " --infarct \"segments=7\" -o " + out,
+  test::expect_clean_failure("simulate -q " + bad_index + " --infarct \"segments=7\" -o " + out,
                          {bad_index + ": /operators/stiffness/indices: column " + std::to_string(nodes + 7) + " out of range"}, out);
 }
 
 TEST_F(CliForward, PrepareOnFilesThatAreNotHearts) {
   write_bytes(dir + "/text.h5", "not hdf5\n");
-  expect_forward_failure("prepare -q " + dir + "/text.h5" + kNoCalibration, {dir + "/text.h5: not an HDF5 file"});
+  test::expect_clean_failure("prepare -q " + dir + "/text.h5" + kNoCalibration, {dir + "/text.h5: not an HDF5 file"});
   EXPECT_TRUE(unchanged(dir + "/text.h5", "not hdf5\n")) << dir + "/text.h5" << " was changed";
   EXPECT_FALSE(fs::exists(dir + "/text.h5.tmp"));
-  expect_forward_failure("prepare -q " + dir + "/missing.h5" + kNoCalibration, {dir + "/missing.h5: no such file"},
+  test::expect_clean_failure("prepare -q " + dir + "/missing.h5" + kNoCalibration, {dir + "/missing.h5: no such file"},
                          dir + "/missing.h5");
   const std::string thetas = theta_file("theta.h5", MatrixRM::Constant(nodes, 1, kHealthyTheta));
   const std::string theta_bytes = read_bytes(thetas);
-  expect_forward_failure("prepare -q " + thetas + kNoCalibration,
+  test::expect_clean_failure("prepare -q " + thetas + kNoCalibration,
                          {thetas + ": /meta/schema: is 'cardiobo.theta', expected 'cardiobo.heart'"});
   EXPECT_TRUE(unchanged(thetas, theta_bytes)) << thetas << " was changed";
   EXPECT_FALSE(fs::exists(thetas + ".tmp"));
   const std::string sim = dir + "/S.h5";
   ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7\" -o " + sim)).exit_code, 0);
   const std::string sim_bytes = read_bytes(sim);
-  expect_forward_failure("prepare -q " + sim + kNoCalibration,
+  test::expect_clean_failure("prepare -q " + sim + kNoCalibration,
                          {sim + ": /meta/schema: is 'cardiobo.simulation', expected 'cardiobo.heart'"});
   EXPECT_TRUE(unchanged(sim, sim_bytes)) << sim << " was changed";
 }
@@ -503,39 +478,39 @@ TEST_F(CliForward, UnstableTimeStepNamesTheKeyAndTheLimit) {
   const std::string out = dir + "/S.h5";
   const double stable_ms = h5::File::open_read(heart).attribute_double("/operators", "stable_dt_ms");
   ASSERT_LT(stable_ms, 5.0);
-  expect_forward_failure(simulate("--infarct \"segments=7\" --dt 5 -o " + out), {"time.dt_ms", "stability limit"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7\" --dt 50 -o " + out), {"time.dt_ms", "out of range"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7\" --set time.dt_ms=5 -o " + out), {"time.dt_ms", "stability limit"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --dt 5 -o " + out), {"time.dt_ms", "stability limit"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --dt 50 -o " + out), {"time.dt_ms", "out of range"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --set time.dt_ms=5 -o " + out), {"time.dt_ms", "stability limit"}, out);
 }
 
 TEST_F(CliForward, StimulusSiteWithoutNodesIsNamed) {
   const std::string out = dir + "/S.h5";
-  expect_forward_failure(
+  test::expect_clean_failure(
       simulate("--infarct \"segments=7\" --set 'stimulus.sites=[{segments: [18], layer: epi, radius_mm: 0.001}]' -o " + out),
       {"stimulus.sites[0]", "selects no node"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[{nodes: [0, 1]}, {nodes: [3, " +
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[{nodes: [0, 1]}, {nodes: [3, " +
                                   std::to_string(nodes) + "]}]' -o " + out),
                          {"stimulus.sites[1].nodes: node " + std::to_string(nodes) + " does not exist"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[{segments: [3], nodes: [1]}]' -o " + out),
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[{segments: [3], nodes: [1]}]' -o " + out),
                          {"stimulus.sites", "either segments or nodes"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[]' -o " + out), {"stimulus.sites"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --set 'stimulus.sites=[]' -o " + out), {"stimulus.sites"}, out);
 }
 
 TEST_F(CliForward, UnknownKeysAndMismatchedModelAreNamed) {
   const std::string out = dir + "/S.h5";
-  expect_forward_failure(simulate("--infarct \"segments=7\" --set model.kk=3 -o " + out), {"model.kk: unknown key"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7\" --set time.durration_ms=3 -o " + out), {"time.durration_ms: unknown key"},
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --set model.kk=3 -o " + out), {"model.kk: unknown key"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --set time.durration_ms=3 -o " + out), {"time.durration_ms: unknown key"},
                          out);
   // ms_per_unit is baked into the stored operators: a different value must be refused.
-  expect_forward_failure(simulate("--infarct \"segments=7\" --set model.ms_per_unit=10 -o " + out),
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --set model.ms_per_unit=10 -o " + out),
                          {"model.ms_per_unit", "prepare again"}, out);
-  expect_forward_failure("simulate -q " + heart + " --infarct \"segments=7\" --duration 0.5 -o " + out, {"time.duration_ms"}, out);
-  expect_forward_failure(simulate("--infarct \"segments=7\" -o " + dir + "/no/such/folder/S.h5"),
+  test::expect_clean_failure("simulate -q " + heart + " --infarct \"segments=7\" --duration 0.5 -o " + out, {"time.duration_ms"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" -o " + dir + "/no/such/folder/S.h5"),
                          {"no/such/folder", "does not exist"}, dir + "/no/such/folder/S.h5");
   const std::string h = copy_of_heart();
   const std::string bytes = read_bytes(h);
-  expect_forward_failure("prepare -q " + h + " --set conductivity.calibrat=false", {"conductivity.calibrat: unknown key"});
-  expect_forward_failure("prepare -q " + h + " --set meshfree.support_factor=0.5", {"meshfree.support_factor", "out of range"});
+  test::expect_clean_failure("prepare -q " + h + " --set conductivity.calibrat=false", {"conductivity.calibrat: unknown key"});
+  test::expect_clean_failure("prepare -q " + h + " --set meshfree.support_factor=0.5", {"meshfree.support_factor", "out of range"});
   EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
 }
 
@@ -548,15 +523,15 @@ TEST_F(CliForward, PrecisionAndDeviceOptions) {
   EXPECT_NE(precision.output.find("float16"), std::string::npos) << precision.output;
   EXPECT_FALSE(fs::exists(out));
   if (!built_with_cuda()) {
-    expect_forward_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda", "built without CUDA"}, out);
-    expect_forward_failure("prepare -q " + copy_of_heart() + " --device cuda", {"--device cuda", "built without CUDA"});
+    test::expect_clean_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda", "built without CUDA"}, out);
+    test::expect_clean_failure("prepare -q " + copy_of_heart() + " --device cuda", {"--device cuda", "built without CUDA"});
   } else if (cuda_device_count() == 0) {
-    expect_forward_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda", "no CUDA device"}, out);
+    test::expect_clean_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda", "no CUDA device"}, out);
   } else {
     // The CUDA ensemble simulator does not exist yet: a clean one-line refusal that says so.
-    expect_forward_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda"}, out);
+    test::expect_clean_failure(simulate("--infarct \"segments=7\" --device cuda -o " + out), {"--device cuda"}, out);
   }
-  expect_forward_failure(simulate("--infarct \"segments=7\" --device tpu -o " + out), {"--device: unknown device 'tpu'"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --device tpu -o " + out), {"--device: unknown device 'tpu'"}, out);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -570,18 +545,18 @@ TEST_F(CliForward, FailedSimulateLeavesAnExistingOutputUnchanged) {
   MatrixRM theta = MatrixRM::Constant(nodes, 1, kHealthyTheta);
   theta(3, 0) = 1.5;
   const std::string bad = theta_file("bad.h5", theta);
-  expect_forward_failure(simulate("--theta " + bad + " -o " + out), {"outside [0, 1]"});
-  expect_forward_failure(simulate("--infarct \"segments=7\" --dt 5 -o " + out), {"stability limit"});
+  test::expect_clean_failure(simulate("--theta " + bad + " -o " + out), {"outside [0, 1]"});
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --dt 5 -o " + out), {"stability limit"});
   // A failure late in the run, after the stepping has started: a stiff reaction (k = 100) at a
   // step just inside the diffusion limit overflows within a few ms.
-  expect_forward_failure(simulate("--infarct \"segments=7\" --dt 0.49 --set model.k=100 -o " + out),
+  test::expect_clean_failure(simulate("--infarct \"segments=7\" --dt 0.49 --set model.k=100 -o " + out),
                          {"became non-finite", "reduce the time step"});
   EXPECT_TRUE(unchanged(out, bytes)) << out << " was changed";
   EXPECT_TRUE(unchanged(dir + "/S.xdmf", xdmf)) << dir + "/S.xdmf" << " was changed";
   EXPECT_FALSE(fs::exists(out + ".tmp"));
   // A non-HDF5 file in the output's place is also left alone.
   write_bytes(dir + "/notes.h5", "previous result");
-  expect_forward_failure(simulate("--theta " + bad + " -o " + dir + "/notes.h5"), {"outside [0, 1]"});
+  test::expect_clean_failure(simulate("--theta " + bad + " -o " + dir + "/notes.h5"), {"outside [0, 1]"});
   EXPECT_TRUE(unchanged(dir + "/notes.h5", "previous result")) << dir + "/notes.h5" << " was changed";
   EXPECT_FALSE(fs::exists(dir + "/notes.h5.tmp"));
 }
@@ -593,9 +568,9 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
     const std::string h = dir + "/h.h5";
     fs::copy_file(source, h, fs::copy_options::overwrite_existing);
     const std::string bytes = read_bytes(h);
-    expect_forward_failure("prepare -q " + h + " --set model.kk=3", {"model.kk: unknown key"});
-    expect_forward_failure("prepare -q " + h + " --set 'stimulus.sites=[{nodes: [1], segments: [2]}]'", {"stimulus.sites"});
-    expect_forward_failure("prepare -q " + h + " --device frobnicator", {"--device"});
+    test::expect_clean_failure("prepare -q " + h + " --set model.kk=3", {"model.kk: unknown key"});
+    test::expect_clean_failure("prepare -q " + h + " --set 'stimulus.sites=[{nodes: [1], segments: [2]}]'", {"stimulus.sites"});
+    test::expect_clean_failure("prepare -q " + h + " --device frobnicator", {"--device"});
     EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
     EXPECT_FALSE(fs::exists(h + ".tmp"));
   }
@@ -609,7 +584,7 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
     file.write_matrix("/heart/nodes", nodes_xyz);
   }
   const std::string bytes = read_bytes(h);
-  expect_forward_failure("prepare -q " + h + kNoCalibration, {h + ": /heart/nodes", "not finite"});
+  test::expect_clean_failure("prepare -q " + h + kNoCalibration, {h + ": /heart/nodes", "not finite"});
   EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
   EXPECT_FALSE(fs::exists(h + ".tmp"));
 }
@@ -619,7 +594,7 @@ TEST_F(CliForward, OutputThatIsTheHeartFileIsRefused) {
   // `simulate H.h5 -o H.h5` currently replaces the prepared heart by the simulation file.
   const std::string h = copy_of_heart();
   const std::string bytes = read_bytes(h);
-  expect_forward_failure("simulate -q " + h + " --duration 60 --infarct \"segments=7\" -o " + h, {h});
+  test::expect_clean_failure("simulate -q " + h + " --duration 60 --infarct \"segments=7\" -o " + h, {h});
   EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
 }
 

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -42,6 +43,30 @@ CommandResult run_cardiobo(const std::string& arguments) {
   int status = ::pclose(pipe);
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return result;
+}
+
+std::string expect_clean_failure(const std::string& arguments, const std::vector<std::string>& fragments,
+                                 const std::string& output) {
+  const auto result = run_cardiobo(arguments);
+  EXPECT_NE(result.exit_code, 0) << arguments << "\n" << result.output;
+  std::istringstream lines(result.output);
+  std::string line, error_line;
+  int error_lines = 0;
+  while (std::getline(lines, line)) {
+    if (line.rfind("cardiobo: error: ", 0) == 0) {
+      ++error_lines;
+      error_line = line;
+    }
+  }
+  EXPECT_EQ(error_lines, 1) << arguments << "\n" << result.output;
+  for (const auto& fragment : fragments) {
+    EXPECT_NE(error_line.find(fragment), std::string::npos) << "missing '" << fragment << "' in: " << error_line;
+  }
+  if (!output.empty()) {
+    EXPECT_FALSE(fs::exists(output)) << output << " was written by: " << arguments;
+    EXPECT_FALSE(fs::exists(output + ".tmp")) << output << ".tmp left behind by: " << arguments;
+  }
+  return error_line;
 }
 
 }  // namespace cardiobo::test

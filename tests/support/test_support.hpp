@@ -2,6 +2,7 @@
 // Helpers shared by the test binaries: scratch folders, running the cardiobo executable.
 
 #include <string>
+#include <vector>
 
 namespace cardiobo::test {
 
@@ -19,5 +20,10 @@ struct CommandResult {
 
 /// Runs `cardiobo <arguments>` through the shell and captures its output.
 CommandResult run_cardiobo(const std::string& arguments);
+
+/// Runs a command that must fail cleanly: exit ≠ 0, exactly one "cardiobo: error:" line holding
+/// every fragment, and @p output (when given) and "<output>.tmp" not created. Returns that line.
+std::string expect_clean_failure(const std::string& arguments, const std::vector<std::string>& fragments,
+                                 const std::string& output = "");
 
 }  // namespace cardiobo::test
