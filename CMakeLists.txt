@@ -115,6 +115,8 @@ if(CARDIOBO_HAVE_CUDA)
   target_link_libraries(cardiobo_lib PRIVATE CUDA::cudart CUDA::cublas CUDA::cusparse)
   target_compile_definitions(cardiobo_lib PUBLIC CARDIOBO_HAVE_CUDA=1)
   set_target_properties(cardiobo_lib PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
+  # Eigen's constexpr helpers are host functions; the .cu files only pass Eigen types through.
+  target_compile_options(cardiobo_lib PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr>)
 endif()
 
 # ---- the executable ---------------------------------------------------------------------------

@@ -4,7 +4,9 @@
 
 #include "cardiobo/error.hpp"
 
-#include <spdlog/spdlog.h>
+#ifdef CARDIOBO_HAVE_CUDA
+#include "cuda/ensemble_cuda.hpp"
+#endif
 
 namespace cardiobo {
 
@@ -35,11 +37,14 @@ void validate_theta(const MatrixRM& theta, long nodes, const std::string& source
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,
                                                            Precision precision) {
   if (device.kind == DeviceKind::Cuda) {
-    // The CUDA ensemble simulator is the subject of the next release (docs/simulation.md).
-    if (!device.automatic) {
-      throw DeviceError("--device cuda: this version of cardiobo simulates on the CPU only; use --device cpu");
+#ifdef CARDIOBO_HAVE_CUDA
+    // float64 stays on the CPU under --device auto; asked for explicitly on a GPU it is an error.
+    if (precision == Precision::Float32 || !device.automatic) {
+      return cuda::make_ensemble_simulator(problem, precision, device.cuda_ordinal);
     }
-    spdlog::info("--device auto: no CUDA ensemble simulator in this version; simulating on the CPU");
+#else
+    throw DeviceError("--device cuda: this cardiobo was built without CUDA (reconfigure with -DCARDIOBO_CUDA=ON)");
+#endif
   }
   return cpu::make_ensemble_simulator(problem, precision);
 }

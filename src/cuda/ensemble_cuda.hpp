@@ -1,0 +1,14 @@
+#pragma once
+// The CUDA ensemble simulator behind cardiobo::make_ensemble_simulator (CUDA builds only).
+
+#include <memory>
+
+#include "cardiobo/backend.hpp"
+
+namespace cardiobo::cuda {
+
+/// The simulator on device @p ordinal; DeviceError for float64 (the GPU path computes in float32).
+std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision,
+                                                           int ordinal);
+
+}  // namespace cardiobo::cuda

@@ -1,0 +1,99 @@
+// CPU/CUDA parity of the ensemble simulator (ctest label cuda; skipped without a device).
+// Reference: the CPU backend in float32 on the same problem and θ fields.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "cardiobo/backend.hpp"
+#include "cardiobo/config_reader.hpp"
+#include "cardiobo/forward_model.hpp"
+#include "cardiobo/geometry.hpp"
+#include "test_support.hpp"
+
+namespace cardiobo {
+namespace {
+
+struct ParityCase {
+  Heart heart;
+  SimulationProblem problem;
+};
+
+const ParityCase& parity_case() {
+  static const ParityCase c = [] {
+    ParityCase p;
+    GeometryConfig geometry = read_geometry_config(ConfigNode::load(test::source_path("configs/hearts/patient1.yaml")), "");
+    geometry.heart.target_nodes = 1200;
+    p.heart = generate_heart(geometry.heart, 1);
+    ForwardConfig config = read_forward_config(ConfigNode::load(test::source_path("configs/simulation.yaml")));
+    config.time.duration_ms = 200.0;
+    PreparedHeart prepared = prepare_diffusion(
+        p.heart.nodes, p.heart.fibres, p.heart.spacing_mm,
+        node_cloud_domain(p.heart.nodes, config.meshfree.domain_radius_factor * p.heart.spacing_mm), config);
+    std::mt19937_64 rng(20261212);  // printed seed
+    std::normal_distribution<double> normal(0.0, 1e-2);
+    prepared.transfer.resize(120, p.heart.size());
+    for (long k = 0; k < prepared.transfer.size(); ++k) prepared.transfer.data()[k] = normal(rng);
+    p.problem = make_problem(p.heart, prepared, config);
+    return p;
+  }();
+  return c;
+}
+
+MatrixRM random_infarcts(const Heart& heart, long fields, std::uint64_t seed) {
+  // Healthy tissue with a random ball of infarct (θ = 0.5) and random jitter, per field.
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<long> pick(0, heart.size() - 1);
+  std::uniform_real_distribution<double> radius(5.0, 25.0), jitter(-0.02, 0.02);
+  MatrixRM theta(heart.size(), fields);
+  for (long b = 0; b < fields; ++b) {
+    const Eigen::Vector3d centre = heart.nodes.row(pick(rng)).transpose();
+    const double r = radius(rng);
+    for (long i = 0; i < heart.size(); ++i) {
+      const bool infarct = (heart.nodes.row(i).transpose() - centre).norm() < r;
+      theta(i, b) = (infarct ? 0.5 : 0.15) + jitter(rng);
+    }
+  }
+  return theta;
+}
+
+class CudaParity : public ::testing::TestWithParam<long> {};
+
+TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
+  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
+  const ParityCase& c = parity_case();
+  const long fields = GetParam();
+  const MatrixRM theta = random_infarcts(c.heart, fields, 1000 + fields);
+  const SimulationResult cpu_result = cpu::make_ensemble_simulator(c.problem, Precision::Float32)->run(theta);
+  const SimulationResult gpu_result = make_ensemble_simulator(resolve_device("cuda"), c.problem)->run(theta);
+  ASSERT_EQ(cpu_result.ecg.size(), gpu_result.ecg.size());
+  ASSERT_EQ(cpu_result.samples(), gpu_result.samples());
+  for (long b = 0; b < fields; ++b) {
+    double difference = 0.0, reference = 0.0;
+    const long block = cpu_result.samples() * cpu_result.leads;
+    for (long k = b * block; k < (b + 1) * block; ++k) {
+      const double d = double(gpu_result.ecg[size_t(k)]) - cpu_result.ecg[size_t(k)];
+      difference += d * d;
+      reference += double(cpu_result.ecg[size_t(k)]) * cpu_result.ecg[size_t(k)];
+    }
+    EXPECT_LT(std::sqrt(difference / reference), 1e-3) << "field " << b;
+  }
+  const double sampling = c.problem.sample_interval;
+  long both_nan = 0;
+  for (size_t k = 0; k < cpu_result.activation.size(); ++k) {
+    const float a = cpu_result.activation[k], g = gpu_result.activation[k];
+    if (std::isnan(a) || std::isnan(g)) {
+      ASSERT_TRUE(std::isnan(a) && std::isnan(g)) << "node-field " << k << ": cpu " << a << ", cuda " << g;
+      ++both_nan;
+      continue;
+    }
+    ASSERT_NEAR(a, g, sampling) << "node-field " << k;
+  }
+  std::printf("B = %ld: %ld node-fields never activate on either backend\n", fields, both_nan);
+}
+
+INSTANTIATE_TEST_SUITE_P(Fields, CudaParity, ::testing::Values(1L, 7L, 64L));
+
+}  // namespace
+}  // namespace cardiobo
