@@ -50,61 +50,19 @@ PROG = "plot_ecg.py"
 # measured ECGs; a measured file must have the same /fields/B/ecg12 and /fields/B/ecg datasets.
 ECG_SCHEMAS = ("cardiobo.simulation", "cardiobo.measured")
 HEART_SCHEMA = "cardiobo.heart"
-NEWEST_SCHEMA_VERSION = 1
 
 # Paper layout: 3 rows x 4 columns, read down each column.
 LAYOUT_12 = [["I", "aVR", "V1", "V4"], ["II", "aVL", "V2", "V5"], ["III", "aVF", "V3", "V6"]]
 # Geometry defaults (configs: electrodes.anterior_rows/columns, posterior_rows/columns).
 DEFAULT_GRID = {"A": (7, 12), "P": (3, 11)}
 LIMB_NAMES = ("RA", "LA", "LL")
+from cardiobo_files import PlotError, open_cardiobo, save_png, text  # noqa: E402  (beside this script)
+
 STYLE = {
     "primary": dict(color="tab:blue", lw=1.2, zorder=3),
     "compare": dict(color="tab:red", lw=1.0, zorder=2),
     "measured": dict(color="black", lw=1.0, zorder=2),
 }
-
-
-class PlotError(Exception):
-    """A problem with one named file; main() prints it as one line."""
-
-    def __init__(self, path, problem):
-        super().__init__(f"{path}: {problem}")
-
-
-def text(value):
-    return value.decode() if isinstance(value, bytes) else str(value)
-
-
-def open_cardiobo(path, schemas):
-    """Opens an HDF5 file and checks /meta@schema is one of schemas."""
-    if not os.path.exists(path):
-        raise PlotError(path, "no such file")
-    if os.path.isdir(path):
-        raise PlotError(path, "is a folder, not an HDF5 file")
-    try:
-        is_hdf5 = h5py.is_hdf5(path)
-    except OSError as error:
-        raise PlotError(path, f"cannot read: {error}")
-    if not is_hdf5:
-        raise PlotError(path, "not an HDF5 file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as error:
-        raise PlotError(path, f"cannot open as HDF5: {error}")
-    if "meta" not in f or "schema" not in f["meta"].attrs:
-        f.close()
-        raise PlotError(path, "not a cardiobo file (no /meta schema attribute)")
-    schema = text(f["meta"].attrs["schema"])
-    if schema not in schemas:
-        f.close()
-        raise PlotError(path, f"schema is '{schema}', expected " +
-                        " or ".join(f"'{s}'" for s in schemas))
-    version = int(np.asarray(f["meta"].attrs.get("schema_version", 1)).ravel()[0])
-    if version > NEWEST_SCHEMA_VERSION:
-        f.close()
-        raise PlotError(path, f"{schema} version {version} is newer than this tool reads "
-                              f"(1..{NEWEST_SCHEMA_VERSION})")
-    return f
 
 
 def dataset(f, path, name):
@@ -125,7 +83,8 @@ class Trace:
 
     def __init__(self, path, field, leads, role, label):
         self.path, self.field, self.role = path, field, role
-        with open_cardiobo(path, ECG_SCHEMAS) as f:
+        f, _ = open_cardiobo(path, ECG_SCHEMAS)
+        with f:
             if "fields" not in f:
                 raise PlotError(path, "missing group /fields")
             count = int(f["fields"].attrs.get("count", len(f["fields"])))
@@ -234,7 +193,8 @@ def plot_12(traces):
 
 def grid_rows_from_heart(heart_path):
     """{prefix: [[names of row 0], ...]} from a heart file: a new row where z jumps (> 1 mm)."""
-    with open_cardiobo(heart_path, (HEART_SCHEMA,)) as f:
+    f, _ = open_cardiobo(heart_path, (HEART_SCHEMA,))
+    with f:
         names = strings(f, heart_path, "/electrodes/names")
         positions = dataset(f, heart_path, "/electrodes/positions")[()]
     if positions.shape != (len(names), 3):
@@ -362,28 +322,6 @@ def plot_120(traces, heart_rows):
     fig.legend(handles=legend_handles(traces), loc="upper left", ncol=len(traces), fontsize=9,
                frameon=False, bbox_to_anchor=(0.1 / fig_w, 1 - 0.62 / fig_h))
     return fig
-
-
-def save_png(fig, output, dpi):
-    """Writes OUTPUT via OUTPUT-without-.png + '.tmp.png', then renames it into place."""
-    folder = os.path.dirname(os.path.abspath(output))
-    if not os.path.isdir(folder):
-        plt.close(fig)
-        raise PlotError(output, f"folder {os.path.dirname(output) or '.'} does not exist")
-    if os.path.isdir(output):
-        plt.close(fig)
-        raise PlotError(output, "is a folder")
-    stem = output[:-4] if output.lower().endswith(".png") else output
-    tmp = stem + ".tmp.png"
-    try:
-        fig.savefig(tmp, format="png", dpi=dpi)
-        os.replace(tmp, output)
-    except OSError as error:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise PlotError(output, f"cannot write: {error.strerror or error}")
-    finally:
-        plt.close(fig)
 
 
 def main(argv=None):

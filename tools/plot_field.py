@@ -50,7 +50,6 @@ except ImportError as error:
 PROG = "plot_field.py"
 HEART_SCHEMA = "cardiobo.heart"
 SIMULATION_SCHEMA = "cardiobo.simulation"
-NEWEST_SCHEMA_VERSION = 1
 
 # Per quantity: dataset path ({b} = field index), the schemas that hold it, colour-bar label,
 # colormap, and what a NaN means (for the legend).
@@ -76,51 +75,10 @@ SEGMENT_NAMES = [
     "RV free wall",
 ]
 
+from cardiobo_files import PlotError, open_cardiobo, save_png, text  # noqa: E402  (beside this script)
+
 VIEWS = ("anterior", "posterior", "left", "right", "base", "apex")
 NAN_GREY = "0.72"
-
-
-class PlotError(Exception):
-    """A problem with one named file; main() prints it as one line."""
-
-    def __init__(self, path, problem):
-        super().__init__(f"{path}: {problem}")
-
-
-def text(value):
-    return value.decode() if isinstance(value, bytes) else str(value)
-
-
-def open_cardiobo(path, schemas):
-    """Opens an HDF5 file and checks /meta@schema is one of schemas; returns (file, schema)."""
-    if not os.path.exists(path):
-        raise PlotError(path, "no such file")
-    if os.path.isdir(path):
-        raise PlotError(path, "is a folder, not an HDF5 file")
-    try:
-        is_hdf5 = h5py.is_hdf5(path)
-    except OSError as error:
-        raise PlotError(path, f"cannot read: {error}")
-    if not is_hdf5:
-        raise PlotError(path, "not an HDF5 file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as error:
-        raise PlotError(path, f"cannot open as HDF5: {error}")
-    if "meta" not in f or "schema" not in f["meta"].attrs:
-        f.close()
-        raise PlotError(path, "not a cardiobo file (no /meta schema attribute)")
-    schema = text(f["meta"].attrs["schema"])
-    if schema not in schemas:
-        f.close()
-        raise PlotError(path, f"schema is '{schema}', expected " +
-                        " or ".join(f"'{s}'" for s in schemas))
-    version = f["meta"].attrs.get("schema_version", 1)
-    if int(np.asarray(version).ravel()[0]) > NEWEST_SCHEMA_VERSION:
-        f.close()
-        raise PlotError(path, f"{schema} version {int(version)} is newer than this tool reads "
-                              f"(1..{NEWEST_SCHEMA_VERSION})")
-    return f, schema
 
 
 def dataset(f, path, name, shape=None):
@@ -343,28 +301,6 @@ def figure(args, data, views):
         notes.append(f"grey: {data['nan_meaning']} ({int(missing.sum())} nodes)")
     fig.text(0.01, 0.01, ";  ".join(notes), fontsize=8.5, color="0.3", ha="left", va="bottom")
     return fig
-
-
-def save_png(fig, output, dpi):
-    """Writes OUTPUT via OUTPUT-without-.png + '.tmp.png', then renames it into place."""
-    folder = os.path.dirname(os.path.abspath(output))
-    if not os.path.isdir(folder):
-        plt.close(fig)
-        raise PlotError(output, f"folder {os.path.dirname(output) or '.'} does not exist")
-    if os.path.isdir(output):
-        plt.close(fig)
-        raise PlotError(output, "is a folder")
-    stem = output[:-4] if output.lower().endswith(".png") else output
-    tmp = stem + ".tmp.png"
-    try:
-        fig.savefig(tmp, format="png", dpi=dpi)
-        os.replace(tmp, output)
-    except OSError as error:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise PlotError(output, f"cannot write: {error.strerror or error}")
-    finally:
-        plt.close(fig)
 
 
 def main(argv=None):
