@@ -10,6 +10,7 @@
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/error.hpp"
+#include "cardiobo/progress.hpp"
 
 namespace cardiobo::cpu {
 
@@ -132,6 +133,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
   };
 
   record(0);
+  Progress progress("simulating " + std::to_string(fields) + " field(s)", steps, "steps");
   const std::int32_t* row_start = row_start_.data();
   const std::int32_t* column = column_.data();
   const Scalar* value = value_.data();
@@ -176,7 +178,9 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
     }
     u.swap(u_next);
     record(step + 1);
+    progress.advance();
   }
+  progress.finish();
 
   const long samples = result.samples();
   result.ecg.resize(static_cast<size_t>(fields * samples * result.leads));

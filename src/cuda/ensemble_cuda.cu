@@ -9,6 +9,7 @@
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/error.hpp"
+#include "cardiobo/progress.hpp"
 #include "cuda/cuda_check.hpp"
 #include "cuda/device_buffer.hpp"
 #include "cuda/ensemble_cuda.hpp"
@@ -133,6 +134,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     const int threads = 256;
     const auto blocks = static_cast<unsigned>((total + threads - 1) / threads);
     record(0);
+    Progress progress("simulating " + std::to_string(fields) + " field(s) on the GPU", steps, "steps");
     for (long step = 0; step < steps; ++step) {
       euler_step<<<blocks, threads>>>(total, static_cast<int>(fields), row_start_.data(), column_.data(), value_.data(),
                                       u.data(), u_next.data(), v.data(), d_theta.data(), onset_.data(), end_.data(),
@@ -141,7 +143,9 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
       CARDIOBO_CUDA_CHECK_LAUNCH();
       std::swap(u, u_next);
       record(step + 1);
+      progress.advance();
     }
+    progress.finish();
     CARDIOBO_CUDA_CHECK(cudaDeviceSynchronize());
 
     // Back to the CPU backend's layout: ECG B × T × L.
