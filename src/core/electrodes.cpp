@@ -78,7 +78,7 @@ Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& co
       const double fraction = rows > 1 ? static_cast<double>(r) / (rows - 1) : 0.5;
       const double z = heart_z + config.band_top_mm - fraction * (config.band_top_mm - config.band_bottom_mm);
       for (int c = 0; c < columns; ++c) {
-        const double phi = phi_first + (columns > 1 ? (phi_last - phi_first) * c / (columns - 1) : 0.0);
+        const double phi = columns > 1 ? phi_first + (phi_last - phi_first) * c / (columns - 1) : 0.5 * (phi_first + phi_last);
         points.push_back(surface_at(torso, z, phi));
         names.push_back(numbered(prefix, ++number));
       }
