@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "io/yaml_number.hpp"
+
 #include <cstdio>
 
 namespace cardiobo {
@@ -97,51 +99,40 @@ ForwardConfig read_forward_config(ConfigNode root) {
   return config;
 }
 
-namespace {
-
-/// See geometry_config.cpp: 15 significant digits, without the binary value's noise.
-YAML::Node number(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.15g", value);
-  return YAML::Node(std::string(buffer));
-}
-
-}  // namespace
-
 std::string to_yaml(const ForwardConfig& config) {
   YAML::Node root;
   root["seed"] = config.seed;
   const auto& m = config.meshfree;
-  root["meshfree"]["support_factor"] = number(m.support_factor);
+  root["meshfree"]["support_factor"] = yaml_number(m.support_factor);
   root["meshfree"]["quadrature_points"] = m.quadrature_points;
-  root["meshfree"]["cell_factor"] = number(m.cell_factor);
-  root["meshfree"]["domain_radius_factor"] = number(m.domain_radius_factor);
+  root["meshfree"]["cell_factor"] = yaml_number(m.cell_factor);
+  root["meshfree"]["domain_radius_factor"] = yaml_number(m.domain_radius_factor);
   const auto& c = config.conductivity;
-  root["conductivity"]["diffusion_longitudinal_mm2_per_ms"] = number(c.diffusion_longitudinal_mm2_per_ms);
-  root["conductivity"]["diffusion_transverse_mm2_per_ms"] = number(c.diffusion_transverse_mm2_per_ms);
-  root["conductivity"]["intracellular_longitudinal_S_per_m"] = number(c.intracellular_longitudinal_S_per_m);
-  root["conductivity"]["intracellular_transverse_S_per_m"] = number(c.intracellular_transverse_S_per_m);
-  root["conductivity"]["torso_S_per_m"] = number(c.torso_S_per_m);
+  root["conductivity"]["diffusion_longitudinal_mm2_per_ms"] = yaml_number(c.diffusion_longitudinal_mm2_per_ms);
+  root["conductivity"]["diffusion_transverse_mm2_per_ms"] = yaml_number(c.diffusion_transverse_mm2_per_ms);
+  root["conductivity"]["intracellular_longitudinal_S_per_m"] = yaml_number(c.intracellular_longitudinal_S_per_m);
+  root["conductivity"]["intracellular_transverse_S_per_m"] = yaml_number(c.intracellular_transverse_S_per_m);
+  root["conductivity"]["torso_S_per_m"] = yaml_number(c.torso_S_per_m);
   root["conductivity"]["calibrate"] = c.calibrate;
-  root["conductivity"]["target_velocity_longitudinal_m_per_s"] = number(c.target_velocity_longitudinal_m_per_s);
-  root["conductivity"]["target_velocity_transverse_m_per_s"] = number(c.target_velocity_transverse_m_per_s);
+  root["conductivity"]["target_velocity_longitudinal_m_per_s"] = yaml_number(c.target_velocity_longitudinal_m_per_s);
+  root["conductivity"]["target_velocity_transverse_m_per_s"] = yaml_number(c.target_velocity_transverse_m_per_s);
   const auto& p = config.model;
-  root["model"]["k"] = number(p.k);
-  root["model"]["epsilon0"] = number(p.epsilon0);
-  root["model"]["mu1"] = number(p.mu1);
-  root["model"]["mu2"] = number(p.mu2);
+  root["model"]["k"] = yaml_number(p.k);
+  root["model"]["epsilon0"] = yaml_number(p.epsilon0);
+  root["model"]["mu1"] = yaml_number(p.mu1);
+  root["model"]["mu2"] = yaml_number(p.mu2);
   root["model"]["epsilon"] = p.constant_epsilon ? "constant" : "variable";
-  root["model"]["epsilon_constant"] = number(p.epsilon_constant);
-  root["model"]["ms_per_unit"] = number(p.ms_per_unit);
+  root["model"]["epsilon_constant"] = yaml_number(p.epsilon_constant);
+  root["model"]["ms_per_unit"] = yaml_number(p.ms_per_unit);
   const auto& t = config.time;
-  root["time"]["duration_ms"] = number(t.duration_ms);
-  root["time"]["dt_ms"] = number(t.dt_ms);
-  root["time"]["safety"] = number(t.safety);
-  root["time"]["max_dt_ms"] = number(t.max_dt_ms);
-  root["time"]["sample_interval_ms"] = number(t.sample_interval_ms);
-  root["time"]["snapshot_interval_ms"] = number(t.snapshot_interval_ms);
-  root["stimulus"]["amplitude"] = number(config.stimulus.amplitude);
-  root["stimulus"]["duration_ms"] = number(config.stimulus.duration_ms);
+  root["time"]["duration_ms"] = yaml_number(t.duration_ms);
+  root["time"]["dt_ms"] = yaml_number(t.dt_ms);
+  root["time"]["safety"] = yaml_number(t.safety);
+  root["time"]["max_dt_ms"] = yaml_number(t.max_dt_ms);
+  root["time"]["sample_interval_ms"] = yaml_number(t.sample_interval_ms);
+  root["time"]["snapshot_interval_ms"] = yaml_number(t.snapshot_interval_ms);
+  root["stimulus"]["amplitude"] = yaml_number(config.stimulus.amplitude);
+  root["stimulus"]["duration_ms"] = yaml_number(config.stimulus.duration_ms);
   YAML::Node sites(YAML::NodeType::Sequence);
   for (const auto& site : config.stimulus.sites) {
     YAML::Node node;
@@ -153,8 +144,8 @@ std::string to_yaml(const ForwardConfig& config) {
       node["nodes"].SetStyle(YAML::EmitterStyle::Flow);
     }
     node["layer"] = site.layer;
-    node["radius_mm"] = number(site.radius_mm);
-    node["onset_ms"] = number(site.onset_ms);
+    node["radius_mm"] = yaml_number(site.radius_mm);
+    node["onset_ms"] = yaml_number(site.onset_ms);
     node.SetStyle(YAML::EmitterStyle::Flow);
     sites.push_back(node);
   }

@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "io/yaml_number.hpp"
+
 #include <cstdio>
 #include <filesystem>
 
@@ -141,17 +143,9 @@ GeometryConfig read_geometry_config(ConfigNode root, const std::string& base_fol
 
 namespace {
 
-/// A number as the shortest decimal that keeps 15 significant digits: yaml-cpp would store the
-/// binary value's 17 digits (0.14999999999999999) when given the double itself.
-YAML::Node number(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.15g", value);
-  return YAML::Node(std::string(buffer));
-}
-
 YAML::Node sequence(const std::array<double, 3>& values) {
   YAML::Node node(YAML::NodeType::Sequence);
-  for (double v : values) node.push_back(number(v));
+  for (double v : values) node.push_back(yaml_number(v));
   node.SetStyle(YAML::EmitterStyle::Flow);
   return node;
 }
@@ -173,41 +167,41 @@ std::string to_yaml(const GeometryConfig& config) {
   if (config.heart.target_nodes > 0) {
     heart["nodes"] = config.heart.target_nodes;
   } else {
-    heart["spacing_mm"] = number(config.heart.spacing_mm);
+    heart["spacing_mm"] = yaml_number(config.heart.spacing_mm);
   }
-  heart["jitter"] = number(config.heart.jitter);
-  heart["base_height_mm"] = number(config.heart.base_height_mm);
-  heart["lv"]["endo_radius_mm"] = number(config.heart.lv.endo_radius_mm);
-  heart["lv"]["endo_half_length_mm"] = number(config.heart.lv.endo_half_length_mm);
-  heart["lv"]["wall_mm"] = number(config.heart.lv.wall_mm);
-  heart["lv"]["apex_wall_mm"] = number(config.heart.lv.apex_wall_mm);
-  heart["rv"]["septal_offset_mm"] = number(config.heart.rv.septal_offset_mm);
-  heart["rv"]["centre_height_mm"] = number(config.heart.rv.centre_height_mm);
-  heart["rv"]["endo_half_width_mm"] = number(config.heart.rv.endo_half_width_mm);
-  heart["rv"]["endo_half_depth_mm"] = number(config.heart.rv.endo_half_depth_mm);
-  heart["rv"]["endo_half_length_mm"] = number(config.heart.rv.endo_half_length_mm);
-  heart["rv"]["wall_mm"] = number(config.heart.rv.wall_mm);
-  heart["fibres"]["helix_endo_deg"] = number(config.heart.fibres.helix_endo_deg);
-  heart["fibres"]["helix_epi_deg"] = number(config.heart.fibres.helix_epi_deg);
+  heart["jitter"] = yaml_number(config.heart.jitter);
+  heart["base_height_mm"] = yaml_number(config.heart.base_height_mm);
+  heart["lv"]["endo_radius_mm"] = yaml_number(config.heart.lv.endo_radius_mm);
+  heart["lv"]["endo_half_length_mm"] = yaml_number(config.heart.lv.endo_half_length_mm);
+  heart["lv"]["wall_mm"] = yaml_number(config.heart.lv.wall_mm);
+  heart["lv"]["apex_wall_mm"] = yaml_number(config.heart.lv.apex_wall_mm);
+  heart["rv"]["septal_offset_mm"] = yaml_number(config.heart.rv.septal_offset_mm);
+  heart["rv"]["centre_height_mm"] = yaml_number(config.heart.rv.centre_height_mm);
+  heart["rv"]["endo_half_width_mm"] = yaml_number(config.heart.rv.endo_half_width_mm);
+  heart["rv"]["endo_half_depth_mm"] = yaml_number(config.heart.rv.endo_half_depth_mm);
+  heart["rv"]["endo_half_length_mm"] = yaml_number(config.heart.rv.endo_half_length_mm);
+  heart["rv"]["wall_mm"] = yaml_number(config.heart.rv.wall_mm);
+  heart["fibres"]["helix_endo_deg"] = yaml_number(config.heart.fibres.helix_endo_deg);
+  heart["fibres"]["helix_epi_deg"] = yaml_number(config.heart.fibres.helix_epi_deg);
   heart["placement"]["centre_mm"] = sequence(config.heart.placement.centre_mm);
   heart["placement"]["apex_direction"] = sequence(config.heart.placement.apex_direction);
-  heart["placement"]["roll_deg"] = number(config.heart.placement.roll_deg);
+  heart["placement"]["roll_deg"] = yaml_number(config.heart.placement.roll_deg);
   YAML::Node torso = root["torso"];
-  torso["half_width_mm"] = number(config.torso.half_width_mm);
-  torso["half_depth_front_mm"] = number(config.torso.half_depth_front_mm);
-  torso["half_depth_back_mm"] = number(config.torso.half_depth_back_mm);
-  torso["half_height_mm"] = number(config.torso.half_height_mm);
-  torso["squareness"] = number(config.torso.squareness);
-  torso["height_exponent"] = number(config.torso.height_exponent);
+  torso["half_width_mm"] = yaml_number(config.torso.half_width_mm);
+  torso["half_depth_front_mm"] = yaml_number(config.torso.half_depth_front_mm);
+  torso["half_depth_back_mm"] = yaml_number(config.torso.half_depth_back_mm);
+  torso["half_height_mm"] = yaml_number(config.torso.half_height_mm);
+  torso["squareness"] = yaml_number(config.torso.squareness);
+  torso["height_exponent"] = yaml_number(config.torso.height_exponent);
   torso["subdivisions"] = config.torso.subdivisions;
   YAML::Node electrodes = root["electrodes"];
   electrodes["anterior_rows"] = config.electrodes.anterior_rows;
   electrodes["anterior_columns"] = config.electrodes.anterior_columns;
   electrodes["posterior_rows"] = config.electrodes.posterior_rows;
   electrodes["posterior_columns"] = config.electrodes.posterior_columns;
-  electrodes["band_bottom_mm"] = number(config.electrodes.band_bottom_mm);
-  electrodes["band_top_mm"] = number(config.electrodes.band_top_mm);
-  electrodes["precordial_height_mm"] = number(config.electrodes.precordial_height_mm);
+  electrodes["band_bottom_mm"] = yaml_number(config.electrodes.band_bottom_mm);
+  electrodes["band_top_mm"] = yaml_number(config.electrodes.band_top_mm);
+  electrodes["precordial_height_mm"] = yaml_number(config.electrodes.precordial_height_mm);
   YAML::Node import = root["import"];
   import["heart_mesh"] = config.import.heart_mesh;
   import["heart_units"] = config.import.heart_units;
