@@ -3,6 +3,7 @@
 /// @brief The process group: MPI when built with it (and launched under mpirun), one process
 ///        otherwise. The rest of cardiobo sees only this wrapper.
 
+#include <cstdint>
 #include <vector>
 
 namespace cardiobo {
@@ -28,6 +29,12 @@ class Communicator {
   void sum(std::vector<double>& values) const;
   /// @brief Copies rank 0's @p values to every rank (sizes must already agree).
   void broadcast(std::vector<double>& values) const;
+  /// @brief On rank 0, replaces @p values by every rank's values concatenated in rank order (the
+  ///        ranks may hold different counts); emptied on the other ranks. Error when the total
+  ///        exceeds MPI's 2³¹ − 1 element counts (a serial run has no such limit).
+  void gather(std::vector<std::uint8_t>& values) const;
+  void gather(std::vector<std::int32_t>& values) const;
+  void gather(std::vector<double>& values) const;
   void barrier() const;
 
  private:

@@ -46,5 +46,6 @@ Runner register_export(CLI::App& app);
 Runner register_prepare(CLI::App& app);
 Runner register_simulate(CLI::App& app);
 Runner register_bench(CLI::App& app);
+Runner register_dataset(CLI::App& app);
 
 }  // namespace cardiobo::app

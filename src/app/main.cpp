@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
   add(app::register_prepare);
   add(app::register_simulate);
   add(app::register_bench);
+  add(app::register_dataset);
 
   try {
     app.parse(argc, argv);

@@ -2,6 +2,11 @@
 
 #ifdef CARDIOBO_HAVE_MPI
 #include <mpi.h>
+
+#include <climits>
+#include <string>
+
+#include "cardiobo/error.hpp"
 #endif
 
 namespace cardiobo {
@@ -13,6 +18,29 @@ bool mpi_active() {
   MPI_Initialized(&initialised);
   MPI_Finalized(&finalised);
   return initialised && !finalised;
+}
+
+template <class T>
+void gather_to_root(std::vector<T>& values, MPI_Datatype type, int rank, int size) {
+  // Every rank learns every count, so that all of them refuse an oversized gather together
+  // instead of the others waiting for a root that has given up.
+  long long count = static_cast<long long>(values.size());
+  std::vector<long long> counts(static_cast<size_t>(size));
+  MPI_Allgather(&count, 1, MPI_LONG_LONG, counts.data(), 1, MPI_LONG_LONG, MPI_COMM_WORLD);
+  long long total = 0;
+  for (long long c : counts) total += c;
+  if (total > INT_MAX) {
+    throw Error("gather: " + std::to_string(total) + " values exceed the 2^31 - 1 elements MPI counts in");
+  }
+  std::vector<int> receive_counts(static_cast<size_t>(size)), offsets(static_cast<size_t>(size), 0);
+  for (int r = 0; r < size; ++r) {
+    receive_counts[static_cast<size_t>(r)] = static_cast<int>(counts[static_cast<size_t>(r)]);
+    if (r > 0) offsets[static_cast<size_t>(r)] = offsets[static_cast<size_t>(r) - 1] + receive_counts[static_cast<size_t>(r) - 1];
+  }
+  std::vector<T> all(rank == 0 ? static_cast<size_t>(total) : 0);
+  MPI_Gatherv(values.data(), static_cast<int>(count), type, all.data(), receive_counts.data(), offsets.data(), type, 0,
+              MPI_COMM_WORLD);
+  values = std::move(all);
 }
 }  // namespace
 
@@ -45,6 +73,16 @@ void Communicator::broadcast(std::vector<double>& values) const {
 void Communicator::barrier() const {
   if (size_ > 1) MPI_Barrier(MPI_COMM_WORLD);
 }
+
+void Communicator::gather(std::vector<std::uint8_t>& values) const {
+  if (size_ > 1) gather_to_root(values, MPI_UINT8_T, rank_, size_);
+}
+void Communicator::gather(std::vector<std::int32_t>& values) const {
+  if (size_ > 1) gather_to_root(values, MPI_INT32_T, rank_, size_);
+}
+void Communicator::gather(std::vector<double>& values) const {
+  if (size_ > 1) gather_to_root(values, MPI_DOUBLE, rank_, size_);
+}
 #else
 MpiSession::MpiSession(int*, char***) {}
 MpiSession::~MpiSession() = default;
@@ -52,6 +90,9 @@ Communicator Communicator::world() { return Communicator(0, 1); }
 void Communicator::sum(std::vector<double>&) const {}
 void Communicator::broadcast(std::vector<double>&) const {}
 void Communicator::barrier() const {}
+void Communicator::gather(std::vector<std::uint8_t>&) const {}
+void Communicator::gather(std::vector<std::int32_t>&) const {}
+void Communicator::gather(std::vector<double>&) const {}
 #endif
 
 }  // namespace cardiobo

@@ -1,10 +1,17 @@
-// The communicator under `mpirun -n 2` (ctest label mpi). Reference: closed-form sums over ranks.
+// The communicator under `mpirun -n 2` (ctest label mpi). References: closed-form sums over ranks;
+// for gathers, the values each rank is known to hold; for the data set spread over ranks, its
+// definition sample by sample (generate_sample), which is what a serial run computes.
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <vector>
 
 #include "cardiobo/comm.hpp"
+#include "cardiobo/config_reader.hpp"
+#include "cardiobo/dataset.hpp"
+#include "cardiobo/version.hpp"
 
 namespace cardiobo {
 namespace {
@@ -26,6 +33,58 @@ TEST(MpiCommunicator, BroadcastCopiesRootValues) {
   EXPECT_EQ(values[0], 3.25);
   EXPECT_EQ(values[1], -7.0);
   world.barrier();
+}
+
+TEST(MpiCommunicator, GatherConcatenatesUnequalSharesInRankOrder) {
+  // Rank r holds r + 2 values 100 r + j: the gather must keep rank order and each rank's count.
+  const Communicator world = Communicator::world();
+  std::vector<std::uint8_t> bytes;
+  std::vector<std::int32_t> integers;
+  std::vector<double> reals;
+  for (int j = 0; j < world.rank() + 2; ++j) {
+    bytes.push_back(static_cast<std::uint8_t>(100 * world.rank() + j));
+    integers.push_back(-100 * world.rank() - j);
+    reals.push_back(100.5 * world.rank() + j);
+  }
+  world.gather(bytes);
+  world.gather(integers);
+  world.gather(reals);
+  if (!world.is_root()) {
+    EXPECT_TRUE(bytes.empty() && integers.empty() && reals.empty());
+    return;
+  }
+  EXPECT_EQ(bytes, (std::vector<std::uint8_t>{0, 1, 100, 101, 102}));
+  EXPECT_EQ(integers, (std::vector<std::int32_t>{0, -1, -100, -101, -102}));
+  EXPECT_EQ(reals, (std::vector<double>{0.0, 1.0, 100.5, 101.5, 102.5}));
+}
+
+TEST(MpiCommunicator, DatasetOverTwoRanksIsTheSerialDataset) {
+  // 101 samples: rank 0 makes 50, rank 1 makes 51; rank 0 checks every one against its definition.
+  const Communicator world = Communicator::world();
+  GeometryConfig config = read_geometry_config(ConfigNode::parse(embedded_default_heart_config(), "<patient1>"), "");
+  config.heart.target_nodes = 400;
+  const Heart heart = generate_heart(config.heart, config.seed);
+  const NeighbourGraph graph = knn_graph(heart.nodes);
+  DatasetOptions options;
+  options.samples = 101;
+  options.seed = 17;
+  const InfarctDataset dataset = generate_dataset(heart, graph, options, world);
+  if (!world.is_root()) {
+    EXPECT_EQ(dataset.samples(), 0);
+    return;
+  }
+  ASSERT_EQ(dataset.samples(), 101);
+  for (long s = 0; s < dataset.samples(); ++s) {
+    const InfarctSample sample = generate_sample(heart, graph, options, s);
+    std::vector<std::uint8_t> mask(static_cast<size_t>(heart.size()), 0);
+    for (const auto m : sample.members) mask[static_cast<size_t>(m)] = 1;
+    EXPECT_TRUE(std::equal(mask.begin(), mask.end(), dataset.masks.begin() + s * heart.size())) << "sample " << s;
+    EXPECT_EQ(dataset.seed_node[static_cast<size_t>(s)], sample.seed_node) << "sample " << s;
+    EXPECT_EQ(dataset.family[static_cast<size_t>(s)], static_cast<std::uint8_t>(sample.family)) << "sample " << s;
+    EXPECT_EQ(dataset.size_fraction[static_cast<size_t>(s)], sample.size_fraction) << "sample " << s;
+    EXPECT_EQ(dataset.dominant_segment[static_cast<size_t>(s)], sample.dominant_segment) << "sample " << s;
+    EXPECT_TRUE(dataset.centre_mm.row(s).transpose() == sample.centre_mm) << "sample " << s;
+  }
 }
 
 }  // namespace
