@@ -1,0 +1,273 @@
+// The backend-neutral part of the VAE (DESIGN.md §2.6): architecture and parameter layout,
+// initialisation, device dispatch, the training loop with its deterministic split and epoch
+// order, and the reconstruction metrics.
+
+#include "cardiobo/vae.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "cardiobo/error.hpp"
+#include "cardiobo/progress.hpp"
+
+namespace cardiobo {
+
+namespace {
+
+/// Purposes of derive_seed, one per use of the user's seed, so that no two draw the same numbers.
+enum SeedPurpose : std::uint64_t { kInitialisation = 1, kSplit = 2, kShuffle = 3, kTrainingNoise = 4,
+                                   kValidationNoise = 5 };
+
+/// Fisher–Yates with counter-based draws: the permutation depends on (seed, stream) only, not on
+/// the standard library's distributions (whose algorithms differ between implementations).
+/// r mod (i + 1) is biased by at most (i + 1)/2⁶⁴, immaterial for any data set.
+void shuffle(std::vector<long>& values, std::uint64_t seed, std::uint64_t stream) {
+  for (long i = static_cast<long>(values.size()) - 1; i > 0; --i) {
+    const std::uint64_t r = counter_bits64(seed, stream, static_cast<std::uint32_t>(i),
+                                           static_cast<std::uint32_t>(static_cast<std::uint64_t>(i) >> 32));
+    const long j = static_cast<long>(r % static_cast<std::uint64_t>(i + 1));
+    std::swap(values[static_cast<size_t>(i)], values[static_cast<size_t>(j)]);
+  }
+}
+
+void accumulate(BatchLoss& sum, const BatchLoss& part) {
+  sum.reconstruction += part.reconstruction * part.samples;
+  sum.kl += part.kl * part.samples;
+  sum.samples += part.samples;
+}
+
+void finish_mean(BatchLoss& sum) {
+  if (sum.samples == 0) return;
+  sum.reconstruction /= sum.samples;
+  sum.kl /= sum.samples;
+}
+
+bool same_architecture(const VaeArchitecture& a, const VaeArchitecture& b) {
+  return a.inputs == b.inputs && a.hidden == b.hidden && a.latent == b.latent && a.activation == b.activation &&
+         a.likelihood == b.likelihood;
+}
+
+}  // namespace
+
+long VaeArchitecture::parameter_count() const {
+  long count = 0;
+  for (const VaeLayer& layer : vae_layers(*this)) count += layer.inputs * layer.outputs + layer.outputs;
+  return count;
+}
+
+void VaeArchitecture::validate() const {
+  if (inputs < 1) throw InputError("VAE architecture: inputs (node count) must be ≥ 1, got " + std::to_string(inputs));
+  if (hidden < 1) throw InputError("VAE architecture: hidden must be ≥ 1, got " + std::to_string(hidden));
+  if (latent < 1) throw InputError("VAE architecture: latent must be ≥ 1, got " + std::to_string(latent));
+}
+
+std::string to_string(VaeActivation activation) {
+  switch (activation) {
+    case VaeActivation::Sigmoid: return "sigmoid";
+    case VaeActivation::Elu: return "elu";
+    case VaeActivation::Softplus: return "softplus";
+  }
+  return "?";
+}
+
+std::string to_string(VaeLikelihood likelihood) {
+  return likelihood == VaeLikelihood::Bernoulli ? "bernoulli" : "gaussian";
+}
+
+VaeActivation parse_vae_activation(const std::string& text, const std::string& key) {
+  for (VaeActivation a : {VaeActivation::Sigmoid, VaeActivation::Elu, VaeActivation::Softplus}) {
+    if (text == to_string(a)) return a;
+  }
+  throw ConfigError(key + ": unknown activation '" + text + "' (expected sigmoid, elu or softplus)");
+}
+
+VaeLikelihood parse_vae_likelihood(const std::string& text, const std::string& key) {
+  for (VaeLikelihood l : {VaeLikelihood::Bernoulli, VaeLikelihood::Gaussian}) {
+    if (text == to_string(l)) return l;
+  }
+  throw ConfigError(key + ": unknown likelihood '" + text + "' (expected bernoulli or gaussian)");
+}
+
+std::vector<VaeLayer> vae_layers(const VaeArchitecture& a) {
+  const long shapes[6][2] = {{a.inputs, a.hidden}, {a.hidden, a.hidden}, {a.hidden, 2 * a.latent},
+                             {a.latent, a.hidden}, {a.hidden, a.hidden}, {a.hidden, a.inputs}};
+  std::vector<VaeLayer> layers;
+  long offset = 0;
+  for (const auto& shape : shapes) {
+    VaeLayer layer;
+    layer.inputs = shape[0];
+    layer.outputs = shape[1];
+    layer.weight_offset = offset;
+    layer.bias_offset = offset + layer.inputs * layer.outputs;
+    offset = layer.bias_offset + layer.outputs;
+    layers.push_back(layer);
+  }
+  return layers;
+}
+
+std::vector<float> initial_vae_parameters(const VaeArchitecture& architecture, std::uint64_t seed) {
+  architecture.validate();
+  std::vector<float> parameters(static_cast<size_t>(architecture.parameter_count()), 0.0f);
+  const std::vector<VaeLayer> layers = vae_layers(architecture);
+  for (size_t l = 0; l < layers.size(); ++l) {
+    const VaeLayer& layer = layers[l];
+    const double limit = std::sqrt(6.0 / static_cast<double>(layer.inputs + layer.outputs));
+    const long count = layer.inputs * layer.outputs;
+    for (long k = 0; k < count; ++k) {
+      const double u = counter_uniform(seed, l, static_cast<std::uint32_t>(k), 0);
+      parameters[static_cast<size_t>(layer.weight_offset + k)] = static_cast<float>((2.0 * u - 1.0) * limit);
+    }
+  }
+  return parameters;
+}
+
+FloatMatrixRM VaeNormalisation::to_x(const MatrixRM& theta) const {
+  FloatMatrixRM x(theta.rows(), theta.cols());
+  for (long k = 0; k < theta.size(); ++k) x.data()[k] = static_cast<float>(to_x(theta.data()[k]));
+  return x;
+}
+
+MatrixRM VaeNormalisation::to_theta(const FloatMatrixRM& x) const {
+  MatrixRM theta(x.rows(), x.cols());
+  for (long k = 0; k < x.size(); ++k) theta.data()[k] = to_theta(static_cast<double>(x.data()[k]));
+  return theta;
+}
+
+vae_math::AdamCoefficients adam_coefficients(const AdamOptions& options, long step) {
+  if (step < 1) throw InputError("Adam: step numbers start at 1, got " + std::to_string(step));
+  const double t = static_cast<double>(step);
+  return {options.learning_rate, options.beta1, options.beta2, options.epsilon,
+          1.0 / (1.0 - std::pow(options.beta1, t)), 1.0 / (1.0 - std::pow(options.beta2, t))};
+}
+
+std::unique_ptr<VaeEngine> make_vae_engine(const Device& device, const VaeArchitecture& architecture,
+                                           Precision precision, const AdamOptions& adam) {
+  architecture.validate();
+  if (device.kind == DeviceKind::Cuda && !device.automatic) {
+    throw DeviceError("--device cuda: the VAE's CUDA backend is not built yet; use --device cpu or auto");
+  }
+  return cpu::make_vae_engine(architecture, precision, adam);
+}
+
+VaeState initial_vae_state(const VaeArchitecture& architecture, const TrainOptions& options) {
+  VaeState state;
+  state.architecture = architecture;
+  state.options = options;
+  state.parameters = initial_vae_parameters(architecture, derive_seed(options.seed, kInitialisation));
+  return state;
+}
+
+DataSplit split_data(long samples, const TrainOptions& options) {
+  if (!(options.validation_fraction >= 0.0 && options.validation_fraction < 1.0)) {
+    throw InputError("VAE training: validation_fraction must lie in [0, 1), got " +
+                     std::to_string(options.validation_fraction));
+  }
+  std::vector<long> order(static_cast<size_t>(samples));
+  for (long i = 0; i < samples; ++i) order[static_cast<size_t>(i)] = i;
+  shuffle(order, derive_seed(options.seed, kSplit), 0);
+  const long held_out = std::lround(options.validation_fraction * static_cast<double>(samples));
+  DataSplit split;
+  split.validation.assign(order.begin(), order.begin() + held_out);
+  split.train.assign(order.begin() + held_out, order.end());
+  std::sort(split.validation.begin(), split.validation.end());
+  std::sort(split.train.begin(), split.train.end());
+  return split;
+}
+
+void train_vae(VaeEngine& engine, VaeState& state, const EpochCallback& on_epoch) {
+  const TrainOptions& options = state.options;
+  if (engine.samples() < 1) throw InputError("VAE training: no data loaded into the engine");
+  if (!same_architecture(engine.architecture(), state.architecture)) {
+    throw InputError("VAE training: the state's architecture differs from the engine's");
+  }
+  if (options.batch < 1) throw InputError("VAE training: batch must be ≥ 1, got " + std::to_string(options.batch));
+  if (state.data_samples != 0 && state.data_samples != engine.samples()) {
+    throw InputError("VAE training: the checkpoint was trained on " + std::to_string(state.data_samples) +
+                     " samples, the loaded data has " + std::to_string(engine.samples()));
+  }
+  state.data_samples = engine.samples();
+  const DataSplit split = split_data(engine.samples(), options);
+  if (split.train.empty()) throw InputError("VAE training: no training samples left after the validation split");
+
+  engine.set_parameters(state.parameters);
+  engine.set_optimizer_state(state.adam);
+  const std::uint64_t shuffle_seed = derive_seed(options.seed, kShuffle);
+  const NoiseKey validation_noise{derive_seed(options.seed, kValidationNoise), 0};
+  const std::uint64_t training_noise_seed = derive_seed(options.seed, kTrainingNoise);
+  const long train_count = static_cast<long>(split.train.size());
+  const long remaining = std::max(0L, options.epochs - state.epoch);
+  Progress progress("training the VAE", remaining * train_count, "samples");
+  std::vector<long> order, batch;
+  batch.reserve(static_cast<size_t>(options.batch));
+  for (long epoch = state.epoch + 1; epoch <= options.epochs; ++epoch) {
+    const auto start = std::chrono::steady_clock::now();
+    order = split.train;
+    shuffle(order, shuffle_seed, static_cast<std::uint64_t>(epoch));
+    EpochRecord record;
+    record.epoch = epoch;
+    for (long first = 0; first < train_count; first += options.batch) {
+      batch.assign(order.begin() + first, order.begin() + std::min(train_count, first + options.batch));
+      // The noise stream is the step about to be taken, so a resumed run draws what an
+      // uninterrupted one would.
+      const NoiseKey noise{training_noise_seed, static_cast<std::uint64_t>(engine.optimizer_step() + 1)};
+      accumulate(record.train, engine.train_step(batch, noise));
+      progress.advance(static_cast<long>(batch.size()));
+    }
+    finish_mean(record.train);
+    if (!split.validation.empty()) record.validation = engine.evaluate(split.validation, validation_noise);
+    record.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!std::isfinite(record.train.total())) {
+      throw InputError("VAE training: the loss became non-finite in epoch " + std::to_string(epoch) +
+                       "; lower the learning rate");
+    }
+    state.parameters = engine.parameters();
+    state.adam = engine.optimizer_state();
+    state.epoch = epoch;
+    state.curve.push_back(record);
+    spdlog::info("VAE epoch {}/{}: train {:.4g} (reconstruction {:.4g} + KL {:.4g}), validation {:.4g} "
+                 "(reconstruction {:.4g} + KL {:.4g}), {:.1f} s",
+                 epoch, options.epochs, record.train.total(), record.train.reconstruction, record.train.kl,
+                 record.validation.total(), record.validation.reconstruction, record.validation.kl, record.seconds);
+    if (on_epoch) on_epoch(state);
+  }
+  progress.finish();
+}
+
+double otsu_threshold(std::vector<double> values) {
+  if (values.empty()) throw InputError("Otsu threshold: no values");
+  std::sort(values.begin(), values.end());
+  const double n = static_cast<double>(values.size());
+  double total = 0.0;
+  for (double v : values) total += v;
+  double best = -1.0, threshold = values.front();
+  double below = 0.0;  // sum of the values up to and including k
+  for (size_t k = 0; k + 1 < values.size(); ++k) {
+    below += values[k];
+    if (values[k] == values[k + 1]) continue;  // a split must separate distinct values
+    const double n0 = static_cast<double>(k + 1), n1 = n - n0;
+    const double m0 = below / n0, m1 = (total - below) / n1;
+    const double between = (n0 / n) * (n1 / n) * (m0 - m1) * (m0 - m1);
+    if (between > best) best = between, threshold = 0.5 * (values[k] + values[k + 1]);
+  }
+  return threshold;
+}
+
+double dice_coefficient(const std::vector<bool>& a, const std::vector<bool>& b) {
+  if (a.size() != b.size()) {
+    throw InputError("Dice: masks of different lengths (" + std::to_string(a.size()) + " and " +
+                     std::to_string(b.size()) + ")");
+  }
+  long both = 0, count_a = 0, count_b = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    both += a[i] && b[i];
+    count_a += a[i];
+    count_b += b[i];
+  }
+  return count_a + count_b == 0 ? 1.0 : 2.0 * static_cast<double>(both) / static_cast<double>(count_a + count_b);
+}
+
+}  // namespace cardiobo

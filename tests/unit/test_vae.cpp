@@ -1,0 +1,462 @@
+// The VAE's maths and its CPU engine (DESIGN.md §2.6): the counter-based noise against the
+// Random123 known answers and the normal law's moments, the loss terms against their closed and
+// naive forms, every parameter's gradient against finite differences, Adam against a hand
+// computation, and checkpoint/resume reproducibility.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "cardiobo/counter_rng.hpp"
+#include "cardiobo/error.hpp"
+#include "cardiobo/vae.hpp"
+
+namespace cardiobo {
+namespace {
+
+// ---- counter-based generator --------------------------------------------------------------------
+
+TEST(CounterRng, PhiloxMatchesRandom123KnownAnswers) {
+  // Random123 tests/kat_vectors, "philox4x32 10": counter[4] key[2] → output[4].
+  struct Case {
+    PhiloxBlock counter;
+    std::uint32_t key0, key1;
+    std::uint32_t expected[4];
+  };
+  const Case cases[] = {
+      {{{0, 0, 0, 0}}, 0, 0, {0x6627e8d5, 0xe169c58d, 0xbc57ac4c, 0x9b00dbd8}},
+      {{{0xffffffff, 0xffffffff, 0xffffffff, 0xffffffff}}, 0xffffffff, 0xffffffff,
+       {0x408f276d, 0x41c83b0e, 0xa20bc7c6, 0x6d5451fd}},
+      {{{0x243f6a88, 0x85a308d3, 0x13198a2e, 0x03707344}}, 0xa4093822, 0x299f31d0,
+       {0xd16cfe09, 0x94fdcceb, 0x5001e420, 0x24126ea1}},
+  };
+  for (const Case& c : cases) {
+    const PhiloxBlock out = philox4x32_10(c.counter, c.key0, c.key1);
+    for (int k = 0; k < 4; ++k) EXPECT_EQ(out.word[k], c.expected[k]) << "word " << k;
+  }
+}
+
+TEST(CounterRng, NormalsHaveUnitMomentsAndUncorrelatedNeighbours) {
+  // n draws over a grid of (stream, sample, component). Sample mean ~ N(0, 1/n), sample variance
+  // ~ N(1, 2/n), a lag-one correlation ~ N(0, 1/n), the fraction beyond ±2 ~ N(p, p(1−p)/n)
+  // with p = 0.0455: each is allowed 5 standard errors (a false alarm once in ~10⁶ runs).
+  const std::uint64_t seed = 20240607;  // printed seed
+  const long streams = 40, samples = 1000, components = 5, n = streams * samples * components;
+  std::vector<double> value(static_cast<size_t>(n));
+  auto at = [&](long s, long i, long j) -> double& {
+    return value[static_cast<size_t>((s * samples + i) * components + j)];
+  };
+  for (long s = 0; s < streams; ++s)
+    for (long i = 0; i < samples; ++i)
+      for (long j = 0; j < components; ++j)
+        at(s, i, j) = counter_normal(seed, static_cast<std::uint64_t>(s), static_cast<std::uint32_t>(i),
+                                     static_cast<std::uint32_t>(j));
+  double sum = 0.0, sum2 = 0.0, beyond = 0.0;
+  for (double v : value) sum += v, sum2 += v * v, beyond += std::abs(v) > 2.0;
+  const double mean = sum / n, variance = sum2 / n - mean * mean;
+  EXPECT_LT(std::abs(mean), 5.0 / std::sqrt(n)) << "seed " << seed;
+  EXPECT_LT(std::abs(variance - 1.0), 5.0 * std::sqrt(2.0 / n));
+  const double p = std::erfc(2.0 / std::sqrt(2.0));
+  EXPECT_LT(std::abs(beyond / n - p), 5.0 * std::sqrt(p * (1 - p) / n));
+  // Neighbours along each index of the counter: component j+1, sample i+1, stream s+1.
+  auto correlation = [&](long ds, long di, long dj) {
+    double c = 0.0;
+    long count = 0;
+    for (long s = 0; s + ds < streams; ++s)
+      for (long i = 0; i + di < samples; ++i)
+        for (long j = 0; j + dj < components; ++j, ++count) c += at(s, i, j) * at(s + ds, i + di, j + dj);
+    return std::make_pair(c / count, count);
+  };
+  for (auto [ds, di, dj] : {std::tuple{0L, 0L, 1L}, std::tuple{0L, 1L, 0L}, std::tuple{1L, 0L, 0L}}) {
+    const auto [c, count] = correlation(ds, di, dj);
+    EXPECT_LT(std::abs(c), 5.0 / std::sqrt(static_cast<double>(count))) << "lag " << ds << di << dj;
+  }
+  // A different seed gives different numbers.
+  EXPECT_NE(counter_normal(seed, 0, 0, 0), counter_normal(seed + 1, 0, 0, 0));
+}
+
+// ---- loss terms -----------------------------------------------------------------------------------
+
+TEST(VaeMath, KlTermEqualsTheClosedFormAndTheQuadrature) {
+  // KL(N(μ, σ²) ‖ N(0, 1)) = log(1/σ) + (σ² + μ²)/2 − ½, and ∫ q log(q/p) by the trapezoidal rule
+  // on ±12σ around μ with 20001 points (spectrally accurate for a Gaussian integrand: < 1e-10).
+  for (double mean : {-1.7, 0.0, 0.4, 2.5}) {
+    for (double log_variance : {-3.0, -0.5, 0.0, 1.2}) {
+      const double sigma = std::exp(0.5 * log_variance);
+      const double closed = -std::log(sigma) + 0.5 * (sigma * sigma + mean * mean) - 0.5;
+      EXPECT_NEAR(vae_math::kl_term(mean, log_variance), closed, 1e-14 * (1 + closed));
+      const long points = 20001;
+      const double a = mean - 12 * sigma, h = 24 * sigma / (points - 1);
+      double integral = 0.0;
+      for (long k = 0; k < points; ++k) {
+        const double z = a + k * h, u = (z - mean) / sigma;
+        const double log_q = -0.5 * u * u - std::log(sigma) - 0.5 * std::log(2 * M_PI);
+        const double log_p = -0.5 * z * z - 0.5 * std::log(2 * M_PI);
+        integral += (k == 0 || k == points - 1 ? 0.5 : 1.0) * h * std::exp(log_q) * (log_q - log_p);
+      }
+      EXPECT_NEAR(vae_math::kl_term(mean, log_variance), integral, 1e-9) << mean << " " << log_variance;
+    }
+  }
+}
+
+TEST(VaeMath, StableBernoulliEqualsTheNaiveFormWhereBothAreFinite) {
+  // Naive: −x log σ(l) − (1 − x) log(1 − σ(l)). Its 1 − σ(l) loses digits as e^−|l|: the error
+  // of the log is about ε·e^|l|, so the comparison allows 8ε(1 + e^|l|) up to |l| = 20.
+  for (double logit = -20.0; logit <= 20.0; logit += 0.37) {
+    for (double x : {0.0, 0.3, 0.5, 1.0}) {
+      const double s = 1.0 / (1.0 + std::exp(-logit));
+      const double naive = -x * std::log(s) - (1.0 - x) * std::log(1.0 - s);
+      const double tolerance = 8 * 2.2e-16 * (1 + std::exp(std::abs(logit))) * (1 + std::abs(naive));
+      EXPECT_NEAR(vae_math::bernoulli_nll(logit, x), naive, tolerance) << "l = " << logit << ", x = " << x;
+      EXPECT_NEAR(vae_math::bernoulli_nll_slope(logit, x), s - x, 4e-16);
+      // The fused form the engines use gives the same two numbers bit for bit.
+      double slope = 0.0;
+      EXPECT_EQ(vae_math::bernoulli_nll_with_slope(logit, x, slope), vae_math::bernoulli_nll(logit, x));
+      EXPECT_EQ(slope, vae_math::bernoulli_nll_slope(logit, x));
+    }
+  }
+  // Where the naive form overflows to ∞ or NaN, the stable one is the exact asymptote |l|·[wrong side].
+  EXPECT_DOUBLE_EQ(vae_math::bernoulli_nll(800.0, 0.0), 800.0);
+  EXPECT_DOUBLE_EQ(vae_math::bernoulli_nll(-800.0, 1.0), 800.0);
+  EXPECT_DOUBLE_EQ(vae_math::bernoulli_nll(800.0, 1.0), 0.0);
+  EXPECT_TRUE(std::isfinite(vae_math::bernoulli_nll(-100.0f, 0.7f)));
+}
+
+TEST(VaeMath, ActivationSlopesFromOutputsMatchTheDerivative) {
+  // dy/da from the output against a central difference of the activation (h = 1e-5: error
+  // h²·y'''/6 < 1e-10 for these smooth pieces, away from ELU's kink at 0).
+  for (VaeActivation kind : {VaeActivation::Sigmoid, VaeActivation::Elu, VaeActivation::Softplus}) {
+    for (double a : {-30.0, -4.0, -0.7, 0.3, 2.0, 9.0}) {
+      const double h = 1e-5;
+      const double fd = (vae_math::activate(kind, a + h) - vae_math::activate(kind, a - h)) / (2 * h);
+      const double slope = vae_math::activation_slope(kind, vae_math::activate(kind, a));
+      EXPECT_NEAR(slope, fd, 1e-9 * (1 + std::abs(fd))) << to_string(kind) << " a = " << a;
+    }
+  }
+}
+
+// ---- Adam -------------------------------------------------------------------------------------------
+
+TEST(VaeAdam, TwoStepsMatchAHandComputation) {
+  // p = 1, g₁ = 0.5, g₂ = −0.25 with α = 1e-3, β = (0.9, 0.999), ε = 1e-8 (Kingma & Ba 2015,
+  // Algorithm 1), worked in 40-digit decimal arithmetic:
+  //   t = 1: m = 0.05, v = 2.5e-4, m̂ = 0.5, v̂ = 0.25, p = 0.99900000002
+  //   t = 2: m = 0.02, v = 3.1225e-4, m̂ = 0.10526…, v̂ = 0.15620…, p = 0.998733662987078
+  // Tolerances: β₁ = 0.9 and β₂ = 0.999 are not binary fractions; their representation error
+  // (≤ 1.1e-16) becomes a relative error of 1.1e-15 in 1 − β₁ and 1.1e-13 in 1 − β₂, hence in m
+  // and v; the update of p (1e-3) inherits them, below 1e-15 absolute.
+  double p = 1.0, m = 0.0, v = 0.0;
+  const AdamOptions options;
+  vae_math::adam_update(p, m, v, 0.5, adam_coefficients(options, 1));
+  EXPECT_NEAR(m, 0.05, 2e-15 * 0.05);
+  EXPECT_NEAR(v, 2.5e-4, 2e-13 * 2.5e-4);
+  EXPECT_NEAR(p, 0.99900000002, 1e-15);
+  vae_math::adam_update(p, m, v, -0.25, adam_coefficients(options, 2));
+  EXPECT_NEAR(m, 0.02, 2e-15 * 0.05);  // 0.045 − 0.025: the error of the larger term
+  EXPECT_NEAR(v, 3.1225e-4, 2e-13 * 3.1225e-4);
+  EXPECT_NEAR(p, 0.9987336629870784616, 1e-15);
+  EXPECT_THROW(adam_coefficients(options, 0), InputError);
+}
+
+// ---- the engine -----------------------------------------------------------------------------------
+
+VaeArchitecture small_architecture(VaeActivation activation, VaeLikelihood likelihood) {
+  VaeArchitecture a;
+  a.inputs = 7;
+  a.hidden = 5;
+  a.latent = 2;
+  a.activation = activation;
+  a.likelihood = likelihood;
+  return a;
+}
+
+/// Soft targets in [0, 1] (not only 0/1, so that every term of the Bernoulli loss is exercised).
+FloatMatrixRM random_x(long samples, long inputs, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+  FloatMatrixRM x(samples, inputs);
+  for (long k = 0; k < x.size(); ++k) x.data()[k] = uniform(rng);
+  return x;
+}
+
+/// Glorot weights plus N(0, 0.3²) on every parameter, so no bias is zero and no weight special.
+std::vector<double> random_parameters(const VaeArchitecture& a, std::uint64_t seed) {
+  const std::vector<float> initial = initial_vae_parameters(a, seed);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 0.3);
+  std::vector<double> p(initial.begin(), initial.end());
+  for (double& v : p) v += normal(rng);
+  return p;
+}
+
+TEST(VaeLayout, LayersAreContiguousAndCountEveryParameter) {
+  VaeArchitecture a = small_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  const std::vector<VaeLayer> layers = vae_layers(a);
+  ASSERT_EQ(layers.size(), 6u);
+  const long expected[6][2] = {{7, 5}, {5, 5}, {5, 4}, {2, 5}, {5, 5}, {5, 7}};
+  long offset = 0;
+  for (int l = 0; l < 6; ++l) {
+    EXPECT_EQ(layers[l].inputs, expected[l][0]);
+    EXPECT_EQ(layers[l].outputs, expected[l][1]);
+    EXPECT_EQ(layers[l].weight_offset, offset);
+    EXPECT_EQ(layers[l].bias_offset, offset + expected[l][0] * expected[l][1]);
+    offset = layers[l].bias_offset + expected[l][1];
+  }
+  EXPECT_EQ(a.parameter_count(), offset);
+  // The paper's network at N = 1200: 2·(1200·512) + 2·512² + 512·4 + 2·512 + ... = 1,756,884.
+  a.inputs = 1200;
+  a.hidden = 512;
+  EXPECT_EQ(a.parameter_count(), 1200 * 512 + 512 + 512 * 512 + 512 + 512 * 4 + 4 + 2 * 512 + 512 + 512 * 512 + 512 +
+                                     512 * 1200 + 1200);
+  // Glorot bounds hold and the biases start at zero.
+  const std::vector<float> p = initial_vae_parameters(a, 3);
+  for (const VaeLayer& layer : vae_layers(a)) {
+    const double limit = std::sqrt(6.0 / (layer.inputs + layer.outputs));
+    for (long k = layer.weight_offset; k < layer.bias_offset; ++k) ASSERT_LE(std::abs(p[k]), limit);
+    for (long k = layer.bias_offset; k < layer.bias_offset + layer.outputs; ++k) ASSERT_EQ(p[k], 0.0f);
+  }
+  EXPECT_EQ(initial_vae_parameters(a, 3), p);
+  EXPECT_NE(initial_vae_parameters(a, 4), p);
+}
+
+TEST(VaeCpu, GradientMatchesFiniteDifferencesForEveryParameter) {
+  // Reference: the 4-point central difference (8[L(p+h) − L(p−h)] − [L(p+2h) − L(p−2h)])/(12h),
+  // h = 1e-4, in double with the noise fixed by its key: truncation h⁴L⁽⁵⁾/30 ≈ 1e-17, rounding
+  // about 18ε|L|/(12h) ≈ 1e-11. Required: |g − fd| < 1e-6 · max(|g|, |fd|, 1e-4), i.e. relative
+  // 1e-6 and, for entries below 1e-4, absolute 1e-10 — both far above the reference's error.
+  const std::uint64_t seed = 777;  // printed seed
+  for (VaeActivation activation : {VaeActivation::Sigmoid, VaeActivation::Elu, VaeActivation::Softplus}) {
+    for (VaeLikelihood likelihood : {VaeLikelihood::Bernoulli, VaeLikelihood::Gaussian}) {
+      const VaeArchitecture a = small_architecture(activation, likelihood);
+      SCOPED_TRACE(to_string(activation) + ", " + to_string(likelihood));
+      auto engine = cpu::make_vae_engine(a, Precision::Float64, {});
+      engine->load_data(random_x(9, a.inputs, seed));
+      const std::vector<long> batch = {4, 0, 7, 2};
+      const NoiseKey noise{seed, 12};
+      std::vector<double> p = random_parameters(a, seed), gradient, scratch;
+      const BatchLoss loss = engine->loss_and_gradient(batch, noise, p, gradient);
+      ASSERT_EQ(static_cast<long>(gradient.size()), a.parameter_count());
+      EXPECT_GT(loss.kl, 0.0);
+      EXPECT_GT(loss.reconstruction, 0.0);
+      auto loss_at = [&](long k, double delta) {
+        std::vector<double> q = p;
+        q[static_cast<size_t>(k)] += delta;
+        return engine->loss_and_gradient(batch, noise, q, scratch).total();
+      };
+      const double h = 1e-4;
+      double worst = 0.0;
+      for (long k = 0; k < a.parameter_count(); ++k) {
+        const double fd = (8.0 * (loss_at(k, h) - loss_at(k, -h)) - (loss_at(k, 2 * h) - loss_at(k, -2 * h))) / (12 * h);
+        const double g = gradient[static_cast<size_t>(k)];
+        const double error = std::abs(g - fd) / std::max({std::abs(g), std::abs(fd), 1e-4});
+        worst = std::max(worst, error);
+        EXPECT_LT(error, 1e-6) << "parameter " << k << ": gradient " << g << ", finite difference " << fd;
+      }
+      char text[32];
+      std::snprintf(text, sizeof text, "%.2e", worst);
+      RecordProperty(to_string(activation) + "_" + to_string(likelihood) + "_worst_relative_error", text);
+      std::printf("%s, %s: worst relative error %s over %ld parameters\n", to_string(activation).c_str(),
+                  to_string(likelihood).c_str(), text, a.parameter_count());
+    }
+  }
+}
+
+TEST(VaeCpu, NoiseIsKeyedBySampleNotByBatchPosition) {
+  // The loss of a batch is the mean of its samples' losses, each with its own ε(sample index):
+  // the same in any batch composition and order (double: agreement to rounding, 1e-12).
+  const VaeArchitecture a = small_architecture(VaeActivation::Elu, VaeLikelihood::Bernoulli);
+  auto engine = cpu::make_vae_engine(a, Precision::Float64, {});
+  engine->load_data(random_x(6, a.inputs, 31));
+  const NoiseKey noise{5, 9};
+  const std::vector<double> p = random_parameters(a, 31);
+  std::vector<double> g;
+  const double together = engine->loss_and_gradient({5, 1, 3}, noise, p, g).total();
+  double apart = 0.0;
+  for (long i : {3L, 5L, 1L}) apart += engine->loss_and_gradient({i}, noise, p, g).total() / 3.0;
+  EXPECT_NEAR(together, apart, 1e-12 * together);
+  // Another stream draws other noise: the loss changes.
+  EXPECT_NE(engine->loss_and_gradient({5, 1, 3}, NoiseKey{5, 10}, p, g).total(), together);
+}
+
+TEST(VaeCpu, TrainStepIsOneAdamStepOnTheGradient) {
+  // Reference: loss_and_gradient at the engine's parameters, then adam_update per entry in double;
+  // the engine (float64) does the same arithmetic, so the float32 export agrees exactly.
+  const VaeArchitecture a = small_architecture(VaeActivation::Softplus, VaeLikelihood::Gaussian);
+  auto engine = cpu::make_vae_engine(a, Precision::Float64, {});
+  engine->load_data(random_x(8, a.inputs, 44));
+  const std::vector<double> start = random_parameters(a, 44);
+  engine->set_parameters(std::vector<float>(start.begin(), start.end()));
+  const std::vector<float> start_f = engine->parameters();
+  std::vector<double> p(start_f.begin(), start_f.end()), m(p.size(), 0.0), v(p.size(), 0.0), g;
+  const std::vector<long> batch = {1, 6, 3};
+  for (long step = 1; step <= 2; ++step) {
+    const NoiseKey noise{44, static_cast<std::uint64_t>(step)};
+    const BatchLoss expected = engine->loss_and_gradient(batch, noise, p, g);
+    const BatchLoss loss = engine->train_step(batch, noise);
+    EXPECT_EQ(loss.total(), expected.total());
+    const vae_math::AdamCoefficients c = adam_coefficients(AdamOptions{}, step);
+    for (size_t k = 0; k < p.size(); ++k) vae_math::adam_update(p[k], m[k], v[k], g[k], c);
+  }
+  EXPECT_EQ(engine->optimizer_step(), 2);
+  EXPECT_EQ(engine->parameters(), std::vector<float>(p.begin(), p.end()));
+  const AdamState state = engine->optimizer_state();
+  EXPECT_EQ(state.first_moment, std::vector<float>(m.begin(), m.end()));
+  EXPECT_EQ(state.second_moment, std::vector<float>(v.begin(), v.end()));
+}
+
+TEST(VaeCpu, EvaluateReportsTheClosedFormKlOfTheEncoding) {
+  // The KL part of evaluate is the mean of ½Σ(μ² + σ² − 1 − log σ²) over encode's outputs
+  // (float32: sums of ~100 terms of size ~1, so 1e-5 relative).
+  VaeArchitecture a = small_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  a.latent = 3;
+  auto engine = cpu::make_vae_engine(a, Precision::Float32, {});
+  const std::vector<double> p = random_parameters(a, 8);
+  engine->set_parameters(std::vector<float>(p.begin(), p.end()));
+  const FloatMatrixRM x = random_x(40, a.inputs, 8);
+  engine->load_data(x);
+  std::vector<long> all(40);
+  for (long i = 0; i < 40; ++i) all[static_cast<size_t>(i)] = i;
+  const BatchLoss loss = engine->evaluate(all, NoiseKey{1, 2});
+  const VaeEncoding encoding = engine->encode(x);
+  const VaeEncoding loaded = engine->encode_loaded(all);
+  EXPECT_EQ(encoding.mean, loaded.mean);
+  EXPECT_EQ(encoding.log_variance, loaded.log_variance);
+  double kl = 0.0;
+  for (long i = 0; i < 40; ++i)
+    for (long j = 0; j < a.latent; ++j) {
+      const double mu = encoding.mean(i, j), lv = encoding.log_variance(i, j);
+      kl += 0.5 * (mu * mu + std::exp(lv) - 1 - lv) / 40.0;
+    }
+  EXPECT_NEAR(loss.kl, kl, 1e-5 * kl);
+  EXPECT_EQ(loss.samples, 40);
+  // The decoder mean of a Bernoulli model is a probability.
+  const FloatMatrixRM mean = engine->decode(encoding.mean);
+  ASSERT_EQ(mean.rows(), 40);
+  ASSERT_EQ(mean.cols(), a.inputs);
+  EXPECT_GT(mean.minCoeff(), 0.0f);
+  EXPECT_LT(mean.maxCoeff(), 1.0f);
+}
+
+TEST(VaeCpu, BadInputIsRefusedWithItsLocation) {
+  const VaeArchitecture a = small_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  auto engine = cpu::make_vae_engine(a, Precision::Float32, {});
+  MaskMatrix masks = MaskMatrix::Zero(3, a.inputs);
+  masks(2, 4) = 2;
+  try {
+    engine->load_data(masks);
+    FAIL() << "a mask value of 2 was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("sample 2 at node 4"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(engine->load_data(MaskMatrix(MaskMatrix::Zero(3, a.inputs + 1))), InputError);
+  FloatMatrixRM x = random_x(3, a.inputs, 1);
+  x(1, 1) = 1.5f;
+  EXPECT_THROW(engine->load_data(x), InputError);
+  engine->load_data(MaskMatrix(MaskMatrix::Ones(3, a.inputs)));
+  EXPECT_THROW(engine->train_step({0, 3}, NoiseKey{}), InputError);
+  EXPECT_THROW(engine->set_parameters(std::vector<float>(5, 0.0f)), InputError);
+  Device cuda;
+  cuda.kind = DeviceKind::Cuda;
+  EXPECT_THROW(make_vae_engine(cuda, a), DeviceError);
+  cuda.automatic = true;
+  EXPECT_NE(make_vae_engine(cuda, a)->description().find("cpu"), std::string::npos);
+  EXPECT_THROW(parse_vae_activation("relu", "vae.activation"), ConfigError);
+  EXPECT_EQ(parse_vae_likelihood("gaussian", "vae.likelihood"), VaeLikelihood::Gaussian);
+}
+
+// ---- training loop ------------------------------------------------------------------------------
+
+TEST(VaeTraining, SplitIsDeterministicDisjointAndComplete) {
+  TrainOptions options;
+  options.seed = 12;
+  const DataSplit split = split_data(1000, options);
+  EXPECT_EQ(split.validation.size(), 100u);
+  EXPECT_EQ(split.train.size(), 900u);
+  std::vector<int> seen(1000, 0);
+  for (long i : split.train) ++seen[static_cast<size_t>(i)];
+  for (long i : split.validation) ++seen[static_cast<size_t>(i)];
+  for (int count : seen) ASSERT_EQ(count, 1);
+  EXPECT_EQ(split_data(1000, options).validation, split.validation);
+  options.seed = 13;
+  EXPECT_NE(split_data(1000, options).validation, split.validation);
+  options.validation_fraction = 1.0;
+  EXPECT_THROW(split_data(1000, options), InputError);
+}
+
+TEST(VaeTraining, ResumingFromACheckpointReproducesAnUninterruptedRun) {
+  // 4 epochs straight against 2 epochs, the state copied into a fresh engine, 2 more: the
+  // parameters, Adam moments and curve must be bit-identical (float32, same thread count).
+  VaeArchitecture a;
+  a.inputs = 20;
+  a.hidden = 16;
+  a.latent = 2;
+  MaskMatrix masks(300, a.inputs);
+  std::mt19937_64 rng(2718);  // printed seed
+  for (long k = 0; k < masks.size(); ++k) masks.data()[k] = static_cast<std::uint8_t>(rng() % 2);
+  TrainOptions options;
+  options.epochs = 4;
+  options.batch = 32;
+  options.seed = 99;
+
+  auto straight = cpu::make_vae_engine(a, Precision::Float32, {});
+  straight->load_data(masks);
+  VaeState uninterrupted = initial_vae_state(a, options);
+  long callbacks = 0;
+  train_vae(*straight, uninterrupted, [&](const VaeState& s) { EXPECT_EQ(s.epoch, ++callbacks); });
+  EXPECT_EQ(callbacks, 4);
+  ASSERT_EQ(uninterrupted.curve.size(), 4u);
+
+  VaeState checkpoint;
+  {
+    auto first = cpu::make_vae_engine(a, Precision::Float32, {});
+    first->load_data(masks);
+    VaeState state = initial_vae_state(a, options);
+    state.options.epochs = 2;
+    train_vae(*first, state);
+    checkpoint = state;  // what a file would hold
+  }
+  checkpoint.options.epochs = 4;
+  auto second = cpu::make_vae_engine(a, Precision::Float32, {});
+  second->load_data(masks);
+  train_vae(*second, checkpoint);
+
+  EXPECT_EQ(checkpoint.epoch, 4);
+  EXPECT_EQ(checkpoint.parameters, uninterrupted.parameters);
+  EXPECT_EQ(checkpoint.adam.step, uninterrupted.adam.step);
+  EXPECT_EQ(checkpoint.adam.first_moment, uninterrupted.adam.first_moment);
+  EXPECT_EQ(checkpoint.adam.second_moment, uninterrupted.adam.second_moment);
+  ASSERT_EQ(checkpoint.curve.size(), 4u);
+  for (size_t e = 0; e < 4; ++e) {
+    EXPECT_EQ(checkpoint.curve[e].train.total(), uninterrupted.curve[e].train.total());
+    EXPECT_EQ(checkpoint.curve[e].validation.total(), uninterrupted.curve[e].validation.total());
+  }
+  EXPECT_EQ(uninterrupted.adam.step, 4 * ((270 + 31) / 32));
+  // A checkpoint refuses data of another size.
+  auto other = cpu::make_vae_engine(a, Precision::Float32, {});
+  other->load_data(MaskMatrix(masks.topRows(200)));
+  checkpoint.options.epochs = 5;
+  EXPECT_THROW(train_vae(*other, checkpoint), InputError);
+}
+
+// ---- reconstruction metrics ---------------------------------------------------------------------
+
+TEST(VaeMetrics, OtsuAndDiceOnHandExamples) {
+  // {0, 1, 2, 10}: between-class variances w₀w₁(m₀ − m₁)² of the three splits are
+  // 0.1875·(13/3)² = 3.52, 0.25·5.5² = 7.56, 0.1875·9² = 15.19 → split between 2 and 10: 6.
+  EXPECT_DOUBLE_EQ(otsu_threshold({10, 0, 2, 1}), 6.0);
+  // Two clusters: the gap's midpoint.
+  EXPECT_DOUBLE_EQ(otsu_threshold({0.8, 0.1, 0.85, 0.12, 0.9, 0.15}), 0.475);
+  // Ties never split a value: {1, 1, 1, 5}.
+  EXPECT_DOUBLE_EQ(otsu_threshold({1, 1, 5, 1}), 3.0);
+  EXPECT_DOUBLE_EQ(otsu_threshold({2, 2}), 2.0);
+  EXPECT_THROW(otsu_threshold({}), InputError);
+  // |A| = 2, |B| = 2, |A ∩ B| = 1 → 0.5.
+  EXPECT_DOUBLE_EQ(dice_coefficient({true, true, false, false}, {true, false, true, false}), 0.5);
+  EXPECT_DOUBLE_EQ(dice_coefficient({false, false}, {false, false}), 1.0);
+  EXPECT_THROW(dice_coefficient({true}, {true, false}), InputError);
+}
+
+}  // namespace
+}  // namespace cardiobo
