@@ -26,6 +26,7 @@ struct SimulationProblem {
   SparseMatrixRM diffusion;       ///< A = −M⁻¹K, N×N
   MatrixRM transfer;              ///< H, L×N (ECG = H u); 0 rows: no ECG
   StimulusSchedule stimulus;
+  Points coordinates;             ///< node positions (mm), for backends that order nodes for locality; may be empty
   AlievPanfilovParameters model;
   double dt = 0.0025;             ///< time step; divides sample_interval
   double duration = 31.0;         ///< simulated time
@@ -52,6 +53,19 @@ struct SimulationResult {
 /// @brief Arithmetic of the state.
 enum class Precision { Float32, Float64 };
 
+/// @brief What one node-step (one node of one field advanced by one step) must move to and from
+///        main memory and compute, in the implementation's own data layout: the roofline model a
+///        benchmark divides measured throughput by.
+struct NodeStepCost {
+  double dram_bytes = 0.0;  ///< compulsory traffic: operator streamed once per step (shared by the B fields) + state
+  double flops = 0.0;       ///< 2 per stencil non-zero + the reaction update
+  std::string layout;       ///< what the bytes assume, for the benchmark's legend
+};
+
+/// @brief Flops of one reaction update and Euler step per node-step, counted in
+///        aliev_panfilov_rates (du 8, ε 4, dv 6) and the update u += dt (D + du), v += dt dv (5).
+inline constexpr double kReactionFlopsPerNodeStep = 23.0;
+
 /// @brief Advances B fields θ (N×B) from rest and records ECG and activation.
 class EnsembleSimulator {
  public:
@@ -62,7 +76,19 @@ class EnsembleSimulator {
   virtual SimulationResult run(const MatrixRM& theta) = 0;
   /// @brief "cpu (float32)", "cuda:0 (float32)", ...
   virtual std::string description() const = 0;
+  /// @brief The roofline model of a run of @p fields fields.
+  virtual NodeStepCost cost_per_node_step(long fields) const = 0;
 };
+
+/// @brief A device's measured limits, for roofline ratios.
+struct DevicePeaks {
+  double bandwidth = 0.0;  ///< bytes/s, device-to-device copy (read + write counted)
+  double flops = 0.0;      ///< float32 flop/s of a dependent-chain-free FMA kernel
+};
+
+/// @brief Measures @p device's memory bandwidth and float32 FMA peak (CUDA devices; DeviceError for
+///        the CPU, whose benchmark compares against a reference run instead).
+DevicePeaks measure_device_peaks(const Device& device);
 
 /// @brief The simulator of @p device (DeviceError for a backend not compiled in).
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,

@@ -14,6 +14,7 @@ namespace cardiobo {
 
 constexpr const char* kThetaSchema = "cardiobo.theta";
 constexpr const char* kSimulationSchema = "cardiobo.simulation";
+constexpr const char* kProblemSchema = "cardiobo.problem";
 
 /// @brief Healthy and infarcted excitability (Aliev & Panfilov θ; DESIGN.md §2.3).
 constexpr double kHealthyTheta = 0.15;
@@ -36,5 +37,11 @@ void write_theta(const std::string& path, const MatrixRM& theta, const std::stri
 void write_simulation(const std::string& path, const Geometry& geometry, const MatrixRM& theta,
                       const SimulationResult& result, const SimulationProblem& problem, const std::string& simulator,
                       const std::string& config_yaml, std::uint64_t seed);
+
+/// @brief Writes a simulation problem (operator, transfer, stimulus, time stepping, model) and the
+///        uniform θ its B fields use, atomically, so that an independent implementation
+///        (tools/reference/ap_torch.py) can run exactly the benchmark's case.
+void write_problem(const std::string& path, const SimulationProblem& problem, long fields, double theta,
+                   const std::string& config_yaml, std::uint64_t seed);
 
 }  // namespace cardiobo

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <random>
 
 #include "app/app.hpp"
@@ -11,6 +12,7 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cardiobo/simulation_file.hpp"
 
 namespace cardiobo::app {
 
@@ -20,6 +22,8 @@ struct BenchOptions {
   CommonOptions common;
   std::vector<std::string> cases{"1200x1", "1200x8", "1200x64", "50000x1"};
   double simulated_ms = 50.0;
+  bool no_reference = false;
+  std::string export_folder;
 };
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -64,42 +68,86 @@ int run_bench_simulate(const BenchOptions& options) {
   GeometryConfig heart_config;
   std::printf("cardiobo bench simulate on %s, %.0f ms simulated per case, float32\n", device.description.c_str(),
               options.simulated_ms);
-  std::printf("%8s %6s %8s %8s %10s %14s %14s %8s\n", "nodes", "fields", "nnz/row", "steps", "seconds", "node-steps/s",
-              "eigen ref/s", "ratio");
+  DevicePeaks peaks;
+  if (device.kind == DeviceKind::Cuda) {
+    peaks = measure_device_peaks(device);
+    std::printf("measured peaks: %.2f TB/s device copy (read + write), %.1f TFLOP/s float32 FMA\n", peaks.bandwidth / 1e12,
+                peaks.flops / 1e12);
+  }
+  std::FILE* results = nullptr;
+  if (!options.export_folder.empty()) {
+    std::filesystem::create_directories(options.export_folder);
+    const std::string path = options.export_folder + "/cardiobo_results.tsv";
+    results = std::fopen(path.c_str(), "w");
+    if (!results) throw FileError(path + ": cannot be written");
+    std::fprintf(results, "case\tnodes\tfields\tnnz_per_row\tsteps\tseconds\tnode_steps_per_s\tdevice\n");
+  }
+  std::printf("%8s %6s %7s %6s %9s %12s %8s %7s %12s %6s %7s %12s %7s\n", "nodes", "fields", "nnz/row", "steps", "seconds",
+              "node-steps/s", "B/n-s", "flop/n-s", "roofline/s", "bound", "of roof", "eigen ref/s", "ratio");
+  NodeStepCost last_cost;
+  long cached_nodes = -1;
+  Heart heart;
+  PreparedHeart prepared;
   for (const std::string& spec : options.cases) {
     const auto x = spec.find('x');
     if (x == std::string::npos) throw InputError("bench: case '" + spec + "' is not NODESxFIELDS (e.g. 1200x64)");
     const long nodes = std::stol(spec.substr(0, x)), fields = std::stol(spec.substr(x + 1));
-    heart_config.heart.target_nodes = nodes;
-    Geometry geometry;
-    geometry.heart = generate_heart(heart_config.heart, config.seed);
-    const Heart& heart = geometry.heart;
-    // The ECG transfer of a real heart needs the BEM; for throughput any dense 120×N matrix does.
-    PreparedHeart prepared = prepare_diffusion(
-        heart.nodes, heart.fibres, heart.spacing_mm,
-        node_cloud_domain(heart.nodes, config.meshfree.domain_radius_factor * heart.spacing_mm), config);
-    {
+    // Cases of one heart size share its heart and operator (at 250 k nodes the assembly takes
+    // minutes); the simulator is built per case, as a user's run would.
+    if (nodes != cached_nodes) {
+      heart_config.heart.target_nodes = nodes;
+      heart = generate_heart(heart_config.heart, config.seed);
+      prepared = prepare_diffusion(heart.nodes, heart.fibres, heart.spacing_mm,
+                                   node_cloud_domain(heart.nodes, config.meshfree.domain_radius_factor * heart.spacing_mm),
+                                   config);
+      // The ECG transfer of a real heart needs the BEM; for throughput any dense 120×N matrix does.
       std::mt19937_64 rng(config.seed);
       std::normal_distribution<double> normal(0.0, 1e-3);
       prepared.transfer.resize(120, heart.size());
       for (long k = 0; k < prepared.transfer.size(); ++k) prepared.transfer.data()[k] = normal(rng);
+      cached_nodes = nodes;
     }
     ForwardConfig run_config = config;
     run_config.time.duration_ms = options.simulated_ms;
     const SimulationProblem problem = make_problem(heart, prepared, run_config);
-    MatrixRM theta = MatrixRM::Constant(heart.size(), fields, 0.15);
+    MatrixRM theta = MatrixRM::Constant(heart.size(), fields, kHealthyTheta);
     const auto simulator = make_ensemble_simulator(device, problem, Precision::Float32);
-    simulator->run(theta.leftCols(1));  // warm-up: page in the operator, start the threads
+    simulator->run(theta);  // warm-up: page in the operator, start the threads, load the kernels of this B
     const auto start = std::chrono::steady_clock::now();
     simulator->run(theta);
     const double seconds = seconds_since(start);
     const double node_steps = static_cast<double>(heart.size()) * problem.steps() * fields;
-    const double reference = reference_seconds(problem, theta, problem.steps());
-    std::printf("%8ld %6ld %8.1f %8ld %10.3f %14.3g %14.3g %8.2f\n", heart.size(), fields, prepared.nonzeros_per_row(),
-                problem.steps(), seconds, node_steps / seconds, node_steps / reference, reference / seconds);
+    const double speed = node_steps / seconds;
+    std::printf("%8ld %6ld %7.1f %6ld %9.4f %12.3g", heart.size(), fields, prepared.nonzeros_per_row(), problem.steps(),
+                seconds, speed);
+    last_cost = simulator->cost_per_node_step(fields);
+    if (peaks.bandwidth > 0.0) {
+      const double memory_bound = peaks.bandwidth / last_cost.dram_bytes, flop_bound = peaks.flops / last_cost.flops;
+      const double roof = std::min(memory_bound, flop_bound);
+      std::printf(" %8.1f %7.0f %12.3g %6s %6.1f%%", last_cost.dram_bytes, last_cost.flops, roof,
+                  memory_bound < flop_bound ? "DRAM" : "FLOP", 100.0 * speed / roof);
+    } else {
+      std::printf(" %8.1f %7.0f %12s %6s %7s", last_cost.dram_bytes, last_cost.flops, "-", "-", "-");
+    }
+    if (options.no_reference) {
+      std::printf(" %12s %7s\n", "-", "-");
+    } else {
+      const double reference = reference_seconds(problem, theta, problem.steps());
+      std::printf(" %12.3g %7.2f\n", node_steps / reference, reference / seconds);
+    }
     std::fflush(stdout);
+    if (results) {
+      write_problem(options.export_folder + "/case_" + spec + ".h5", problem, fields, kHealthyTheta, "", config.seed);
+      std::fprintf(results, "%s\t%ld\t%ld\t%.2f\t%ld\t%.6f\t%.6g\t%s\n", spec.c_str(), heart.size(), fields,
+                   prepared.nonzeros_per_row(), problem.steps(), seconds, speed, simulator->description().c_str());
+      std::fflush(results);
+    }
   }
-  std::printf("node-steps/s = nodes × steps × fields / wall time; ratio = cardiobo speed / Eigen reference speed\n");
+  if (results) std::fclose(results);
+  std::printf("node-steps/s = nodes × steps × fields / wall time (one run after a warm-up).\n");
+  std::printf("B/n-s, flop/n-s: DRAM bytes and flops per node-step: %s; 2 flops per non-zero + %.0f for the reaction.\n",
+              last_cost.layout.c_str(), kReactionFlopsPerNodeStep);
+  std::printf("roofline = min(bandwidth / B per n-s, FMA peak / flop per n-s); ratio = cardiobo speed / Eigen reference speed.\n");
   return 0;
 }
 
@@ -113,6 +161,10 @@ Runner register_bench(CLI::App& app) {
   add_common_options(*simulate, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
   simulate->add_option("--cases", options->cases, "NODESxFIELDS cases")->capture_default_str();
   simulate->add_option("--simulated-ms", options->simulated_ms, "Simulated time per case in ms")->capture_default_str();
+  simulate->add_flag("--no-reference", options->no_reference, "Skip the Eigen CPU reference run (slow for large hearts)");
+  simulate->add_option("--export", options->export_folder,
+                       "Write each case's problem (case_NxB.h5) and cardiobo's figures (cardiobo_results.tsv) here, "
+                       "for tools/reference/ap_torch.py");
   return [options] { return run_bench_simulate(*options); };
 }
 

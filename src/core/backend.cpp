@@ -49,4 +49,13 @@ std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device,
   return cpu::make_ensemble_simulator(problem, precision);
 }
 
+DevicePeaks measure_device_peaks(const Device& device) {
+  if (device.kind != DeviceKind::Cuda) throw DeviceError("bench: peaks are measured on CUDA devices only");
+#ifdef CARDIOBO_HAVE_CUDA
+  return cuda::measure_device_peaks(device.cuda_ordinal);
+#else
+  throw DeviceError("--device cuda: this cardiobo was built without CUDA (reconfigure with -DCARDIOBO_CUDA=ON)");
+#endif
+}
+
 }  // namespace cardiobo

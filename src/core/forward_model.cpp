@@ -215,6 +215,7 @@ SimulationProblem make_problem(const Heart& heart, const PreparedHeart& prepared
   SimulationProblem problem;
   problem.diffusion = prepared.diffusion;
   problem.transfer = prepared.transfer;
+  problem.coordinates = heart.nodes;
   problem.model = config.model;
   problem.stimulus = make_stimulus(heart, config.stimulus, config.model);
   problem.dt = choose_time_step(prepared, config);

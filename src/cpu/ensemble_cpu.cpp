@@ -75,6 +75,14 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
 
   SimulationResult run(const MatrixRM& theta) override;
 
+  NodeStepCost cost_per_node_step(long fields) const override {
+    const double per_row = static_cast<double>(value_.size()) / static_cast<double>(problem_.nodes());
+    return {per_row * (sizeof(Scalar) + sizeof(std::int32_t)) / static_cast<double>(fields) + 7.0 * sizeof(Scalar),
+            2.0 * per_row + kReactionFlopsPerNodeStep,
+            "CSR (value + 32-bit column) once per step for all fields; u, v read and written, θ, activation, "
+            "repolarisation read"};
+  }
+
  private:
   SimulationProblem problem_;
   std::vector<std::int32_t> row_start_, column_;

@@ -1,5 +1,6 @@
 #pragma once
-// RAII owners of CUDA resources: device arrays and cuBLAS handles (no global GPU state).
+// RAII owners of CUDA resources: device arrays, streams, events, graphs and cuBLAS handles (no
+// global GPU state).
 
 #include <cublas_v2.h>
 #include <cuda_runtime.h>
@@ -72,6 +73,74 @@ class CublasHandle {
 
  private:
   cublasHandle_t handle_ = nullptr;
+};
+
+/// A non-blocking stream, destroyed with its owner.
+class CudaStream {
+ public:
+  CudaStream() { CARDIOBO_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking)); }
+  ~CudaStream() { cudaStreamDestroy(stream_); }
+  CudaStream(const CudaStream&) = delete;
+  CudaStream& operator=(const CudaStream&) = delete;
+  cudaStream_t get() const { return stream_; }
+
+ private:
+  cudaStream_t stream_ = nullptr;
+};
+
+/// A timing event.
+class CudaEvent {
+ public:
+  CudaEvent() { CARDIOBO_CUDA_CHECK(cudaEventCreate(&event_)); }
+  ~CudaEvent() { cudaEventDestroy(event_); }
+  CudaEvent(const CudaEvent&) = delete;
+  CudaEvent& operator=(const CudaEvent&) = delete;
+  cudaEvent_t get() const { return event_; }
+  /// Milliseconds from @p start to this event (both recorded; synchronises on this one).
+  float since(const CudaEvent& start) const {
+    CARDIOBO_CUDA_CHECK(cudaEventSynchronize(event_));
+    float ms = 0.0f;
+    CARDIOBO_CUDA_CHECK(cudaEventElapsedTime(&ms, start.event_, event_));
+    return ms;
+  }
+
+ private:
+  cudaEvent_t event_ = nullptr;
+};
+
+/// An instantiated CUDA graph captured from a stream: the captured graph is kept only until it is
+/// instantiated.
+class CudaGraphExec {
+ public:
+  CudaGraphExec() = default;
+  /// Ends the capture begun on @p stream and instantiates it.
+  static CudaGraphExec end_capture(cudaStream_t stream) {
+    cudaGraph_t graph = nullptr;
+    CARDIOBO_CUDA_CHECK(cudaStreamEndCapture(stream, &graph));
+    CudaGraphExec exec;
+    const cudaError_t status = cudaGraphInstantiate(&exec.exec_, graph, 0);
+    cudaGraphDestroy(graph);
+    CARDIOBO_CUDA_CHECK(status);
+    return exec;
+  }
+  ~CudaGraphExec() {
+    if (exec_) cudaGraphExecDestroy(exec_);
+  }
+  CudaGraphExec(CudaGraphExec&& other) noexcept : exec_(other.exec_) { other.exec_ = nullptr; }
+  CudaGraphExec& operator=(CudaGraphExec&& other) noexcept {
+    if (this != &other) {
+      if (exec_) cudaGraphExecDestroy(exec_);
+      exec_ = other.exec_;
+      other.exec_ = nullptr;
+    }
+    return *this;
+  }
+  CudaGraphExec(const CudaGraphExec&) = delete;
+  CudaGraphExec& operator=(const CudaGraphExec&) = delete;
+  void launch(cudaStream_t stream) const { CARDIOBO_CUDA_CHECK(cudaGraphLaunch(exec_, stream)); }
+
+ private:
+  cudaGraphExec_t exec_ = nullptr;
 };
 
 }  // namespace cardiobo::cuda

@@ -11,4 +11,7 @@ namespace cardiobo::cuda {
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision,
                                                            int ordinal);
 
+/// Device-to-device copy bandwidth and float32 FMA peak of device @p ordinal, measured.
+DevicePeaks measure_device_peaks(int ordinal);
+
 }  // namespace cardiobo::cuda

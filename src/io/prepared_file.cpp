@@ -6,10 +6,9 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/hdf5.hpp"
+#include "io/csr_io.hpp"
 
 namespace cardiobo {
-
-namespace {
 
 void write_csr(h5::File& file, const std::string& group, const SparseMatrixRM& matrix) {
   std::vector<std::int64_t> indptr(matrix.outerIndexPtr(), matrix.outerIndexPtr() + matrix.rows() + 1);
@@ -50,8 +49,6 @@ SparseMatrixRM read_csr(const h5::File& file, const std::string& group, long n) 
   matrix.setFromTriplets(triplets.begin(), triplets.end());
   return matrix;
 }
-
-}  // namespace
 
 void write_prepared(const std::string& path, const PreparedHeart& prepared, const std::string& config_yaml) {
   AtomicOutput output(path);

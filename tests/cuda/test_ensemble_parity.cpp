@@ -93,7 +93,38 @@ TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
   std::printf("B = %ld: %ld node-fields never activate on either backend\n", fields, both_nan);
 }
 
-INSTANTIATE_TEST_SUITE_P(Fields, CudaParity, ::testing::Values(1L, 7L, 64L));
+// 1, 2, 3, 7, 105 and 64 fields select the kernel variants of 1, 2, 4, 8, 16 and 32 fields per block.
+INSTANTIATE_TEST_SUITE_P(Fields, CudaParity, ::testing::Values(1L, 2L, 3L, 7L, 64L, 105L));
+
+// Snapshots at multiples of the graph's period are taken between graph replays; any other
+// interval runs every step by direct launches. Both must give the CPU backend's potentials.
+class CudaSnapshotParity : public ::testing::TestWithParam<double> {};
+
+TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
+  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
+  const ParityCase& c = parity_case();
+  SimulationProblem problem = c.problem;
+  problem.duration = 40.0 / problem.model.ms_per_unit;
+  const long per_sample = problem.steps_per_sample();
+  const long graph_steps = per_sample % 2 == 0 ? per_sample : 2 * per_sample;
+  problem.snapshot_interval = GetParam() * graph_steps * problem.dt;
+  const MatrixRM theta = random_infarcts(c.heart, 5, 77);
+  const SimulationResult cpu_result = cpu::make_ensemble_simulator(problem, Precision::Float32)->run(theta);
+  const SimulationResult gpu_result = make_ensemble_simulator(resolve_device("cuda"), problem)->run(theta);
+  ASSERT_EQ(cpu_result.snapshot_times, gpu_result.snapshot_times);
+  ASSERT_EQ(cpu_result.snapshots.size(), gpu_result.snapshots.size());
+  ASSERT_GT(cpu_result.snapshot_times.size(), 2u);
+  double difference = 0.0, reference = 0.0;
+  for (size_t k = 0; k < cpu_result.snapshots.size(); ++k) {
+    const double d = double(gpu_result.snapshots[k]) - cpu_result.snapshots[k];
+    difference += d * d;
+    reference += double(cpu_result.snapshots[k]) * cpu_result.snapshots[k];
+  }
+  // The ECG's criterion, applied to the potentials themselves (node order restored, padding dropped).
+  EXPECT_LT(std::sqrt(difference / reference), 1e-3);
+}
+
+INSTANTIATE_TEST_SUITE_P(Intervals, CudaSnapshotParity, ::testing::Values(2.0, 1.5));
 
 }  // namespace
 }  // namespace cardiobo
