@@ -46,4 +46,8 @@ endif()
 if(EXISTS /usr/bin/python3)
   add_test(NAME python.plot_tools COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_tools.py)
   set_tests_properties(python.plot_tools PROPERTIES LABELS unit)
+  # tools/plot_latent.py's NumPy VAE against `cardiobo encode`/`decode` on tiny trained VAEs (~30 s).
+  add_test(NAME python.plot_latent
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_latent.py $<TARGET_FILE:cardiobo>)
+  set_tests_properties(python.plot_latent PROPERTIES LABELS regression ENVIRONMENT OMP_NUM_THREADS=1)
 endif()

@@ -136,6 +136,13 @@ class VaeEngine {
   /// @brief Forward, backward and one Adam update on the loaded samples @p batch; returns the
   ///        batch's loss at the parameters before the update.
   virtual BatchLoss train_step(const std::vector<long>& batch, const NoiseKey& noise) = 0;
+  /// @brief One epoch of training steps: the loaded samples @p order in consecutive batches of
+  ///        @p batch rows (the last one shorter), batch k with the noise {first.seed,
+  ///        first.stream + k}. Returns the mean per-sample loss over the epoch, each batch at its
+  ///        pre-update parameters (the batch means weighted by their sizes). The default takes
+  ///        train_step batch by batch; the CUDA engine uploads @p order once and runs every batch
+  ///        on the device without a host round trip.
+  virtual BatchLoss train_epoch(const std::vector<long>& order, long batch, const NoiseKey& first);
   /// @brief The loss of the loaded samples @p indices (any number; processed in chunks), no update.
   virtual BatchLoss evaluate(const std::vector<long>& indices, const NoiseKey& noise) = 0;
   /// @brief Mean loss over @p batch and its gradient with respect to every parameter, at the
@@ -152,8 +159,9 @@ class VaeEngine {
   virtual FloatMatrixRM decode(const FloatMatrixRM& z) = 0;
 };
 
-/// @brief The engine of @p device. `--device cuda` without a CUDA VAE backend is a DeviceError;
-///        under `--device auto` the CPU engine is used instead.
+/// @brief The engine of @p device: the CUDA engine (float32 only; src/cuda/vae_cuda.cu) on a
+///        CUDA device, else the CPU engine. `--device cuda` in a build without CUDA or in float64
+///        is a DeviceError; under `--device auto` the CPU engine is used instead.
 std::unique_ptr<VaeEngine> make_vae_engine(const Device& device, const VaeArchitecture& architecture,
                                            Precision precision = Precision::Float32, const AdamOptions& adam = {});
 

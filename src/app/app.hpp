@@ -46,6 +46,14 @@ Runner register_export(CLI::App& app);
 Runner register_prepare(CLI::App& app);
 Runner register_simulate(CLI::App& app);
 Runner register_bench(CLI::App& app);
+Runner register_synth(CLI::App& app);
 Runner register_dataset(CLI::App& app);
+
+/// Adds `bench train` (src/app/cmd_bench_train.cpp) to @p bench; the runner it returns runs it
+/// when selected and @p others (the other bench subcommands) otherwise.
+Runner add_bench_train(CLI::App& bench, Runner others);
+Runner register_train(CLI::App& app);
+Runner register_encode(CLI::App& app);
+Runner register_decode(CLI::App& app);
 
 }  // namespace cardiobo::app

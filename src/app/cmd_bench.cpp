@@ -165,7 +165,7 @@ Runner register_bench(CLI::App& app) {
   simulate->add_option("--export", options->export_folder,
                        "Write each case's problem (case_NxB.h5) and cardiobo's figures (cardiobo_results.tsv) here, "
                        "for tools/reference/ap_torch.py");
-  return [options] { return run_bench_simulate(*options); };
+  return add_bench_train(*bench, [options] { return run_bench_simulate(*options); });
 }
 
 }  // namespace cardiobo::app

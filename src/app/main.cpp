@@ -75,7 +75,11 @@ int main(int argc, char** argv) {
   add(app::register_prepare);
   add(app::register_simulate);
   add(app::register_bench);
+  add(app::register_synth);
   add(app::register_dataset);
+  add(app::register_train);
+  add(app::register_encode);
+  add(app::register_decode);
 
   try {
     app.parse(argc, argv);

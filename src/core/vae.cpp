@@ -13,6 +13,9 @@
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/progress.hpp"
+#ifdef CARDIOBO_HAVE_CUDA
+#include "cuda/vae_cuda.hpp"
+#endif
 
 namespace cardiobo {
 
@@ -147,10 +150,39 @@ vae_math::AdamCoefficients adam_coefficients(const AdamOptions& options, long st
 std::unique_ptr<VaeEngine> make_vae_engine(const Device& device, const VaeArchitecture& architecture,
                                            Precision precision, const AdamOptions& adam) {
   architecture.validate();
+#ifdef CARDIOBO_HAVE_CUDA
+  // The GPU engine computes in float32 only; a float64 request (finite-difference work) stays on
+  // the CPU under auto, as does a device that cannot take the engine.
   if (device.kind == DeviceKind::Cuda && !device.automatic) {
-    throw DeviceError("--device cuda: the VAE's CUDA backend is not built yet; use --device cpu or auto");
+    return cuda::make_vae_engine(architecture, precision, adam, device.cuda_ordinal);
   }
+  if (device.kind == DeviceKind::Cuda && precision == Precision::Float32) {
+    try {
+      return cuda::make_vae_engine(architecture, precision, adam, device.cuda_ordinal);
+    } catch (const DeviceError& e) {
+      spdlog::warn("--device auto: the VAE runs on the CPU ({})", e.what());
+    }
+  }
+#else
+  if (device.kind == DeviceKind::Cuda && !device.automatic) {
+    throw DeviceError("--device cuda: this cardiobo was built without CUDA (reconfigure with -DCARDIOBO_CUDA=ON)");
+  }
+#endif
   return cpu::make_vae_engine(architecture, precision, adam);
+}
+
+BatchLoss VaeEngine::train_epoch(const std::vector<long>& order, long batch, const NoiseKey& first) {
+  if (batch < 1) throw InputError("VAE training: batch must be ≥ 1, got " + std::to_string(batch));
+  BatchLoss sum;
+  std::vector<long> rows;
+  rows.reserve(static_cast<size_t>(batch));
+  const long count = static_cast<long>(order.size());
+  for (long first_row = 0, k = 0; first_row < count; first_row += batch, ++k) {
+    rows.assign(order.begin() + first_row, order.begin() + std::min(count, first_row + batch));
+    accumulate(sum, train_step(rows, NoiseKey{first.seed, first.stream + static_cast<std::uint64_t>(k)}));
+  }
+  finish_mean(sum);
+  return sum;
 }
 
 VaeState initial_vae_state(const VaeArchitecture& architecture, const TrainOptions& options) {
@@ -201,23 +233,18 @@ void train_vae(VaeEngine& engine, VaeState& state, const EpochCallback& on_epoch
   const long train_count = static_cast<long>(split.train.size());
   const long remaining = std::max(0L, options.epochs - state.epoch);
   Progress progress("training the VAE", remaining * train_count, "samples");
-  std::vector<long> order, batch;
-  batch.reserve(static_cast<size_t>(options.batch));
+  std::vector<long> order;
   for (long epoch = state.epoch + 1; epoch <= options.epochs; ++epoch) {
     const auto start = std::chrono::steady_clock::now();
     order = split.train;
     shuffle(order, shuffle_seed, static_cast<std::uint64_t>(epoch));
     EpochRecord record;
     record.epoch = epoch;
-    for (long first = 0; first < train_count; first += options.batch) {
-      batch.assign(order.begin() + first, order.begin() + std::min(train_count, first + options.batch));
-      // The noise stream is the step about to be taken, so a resumed run draws what an
-      // uninterrupted one would.
-      const NoiseKey noise{training_noise_seed, static_cast<std::uint64_t>(engine.optimizer_step() + 1)};
-      accumulate(record.train, engine.train_step(batch, noise));
-      progress.advance(static_cast<long>(batch.size()));
-    }
-    finish_mean(record.train);
+    // Each step's noise stream is the Adam step it takes, so a resumed run draws what an
+    // uninterrupted one would.
+    record.train = engine.train_epoch(
+        order, options.batch, NoiseKey{training_noise_seed, static_cast<std::uint64_t>(engine.optimizer_step() + 1)});
+    progress.advance(train_count);
     if (!split.validation.empty()) record.validation = engine.evaluate(split.validation, validation_noise);
     record.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!std::isfinite(record.train.total())) {

@@ -71,65 +71,13 @@ class ScopedEnvironment {
   std::string name_, old_;
 };
 
-/// The suite's shared heart: `geometry --nodes 600`, kept unprepared as well as prepared. Tests
-/// only read these two files (a test that damages a heart works on a copy).
-struct SharedHeart {
-  bool ok = false;
-  std::string log;        ///< output of the commands, for the failure message
-  std::string geometry;   ///< straight from `cardiobo geometry`
-  std::string prepared;   ///< the same file after `cardiobo prepare` (calibrate=false)
-  long nodes = 0;
-};
-
-/// Builds the shared heart in @p folder; false (with the commands' output in @p log) on failure.
-bool build_shared_heart(const fs::path& folder, std::string& log) {
-  fs::remove_all(folder);
-  fs::create_directories(folder);
-  const std::string geometry = (folder / "geometry.h5").string(), prepared = (folder / "prepared.h5").string();
-  const auto built = run_cardiobo("geometry -q --nodes 600 -o " + geometry);
-  log += built.output;
-  if (built.exit_code != 0) return false;
-  fs::copy_file(geometry, prepared);
-  const auto run = run_cardiobo("prepare -q " + prepared + kNoCalibration);
-  log += run.output;
-  return run.exit_code == 0;
-}
-
-/// ctest runs every test in a process of its own, so a heart prepared once per process would be
-/// prepared 18 times (3 s each). It is kept instead in a folder named after the size and time of
-/// the cardiobo executable, so that a rebuilt cardiobo prepares afresh; the folder appears by one
-/// atomic rename, so tests running side by side see it complete or not at all.
-const SharedHeart& shared_heart() {
-  static const SharedHeart heart = [] {
-    SharedHeart h;
-    std::error_code ec;
-    const auto size = fs::file_size(CARDIOBO_EXECUTABLE, ec);
-    const auto time = fs::last_write_time(CARDIOBO_EXECUTABLE, ec).time_since_epoch().count();
-    const fs::path cache =
-        fs::temp_directory_path() / ("cardiobo_cli_forward_" + std::to_string(size) + "_" + std::to_string(time));
-    fs::path folder = cache;
-    if (!fs::exists(cache / "prepared.h5")) {
-      folder = fs::temp_directory_path() / ("cardiobo_test_" + std::to_string(::getpid())) / "CliForward.shared";
-      if (!build_shared_heart(folder, h.log)) return h;
-      fs::rename(folder, cache, ec);  // fails harmlessly when another test got there first
-      if (fs::exists(cache / "prepared.h5")) folder = cache;
-    }
-    h.geometry = (folder / "geometry.h5").string();
-    h.prepared = (folder / "prepared.h5").string();
-    h.nodes = static_cast<long>(h5::File::open_read(h.geometry).shape("/heart/nodes").at(0));
-    h.ok = h.nodes > 0;
-    return h;
-  }();
-  return heart;
-}
-
 class CliForward : public ::testing::Test {
  protected:
   void SetUp() override {
     dir = test::scratch_dir();
-    ASSERT_TRUE(shared_heart().ok) << shared_heart().log;
-    heart = shared_heart().prepared;
-    nodes = shared_heart().nodes;
+    ASSERT_TRUE(test::shared_prepared_heart().ok) << test::shared_prepared_heart().log;
+    heart = test::shared_prepared_heart().prepared;
+    nodes = test::shared_prepared_heart().nodes;
   }
   /// A private copy of the prepared heart (for tests that damage it).
   std::string copy_of_heart(const std::string& name = "heart.h5") const {
@@ -236,7 +184,7 @@ TEST_F(CliForward, PrepareThenSimulateTwoInfarctFields) {
   EXPECT_EQ(exported.exit_code, 0) << exported.output;
   EXPECT_TRUE(fs::exists(dir + "/t.obj"));
   // prepare left every geometry dataset as geometry wrote it (exact: a copy, not a recomputation).
-  const Geometry before = read_geometry(shared_heart().geometry);
+  const Geometry before = read_geometry(test::shared_prepared_heart().geometry);
   EXPECT_EQ(before.heart.nodes, geometry.heart.nodes);
   EXPECT_EQ(before.heart.segment, geometry.heart.segment);
   EXPECT_EQ(before.torso.triangles, geometry.torso.triangles);
@@ -304,7 +252,7 @@ TEST_F(CliForward, CalibrationFitsTheDiffusionCoefficients) {
   // simulation.yaml). The calibrated values differ from it by far more than rounding: at this
   // heart's h ≈ 6.5 mm a front does not even propagate across the fibres at 0.6 mm²/ms.
   const std::string h = dir + "/calibrated.h5";
-  fs::copy_file(shared_heart().geometry, h);
+  fs::copy_file(test::shared_prepared_heart().geometry, h);
   const auto run = run_cardiobo("prepare " + h);
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("calibrated at h ="), std::string::npos) << run.output;
@@ -319,7 +267,7 @@ TEST_F(CliForward, CalibrationFitsTheDiffusionCoefficients) {
   // Faster along fibres than across them (0.6 vs 0.3 m/s) needs the larger coefficient along.
   EXPECT_GT(longitudinal, transverse);
   // The geometry is untouched by a calibrated prepare too.
-  EXPECT_EQ(read_geometry(h).heart.nodes, read_geometry(shared_heart().geometry).heart.nodes);
+  EXPECT_EQ(read_geometry(h).heart.nodes, read_geometry(test::shared_prepared_heart().geometry).heart.nodes);
   // The uncalibrated heart stores the config's values as given.
   const h5::File plain = h5::File::open_read(heart);
   EXPECT_EQ(plain.attribute_int("/operators", "calibrated"), 0);
@@ -415,7 +363,7 @@ TEST_F(CliForward, MalformedInfarctNamesTheSpecification) {
 
 TEST_F(CliForward, SimulateNeedsAPreparedHeart) {
   const std::string out = dir + "/S.h5";
-  const std::string unprepared = shared_heart().geometry;
+  const std::string unprepared = test::shared_prepared_heart().geometry;
   test::expect_clean_failure("simulate -q " + unprepared + " --duration 60 --infarct \"segments=7\" -o " + out,
                          {unprepared + ": /operators: missing; run `cardiobo prepare"}, out);
   test::expect_clean_failure("simulate -q " + dir + "/none.h5 --infarct \"segments=7\" -o " + out, {dir + "/none.h5: no such file"},
@@ -563,7 +511,7 @@ TEST_F(CliForward, FailedSimulateLeavesAnExistingOutputUnchanged) {
 
 TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
   // Both an unprepared heart and a prepared one (whose /operators a failed re-prepare must keep).
-  for (const std::string& source : {shared_heart().geometry, heart}) {
+  for (const std::string& source : {test::shared_prepared_heart().geometry, heart}) {
     SCOPED_TRACE(source);
     const std::string h = dir + "/h.h5";
     fs::copy_file(source, h, fs::copy_options::overwrite_existing);
@@ -576,7 +524,7 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
   }
   // A heart whose geometry is damaged is refused before anything is written.
   const std::string h = dir + "/broken.h5";
-  fs::copy_file(shared_heart().geometry, h, fs::copy_options::overwrite_existing);
+  fs::copy_file(test::shared_prepared_heart().geometry, h, fs::copy_options::overwrite_existing);
   {
     h5::File file = h5::File::open_write(h);
     auto nodes_xyz = file.read_matrix<double>("/heart/nodes", -1, 3);

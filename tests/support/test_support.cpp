@@ -1,5 +1,7 @@
 #include "test_support.hpp"
 
+#include "cardiobo/hdf5.hpp"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -67,6 +69,52 @@ std::string expect_clean_failure(const std::string& arguments, const std::vector
     EXPECT_FALSE(fs::exists(output + ".tmp")) << output << ".tmp left behind by: " << arguments;
   }
   return error_line;
+}
+
+namespace {
+
+/// Builds the shared heart in @p folder; false (with the commands' output in @p log) on failure.
+bool build_shared_heart(const fs::path& folder, std::string& log) {
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  const std::string geometry = (folder / "geometry.h5").string(), prepared = (folder / "prepared.h5").string();
+  const auto built = run_cardiobo("geometry -q --nodes 600 -o " + geometry);
+  log += built.output;
+  if (built.exit_code != 0) return false;
+  fs::copy_file(geometry, prepared);
+  const auto run = run_cardiobo("prepare -q " + prepared + " --set conductivity.calibrate=false");
+  log += run.output;
+  return run.exit_code == 0;
+}
+
+}  // namespace
+
+/// ctest runs every test in a process of its own, so a heart prepared once per process would be
+/// prepared once per test (3 s each). It is kept instead in a folder named after the size and time
+/// of the cardiobo executable, so that a rebuilt cardiobo prepares afresh; the folder appears by
+/// one atomic rename, so tests running side by side see it complete or not at all.
+const SharedHeart& shared_prepared_heart() {
+  static const SharedHeart heart = [] {
+    SharedHeart h;
+    std::error_code ec;
+    const auto size = fs::file_size(CARDIOBO_EXECUTABLE, ec);
+    const auto time = fs::last_write_time(CARDIOBO_EXECUTABLE, ec).time_since_epoch().count();
+    const fs::path cache =
+        fs::temp_directory_path() / ("cardiobo_cli_heart_" + std::to_string(size) + "_" + std::to_string(time));
+    fs::path folder = cache;
+    if (!fs::exists(cache / "prepared.h5")) {
+      folder = fs::temp_directory_path() / ("cardiobo_test_" + std::to_string(::getpid())) / "shared_heart";
+      if (!build_shared_heart(folder, h.log)) return h;
+      fs::rename(folder, cache, ec);  // fails harmlessly when another test got there first
+      if (fs::exists(cache / "prepared.h5")) folder = cache;
+    }
+    h.geometry = (folder / "geometry.h5").string();
+    h.prepared = (folder / "prepared.h5").string();
+    h.nodes = static_cast<long>(h5::File::open_read(h.geometry).shape("/heart/nodes").at(0));
+    h.ok = h.nodes > 0;
+    return h;
+  }();
+  return heart;
 }
 
 }  // namespace cardiobo::test

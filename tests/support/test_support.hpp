@@ -26,4 +26,18 @@ CommandResult run_cardiobo(const std::string& arguments);
 std::string expect_clean_failure(const std::string& arguments, const std::vector<std::string>& fragments,
                                  const std::string& output = "");
 
+/// A small heart for the command-line suites: `geometry --nodes 600`, kept unprepared as well as
+/// prepared (`prepare` with conductivity.calibrate=false). Tests only read these two files; a test
+/// that damages a heart works on a copy.
+struct SharedHeart {
+  bool ok = false;
+  std::string log;        ///< output of the commands, for the failure message
+  std::string geometry;   ///< straight from `cardiobo geometry`
+  std::string prepared;   ///< the same file after `cardiobo prepare`
+  long nodes = 0;
+};
+
+/// The shared heart, built at most once per cardiobo executable (see test_support.cpp).
+const SharedHeart& shared_prepared_heart();
+
 }  // namespace cardiobo::test
