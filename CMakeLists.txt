@@ -100,7 +100,10 @@ if(CARDIOBO_CPU_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   if(CARDIOBO_HAVE_MARCH)
     # PUBLIC: Eigen's alignment and vector types depend on it, so every translation unit that
     # shares Eigen objects with the library must be compiled the same way.
-    target_compile_options(cardiobo_lib PUBLIC $<$<COMPILE_LANGUAGE:CXX>:-march=${CARDIOBO_CPU_ARCH}>)
+    # The host code of the .cu files too: an Eigen matrix allocated there with 16-byte alignment
+    # and freed in a 32-byte (AVX) translation unit crashes (seen in the CUDA VAE's encode).
+    target_compile_options(cardiobo_lib PUBLIC $<$<COMPILE_LANGUAGE:CXX>:-march=${CARDIOBO_CPU_ARCH}>
+                                               $<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-march=${CARDIOBO_CPU_ARCH}>)
   endif()
 endif()
 target_link_libraries(cardiobo_lib

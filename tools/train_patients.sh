@@ -5,6 +5,7 @@
 #   tools/train_patients.sh                       # --device auto
 #   tools/train_patients.sh --device cuda         # or cpu; passed to train and encode
 #   SAMPLES=20000 tools/train_patients.sh --epochs 10    # a quicker run
+#   CARDIOBO=build-cuda/bin/cardiobo PYTHON=python3 tools/train_patients.sh --device cuda
 # A run that is interrupted continues from its checkpoint when started again (--resume); delete
 # out/<patient>/ to start over.
 set -euo pipefail
@@ -18,7 +19,8 @@ while [ $# -gt 0 ]; do
     *) train_args+=("$1"); shift ;;
   esac
 done
-cardiobo=build/bin/cardiobo
+cardiobo=${CARDIOBO:-build/bin/cardiobo}
+python=${PYTHON:-/usr/bin/python3}
 samples=${SAMPLES:-120000}
 for patient in patient1 patient2 patient3; do
   out=out/${patient}
@@ -29,7 +31,7 @@ for patient in patient1 patient2 patient3; do
   $cardiobo train "${out}/heart.h5" "${out}/train.h5" -o "${out}/vae.h5" --device "${device}" --resume \
     ${train_args[@]+"${train_args[@]}"}
   $cardiobo encode "${out}/vae.h5" "${out}/train.h5" -o "${out}/codes.h5" --device "${device}"
-  /usr/bin/python3 tools/plot_latent.py "${out}/codes.h5" --vae "${out}/vae.h5" --heart "${out}/heart.h5" \
+  "$python" tools/plot_latent.py "${out}/codes.h5" --vae "${out}/vae.h5" --heart "${out}/heart.h5" \
     --maps "${out}/latent_maps.png" -o "${out}/latent.png"
 done
 echo "train_patients: VAEs in out/patient{1,2,3}/vae.h5, figures out/*/latent*.png"
