@@ -40,6 +40,19 @@ if(CARDIOBO_HAVE_MPI)
     PASS_REGULAR_EXPRESSION "cardiobo.heart v1")
   set_tests_properties(mpi.communicator mpi.geometry_under_mpirun PROPERTIES
     LABELS mpi ENVIRONMENT "${CARDIOBO_MPI_ENV}" PROCESSORS 2)
+  # `mpirun -n 2 cardiobo estimate` against a serial run; a plain program that launches mpirun itself.
+  add_executable(cardiobo_mpi_cli_tests ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_cli_estimate_mpi.cpp
+                                        ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+  target_include_directories(cardiobo_mpi_cli_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(cardiobo_mpi_cli_tests PRIVATE cardiobo_lib GTest::gtest_main HDF5::HDF5)
+  target_compile_definitions(cardiobo_mpi_cli_tests PRIVATE
+    CARDIOBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    CARDIOBO_EXECUTABLE="$<TARGET_FILE:cardiobo>"
+    CARDIOBO_MPIRUN="${CARDIOBO_MPIRUN_TEXT}")
+  add_dependencies(cardiobo_mpi_cli_tests cardiobo)
+  add_test(NAME mpi.estimate_serial_trace COMMAND cardiobo_mpi_cli_tests)
+  set_tests_properties(mpi.estimate_serial_trace PROPERTIES
+    LABELS mpi ENVIRONMENT "${CARDIOBO_MPI_ENV};OMP_NUM_THREADS=1" PROCESSORS 2)
 endif()
 
 # The plotting tools, on synthetic files the test writes itself (Debian's python3 with h5py).
@@ -50,4 +63,7 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME python.plot_latent
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_latent.py $<TARGET_FILE:cardiobo>)
   set_tests_properties(python.plot_latent PROPERTIES LABELS regression ENVIRONMENT OMP_NUM_THREADS=1)
+  # tools/plot_bo.py on synthetic estimate and VAE files (a few seconds).
+  add_test(NAME python.plot_bo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_bo.py)
+  set_tests_properties(python.plot_bo PROPERTIES LABELS unit)
 endif()

@@ -55,5 +55,6 @@ Runner add_bench_train(CLI::App& bench, Runner others);
 Runner register_train(CLI::App& app);
 Runner register_encode(CLI::App& app);
 Runner register_decode(CLI::App& app);
+Runner register_estimate(CLI::App& app);
 
 }  // namespace cardiobo::app

@@ -80,6 +80,7 @@ int main(int argc, char** argv) {
   add(app::register_train);
   add(app::register_encode);
   add(app::register_decode);
+  add(app::register_estimate);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,321 @@
+// cardiobo estimate: BO-VAE estimation of θ at every heart node from a measured ECG (DESIGN.md §2.7,
+// the paper's §3): Bayesian optimisation in the VAE's latent space, each batch of latent points
+// decoded and simulated as one ensemble run, spread over MPI ranks; a checkpoint after every
+// iteration; the result (trace, best θ, metrics against a known θ) into an estimate file + XDMF.
+// docs/estimate.md describes it.
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <exception>
+#include <filesystem>
+#include <memory>
+#include <optional>
+
+#include "app/app.hpp"
+#include "cardiobo/atomic_file.hpp"
+#include "cardiobo/comm.hpp"
+#include "cardiobo/error.hpp"
+#include "cardiobo/estimate.hpp"
+#include "cardiobo/estimate_file.hpp"
+#include "cardiobo/forward_model.hpp"
+#include "cardiobo/progress.hpp"
+#include "cardiobo/simulation_file.hpp"
+
+namespace cardiobo::app {
+
+namespace {
+
+struct EstimateCommandOptions {
+  CommonOptions common;
+  std::string heart_file, vae_file, ecg_file, truth_file, output;
+  std::string acquisition = "ei-post1";
+  long budget = 105;
+  long initial = 0;
+  long batch = 1;
+  std::uint64_t seed = 1;
+  bool resume = false;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::string checkpoint_path(const std::string& output) { return output + ".checkpoint.h5"; }
+
+/// Everything every rank reads and builds before the optimisation starts.
+struct Setup {
+  EstimateOptions options;
+  BayesOptOptions bo;
+  EstimateInputs inputs;
+  Geometry geometry;
+  std::unique_ptr<VaeEngine> decoder;
+  std::unique_ptr<EnsembleSimulator> simulator;
+  std::unique_ptr<LatentObjective> objective;
+  std::optional<Eigen::VectorXd> truth;
+  std::optional<EstimateCheckpoint> checkpoint;  ///< rank 0, --resume
+};
+
+std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Communicator& comm) {
+  auto setup = std::make_unique<Setup>();
+  const ForwardConfig config =
+      read_forward_config(load_config(command.common, overrides_of(command.common), DefaultConfig::Simulation));
+  EstimateOptions& options = setup->options;
+  options.acquisition = parse_acquisition_kind(command.acquisition);
+  options.budget = command.budget;
+  options.batch_size = command.batch;
+  options.seed = command.seed;
+  if (command.budget < 1) throw InputError("--budget " + std::to_string(command.budget) + ": must be at least 1");
+  if (command.batch < 1) throw InputError("--batch " + std::to_string(command.batch) + ": must be at least 1");
+  if (command.initial < 0) throw InputError("--initial " + std::to_string(command.initial) + ": must be at least 1");
+
+  if (comm.is_root()) {
+    std::error_code ec;
+    for (const std::string& path : {command.output, checkpoint_path(command.output)}) {
+      for (const std::string& input : {command.heart_file, command.vae_file, command.ecg_file, command.truth_file}) {
+        if (!input.empty() && std::filesystem::exists(path, ec) && std::filesystem::equivalent(path, input, ec)) {
+          throw InputError(path + ": is an input of this run; choose another output name");
+        }
+      }
+    }
+    // A bad output folder is found before the optimisation, not after it.
+    const AtomicOutput probe(command.output);
+  }
+
+  setup->geometry = read_geometry(command.heart_file);
+  const Geometry& geometry = setup->geometry;
+  const PreparedHeart prepared = read_prepared(command.heart_file);
+  const HeartIdentity heart = heart_identity(geometry.heart);
+  const VaeFile vae = read_vae_file(command.vae_file);
+  require_same_heart(command.vae_file, vae, heart);
+  if (!vae.priors) {
+    throw InputError(command.vae_file + ": /priors: missing (a training checkpoint); finish `cardiobo train` first");
+  }
+  const long d = vae.state.architecture.latent;
+  options.initial_points = command.initial > 0 ? command.initial : default_initial_points(d);
+  if (options.budget < options.initial_points) {
+    throw InputError("--budget " + std::to_string(options.budget) + ": smaller than the initial design of " +
+                     std::to_string(options.initial_points) + " points (--initial)");
+  }
+  const Measurement measurement = read_measurement(command.ecg_file);
+  const SimulationProblem problem = make_problem(geometry.heart, prepared, config);
+  // The instants the simulator records (every steps_per_sample steps from t = 0), as synth stores them.
+  std::vector<double> sample_times_ms;
+  for (long step = 0; step <= problem.steps(); step += problem.steps_per_sample()) {
+    sample_times_ms.push_back(static_cast<double>(step) * problem.dt * config.model.ms_per_unit);
+  }
+  check_measurement_sampling(measurement, command.ecg_file, problem.leads(), sample_times_ms);
+
+  if (!command.truth_file.empty()) {
+    const MatrixRM theta = read_theta(command.truth_file, geometry.heart.size());
+    if (theta.cols() != 1) {
+      throw InputError(command.truth_file + ": /theta: one field expected, found " + std::to_string(theta.cols()));
+    }
+    setup->truth = theta.col(0);
+  } else if (measurement.truth_theta) {
+    if (measurement.heart == heart) {
+      setup->truth = *measurement.truth_theta;
+    } else {
+      spdlog::warn("{}: synthesised on another heart ({}); its truth θ is not compared", command.ecg_file,
+                   measurement.heart.describe());
+    }
+  }
+
+  setup->bo = make_estimate_bayes_opt_options(options, *vae.priors, d);
+
+  EstimateInputs& inputs = setup->inputs;
+  inputs.heart_file = command.heart_file;
+  inputs.vae_file = command.vae_file;
+  inputs.ecg_file = command.ecg_file;
+  inputs.truth_file = command.truth_file;
+  inputs.heart = heart;
+  inputs.vae_checksum = fnv1a64(vae.state.parameters.data(), vae.state.parameters.size() * sizeof(float));
+  inputs.measurement_checksum = fnv1a64(measurement.ecg.data(), static_cast<size_t>(measurement.ecg.size()) * sizeof(double));
+  inputs.forward_config_yaml = to_yaml(config);
+  inputs.latent_dimension = d;
+
+  if (comm.is_root() && command.resume) {
+    const std::string path = checkpoint_path(command.output);
+    if (!std::filesystem::exists(path)) {
+      throw FileError(path + ": no checkpoint to resume; run without --resume to start afresh");
+    }
+    setup->checkpoint = read_estimate_checkpoint(path);
+    require_same_estimation(path, *setup->checkpoint, options, inputs);
+  }
+
+  // Each rank simulates its share on its own device (rank % device count).
+  const Device device = resolve_device(command.common.device, comm.rank());
+  setup->decoder = make_vae_engine(device, vae.state.architecture, Precision::Float32, vae.adam);
+  setup->decoder->set_parameters(vae.state.parameters);
+  setup->simulator = make_ensemble_simulator(device, problem, Precision::Float32);
+  setup->objective = std::make_unique<LatentObjective>(*setup->decoder, vae.state.normalisation, *setup->simulator,
+                                                      measurement.ecg);
+  return setup;
+}
+
+/// Set-up on every rank; all ranks learn whether any failed, so none waits for a batch that never comes.
+std::unique_ptr<Setup> set_up_everywhere(const EstimateCommandOptions& command, const Communicator& comm) {
+  std::unique_ptr<Setup> setup;
+  std::exception_ptr failure;
+  try {
+    setup = set_up(command, comm);
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  std::vector<double> failed = {comm.is_root() && failure ? 1.0 : 0.0, !comm.is_root() && failure ? 1.0 : 0.0};
+  comm.sum(failed);
+  if (comm.is_root()) {
+    if (failure) std::rethrow_exception(failure);
+    if (failed[1] > 0.0) throw Error("estimate: set-up failed on " + std::to_string(static_cast<long>(failed[1])) + " other rank(s) (their errors are above)");
+  } else if (failure) {
+    // Rank 0 reports a failure every rank shares (the same bad file); only a rank's own is printed here.
+    if (failed[0] > 0.0) return nullptr;
+    std::rethrow_exception(failure);
+  } else if (failed[0] + failed[1] > 0.0) {
+    return nullptr;
+  }
+  return setup;
+}
+
+int run_estimate(const EstimateCommandOptions& command) {
+  const auto start = std::chrono::steady_clock::now();
+  const Communicator comm = Communicator::world();
+  std::unique_ptr<Setup> setup = set_up_everywhere(command, comm);
+  if (!setup) return 1;
+  LatentObjective& objective = *setup->objective;
+  DistributedObjective distributed(comm, [&objective](const MatrixRM& points, long first, long count) {
+    return objective.evaluate(points, first, count);
+  });
+  if (!comm.is_root()) {
+    distributed.serve();
+    return 0;
+  }
+
+  const EstimateOptions& options = setup->options;
+  const BayesOptOptions& bo = setup->bo;
+  BayesOptState state;
+  std::vector<ThetaSummary> summaries;
+  EstimateTimes times;
+  if (setup->checkpoint) {
+    state = setup->checkpoint->state;
+    summaries = setup->checkpoint->summaries;
+    times = setup->checkpoint->times;
+    spdlog::info("resuming from {}: {} evaluations in {} iterations done", checkpoint_path(command.output),
+                 state.evaluations(), state.iterations);
+  }
+  const double earlier_total_s = times.total_s;
+  const long d = bo.box.dimension();
+  spdlog::info("estimating θ on {} nodes from {} ({} samples × {} leads): d = {}, {}, budget {}, n0 {}, q {}, {} rank(s); "
+               "simulator {}, decoder {}",
+               setup->geometry.heart.size(), command.ecg_file, objective.samples(), objective.leads(), d,
+               acquisition_kind_name(options.acquisition), options.budget, bo.initial_points, options.batch_size,
+               comm.size(), setup->simulator->description(), setup->decoder->description());
+
+  try {
+    Progress progress("estimate", options.budget, "evaluations");
+    progress.advance(state.evaluations());
+    EstimateCheckpoint checkpoint;
+    checkpoint.options = options;
+    checkpoint.inputs = setup->inputs;
+    while (state.evaluations() < options.budget) {
+      auto mark = std::chrono::steady_clock::now();
+      const BayesOptProposal proposal = propose(state, bo);
+      times.propose_s += seconds_since(mark);
+      mark = std::chrono::steady_clock::now();
+      const double decode_before = objective.times().decode_s;
+      const std::vector<LatentEvaluation> evaluations = distributed.evaluate(proposal.points);
+      const double decode_s = objective.times().decode_s - decode_before;
+      times.decode_s += decode_s;
+      times.simulation_s += seconds_since(mark) - decode_s;
+      Eigen::VectorXd values(static_cast<long>(evaluations.size()));
+      for (size_t i = 0; i < evaluations.size(); ++i) {
+        values(static_cast<long>(i)) = evaluations[i].value;
+        summaries.push_back(evaluations[i].theta);
+      }
+      observe(state, proposal, values);
+      mark = std::chrono::steady_clock::now();
+      checkpoint.state = state;
+      checkpoint.summaries = summaries;
+      checkpoint.times = times;
+      checkpoint.times.total_s = earlier_total_s + seconds_since(start);
+      write_estimate_checkpoint(checkpoint_path(command.output), checkpoint);
+      times.io_s += seconds_since(mark);
+      progress.advance(proposal.points.rows());
+      spdlog::debug("iteration {}: {} evaluations, best f = {:.6g}", state.iterations - 1, state.evaluations(),
+                    state.values(state.best_index()));
+    }
+    progress.finish();
+    distributed.stop();
+  } catch (...) {
+    distributed.stop();
+    throw;
+  }
+
+  EstimateResult result;
+  result.options = options;
+  result.initial_points = bo.initial_points;
+  result.inputs = setup->inputs;
+  result.state = state;
+  result.summaries = summaries;
+  const long best = state.best_index();
+  result.best_z = state.points.row(best).transpose();
+  result.best_value = state.values(best);
+  result.best_theta = objective.decode(MatrixRM(state.points.middleRows(best, 1))).col(0);
+  result.truth = setup->truth;
+  if (setup->truth) result.metrics = compare_with_truth(result.best_theta, *setup->truth);
+  result.ranks = comm.size();
+  result.simulator = setup->simulator->description();
+  result.decoder = setup->decoder->description();
+  const auto mark = std::chrono::steady_clock::now();
+  result.times = times;
+  result.times.total_s = earlier_total_s + seconds_since(start);
+  write_estimate(command.output, setup->geometry, result);
+  times.io_s += seconds_since(mark);
+  result.times.io_s = times.io_s;
+  result.times.total_s = earlier_total_s + seconds_since(start);
+
+  spdlog::info("best f = {:.6g} after {} evaluations at z = [{:.4f}]; estimated infarct {:.1f}% of nodes",
+               result.best_value, state.evaluations(), fmt::join(result.best_z.data(), result.best_z.data() + d, ", "),
+               100.0 * summarise_theta(result.best_theta).infarct_fraction);
+  if (result.metrics) {
+    spdlog::info("against the truth ({:.1f}% infarct): RMSE {:.4f}, Dice {:.3f}",
+                 100.0 * result.metrics->truth_infarct_fraction, result.metrics->rmse, result.metrics->dice);
+  }
+  spdlog::info("wall time {:.1f} s: simulation {:.1f} s, decoding {:.2f} s, GP fit + acquisition {:.1f} s, I/O {:.2f} s",
+               result.times.total_s, times.simulation_s, times.decode_s, times.propose_s, times.io_s);
+  spdlog::info("wrote {} (+ .xdmf)", command.output);
+  return 0;
+}
+
+}  // namespace
+
+Runner register_estimate(CLI::App& app) {
+  auto options = std::make_shared<EstimateCommandOptions>();
+  CLI::App* command = app.add_subcommand(
+      "estimate", "Estimate θ at every heart node from a measured ECG by Bayesian optimisation in a VAE's latent space");
+  add_common_options(*command, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
+  command->add_option("heart", options->heart_file, "Prepared heart file (`cardiobo prepare`)")->required();
+  command->add_option("vae", options->vae_file, "VAE file of this heart (`cardiobo train`)")->required();
+  command->add_option("--ecg", options->ecg_file, "Measured ECG (schema cardiobo.ecg, e.g. from `cardiobo synth`)")
+      ->required();
+  command->add_option("--truth", options->truth_file,
+                      "θ file (one field) to compare with; default: the measurement's own truth θ when synthetic");
+  command->add_option("-o,--output", options->output, "Estimate file to write (HDF5), e.g. est.h5")->required();
+  command->add_option("--acquisition", options->acquisition, "ei, ei-iso, ei-post1 or ei-postK")
+      ->check(CLI::IsMember({"ei", "ei-iso", "ei-post1", "ei-postK"}))
+      ->capture_default_str();
+  command->add_option("--budget", options->budget, "Model evaluations in all, the initial design included")
+      ->capture_default_str();
+  command->add_option("--initial", options->initial,
+                      "Initial design points drawn from the Post-1 prior (default 5 for d <= 2, 10 otherwise)");
+  command->add_option("--batch", options->batch, "Proposals per iteration (Kriging believer), simulated together")
+      ->capture_default_str();
+  command->add_option("--seed", options->seed, "Seed of the initial design and the optimiser")->capture_default_str();
+  command->add_flag("--resume", options->resume,
+                    "Continue from <output>.checkpoint.h5 (same inputs and options; --budget may grow)");
+  command->footer("A checkpoint <output>.checkpoint.h5 is written after every iteration; docs/estimate.md has the\n"
+                  "output schema. Under mpirun the batch's points are spread over the ranks.");
+  return [options] { return run_estimate(*options); };
+}
+
+}  // namespace cardiobo::app

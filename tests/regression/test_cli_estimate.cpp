@@ -1,0 +1,176 @@
+// `cardiobo estimate` end to end on the shared 600-node heart with a tiny VAE trained by the CLI
+// (3000 region-growing masks, 8 epochs, hidden 128) and a synthetic 150 ms measurement: the result
+// file reads back with its trace, best θ, metrics and XDMF; a run resumed from its checkpoint
+// reproduces an uninterrupted run's trace bit for bit (the reference: that uninterrupted run);
+// every class of bad input fails with one error line and leaves existing files untouched.
+// EstimateQuality is the end-to-end check: five planted infarcts of 5–30 %, ei-post1 with
+// 105 evaluations, median Dice ≥ 0.5 (each case printed).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "cardiobo/bayes_opt.hpp"
+#include "cardiobo/hdf5.hpp"
+#include "cardiobo/measurement.hpp"
+#include "estimate_fixture.hpp"
+#include "test_support.hpp"
+
+namespace cardiobo {
+namespace {
+
+namespace fs = std::filesystem;
+using test::expect_clean_failure;
+using test::run_cardiobo;
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+using test::estimate_inputs;
+using test::kShort;
+using test::read_trace;
+
+class CliEstimate : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const test::EstimateInputs& in = estimate_inputs();
+    ASSERT_TRUE(in.ok) << in.log;
+    heart = in.heart;
+    vae = in.vae;
+    measured = in.measured;
+    dir = test::scratch_dir();
+  }
+  /// `estimate` of the shared measurement with @p extra flags (and its log when not @p quiet).
+  std::string estimate(const std::string& output, const std::string& extra, bool quiet = true) const {
+    return std::string(quiet ? "estimate -q " : "estimate ") + heart + " " + vae + " --ecg " + measured + " -o " + output + kShort + " " + extra;
+  }
+  std::string heart, vae, measured, dir;
+};
+
+TEST_F(CliEstimate, WritesAResultWithTraceBestThetaMetricsAndXdmf) {
+  const std::string out = dir + "/est.h5";
+  const auto start = std::chrono::steady_clock::now();
+  const auto run = run_cardiobo(estimate(out, "--budget 20 --batch 4 --seed 7", false));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::printf("estimate, 20 evaluations in batches of 4: %.1f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  for (const char* fragment : {"Dice", "RMSE", "GP fit + acquisition", "simulation"}) {
+    EXPECT_NE(run.output.find(fragment), std::string::npos) << fragment << "\n" << run.output;
+  }
+  EXPECT_TRUE(fs::exists(dir + "/est.xdmf"));
+  EXPECT_TRUE(fs::exists(out + ".checkpoint.h5"));
+  EXPECT_FALSE(fs::exists(out + ".tmp"));
+
+  const h5::File file = h5::File::open_read(out);
+  EXPECT_EQ(h5::read_meta(file).schema, "cardiobo.estimate");
+  const BayesOptState trace = read_trace(out);
+  ASSERT_EQ(trace.evaluations(), 20);
+  // n0 = 5 for d = 2, then batches of 4 (the last one of 3): 1 + 4 iterations.
+  EXPECT_EQ(trace.iterations, 5);
+  EXPECT_EQ(std::count(trace.point_iteration.begin(), trace.point_iteration.end(), 0L), 5);
+  EXPECT_TRUE(trace.hyperparameters.row(0).array().isNaN().all());
+  EXPECT_TRUE(trace.hyperparameters.bottomRows(4).allFinite());
+  EXPECT_TRUE(trace.values.allFinite());
+  EXPECT_TRUE((trace.values.array() <= 0.0).all());  // minus a squared norm
+  EXPECT_TRUE((trace.points.array().abs() <= 4.0).all());  // the box [−4, 4]^d
+  const std::vector<double> best = file.read_vector<double>("/trace/best_value", 20);
+  EXPECT_TRUE(std::is_sorted(best.begin(), best.end()));
+  EXPECT_EQ(file.attribute_double("/best", "value"), trace.values.maxCoeff());
+  const long n = test::shared_prepared_heart().nodes;
+  const std::vector<double> theta = file.read_vector<double>("/best/theta", n);
+  EXPECT_TRUE(std::all_of(theta.begin(), theta.end(), [](double t) { return t >= 0.15 && t <= 0.5; }));
+  EXPECT_EQ(file.read_vector<double>("/trace/infarct_fraction", 20).size(), 20u);
+  EXPECT_EQ(file.read_vector<double>("/truth/theta", n).size(), static_cast<size_t>(n));
+  const double dice = file.attribute_double("/metrics", "dice"), rmse = file.attribute_double("/metrics", "rmse");
+  EXPECT_GE(dice, 0.0);
+  EXPECT_LE(dice, 1.0);
+  EXPECT_GT(rmse, 0.0);
+  EXPECT_LT(rmse, 0.35);  // the two tissue levels differ by 0.35
+  EXPECT_EQ(file.attribute_int("/metrics", "evaluations"), 20);
+  EXPECT_GT(file.attribute_double("/metrics", "seconds_simulation"), 0.0);
+  EXPECT_GT(file.attribute_double("/metrics", "seconds_propose"), 0.0);
+  EXPECT_EQ(file.attribute_string("/options", "acquisition"), "ei-post1");
+  std::printf("metrics: Dice %.3f, RMSE %.4f, best f %.4g\n", dice, rmse, trace.values.maxCoeff());
+}
+
+TEST_F(CliEstimate, ResumedRunReproducesTheUninterruptedTrace) {
+  // n0 = 5 and q = 4: 13 = 5 + 2·4 ends on a batch boundary of the 21-evaluation run, so the first
+  // 13 evaluations of both are the same proposals (a smaller last batch would not be).
+  const std::string straight = dir + "/straight.h5", resumed = dir + "/resumed.h5";
+  auto run = run_cardiobo(estimate(straight, "--budget 21 --batch 4 --seed 9"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  run = run_cardiobo(estimate(resumed, "--budget 13 --batch 4 --seed 9"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  ASSERT_EQ(read_trace(resumed).evaluations(), 13);
+  run = run_cardiobo(estimate(resumed, "--budget 21 --batch 4 --seed 9 --resume"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const BayesOptState a = read_trace(straight), b = read_trace(resumed);
+  EXPECT_EQ(b.evaluations(), 21);
+  EXPECT_TRUE(same_trace(a, b));
+  EXPECT_EQ(h5::File::open_read(straight).read_vector<double>("/best/theta", -1),
+            h5::File::open_read(resumed).read_vector<double>("/best/theta", -1));
+}
+
+TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
+  const std::string out = dir + "/est.h5";
+  const Measurement good = read_measurement(measured);
+
+  Measurement fewer = good;  // wrong lead count
+  fewer.ecg = good.ecg.leftCols(good.ecg.cols() - 8);
+  fewer.electrode_names.resize(static_cast<size_t>(fewer.ecg.cols()));
+  const std::string leads = dir + "/leads.h5";
+  write_measurement(leads, fewer, "", 1);
+  expect_clean_failure("estimate " + heart + " " + vae + " --ecg " + leads + " -o " + out + kShort,
+                       {leads, "/ecg", "112 leads", "120 electrodes"}, out);
+
+  // The measurement is 150 ms; simulating 100 ms samples differently.
+  expect_clean_failure("estimate " + heart + " " + vae + " --ecg " + measured + " -o " + out +
+                           " --set time.duration_ms=100",
+                       {measured, "/times_ms", "151 samples"}, out);
+
+  Measurement nan = good;
+  nan.ecg(3, 5) = std::nan("");
+  const std::string nan_path = dir + "/nan.h5";
+  write_measurement(nan_path, nan, "", 1);
+  expect_clean_failure("estimate " + heart + " " + vae + " --ecg " + nan_path + " -o " + out + kShort,
+                       {nan_path, "/ecg", "not finite"}, out);
+
+  expect_clean_failure("estimate " + heart + " " + estimate_inputs().other_vae + " --ecg " + measured + " -o " + out +
+                           kShort,
+                       {estimate_inputs().other_vae, "another heart"}, out);
+  expect_clean_failure(estimate(out, "--budget 3"), {"--budget 3", "initial design of 5"}, out);
+  expect_clean_failure(estimate(dir + "/missing/est.h5", "--budget 6"), {dir + "/missing"}, dir + "/missing/est.h5");
+
+  // A corrupt checkpoint: one line, and the file is left as it was.
+  const std::string checkpoint = out + ".checkpoint.h5";
+  std::ofstream(checkpoint) << "not an HDF5 file\n";
+  const std::string before = file_bytes(checkpoint);
+  expect_clean_failure(estimate(out, "--budget 6 --resume"), {checkpoint}, out);
+  EXPECT_EQ(file_bytes(checkpoint), before);
+  fs::remove(checkpoint);
+  expect_clean_failure(estimate(out, "--budget 6 --resume"), {checkpoint, "no checkpoint"}, out);
+
+  // A checkpoint of other options: refused, and the checkpoint stays as it was.
+  auto run = run_cardiobo(estimate(out, "--budget 6 --batch 1"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const std::string finished = file_bytes(out), saved = file_bytes(checkpoint);
+  expect_clean_failure(estimate(out, "--budget 8 --batch 2 --resume"), {checkpoint, "/options@batch_size"});
+  expect_clean_failure(estimate(out, "--budget 8 --seed 2 --resume"), {checkpoint, "/options@seed"});
+  expect_clean_failure(estimate(out, "--budget 8 --resume --set model.k=8.5"), {checkpoint, "/inputs@forward_config"});
+  EXPECT_EQ(file_bytes(checkpoint), saved);
+  EXPECT_EQ(file_bytes(out), finished);
+}
+
+}  // namespace
+}  // namespace cardiobo

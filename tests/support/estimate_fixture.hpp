@@ -1,0 +1,91 @@
+#pragma once
+// The inputs of the `cardiobo estimate` suites (tests/regression/test_cli_estimate.cpp and
+// tests/mpi/test_cli_estimate_mpi.cpp): a tiny VAE of the shared 600-node heart trained by the
+// CLI, a synthetic measurement, and a VAE of another heart; plus a reader of the trace.
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <unistd.h>
+
+#include "cardiobo/bayes_opt.hpp"
+#include "cardiobo/hdf5.hpp"
+#include "test_support.hpp"
+
+namespace cardiobo::test {
+
+/// 150 ms covers the depolarisation of the small heart (its QRS lasts ~60–80 ms) and some of the
+/// plateau, which is where an infarct's lower excitability shows; shorter keeps the tests quick.
+inline constexpr const char* kShort = " --set time.duration_ms=150";
+
+/// The inputs every test reads: a tiny VAE of the shared heart, a synthetic measurement of
+/// segments 7,8 and a VAE of another heart. ctest runs every test in a process of its own, so they
+/// are built once per cardiobo executable into a folder that appears by one atomic rename (the
+/// scheme of test_support.cpp's shared heart).
+struct EstimateInputs {
+  bool ok = false;
+  std::string log, heart, vae, measured, other_vae;
+};
+
+inline const EstimateInputs& estimate_inputs() {
+  namespace fs = std::filesystem;
+  static const EstimateInputs inputs = [] {
+    EstimateInputs in;
+    const auto& shared = test::shared_prepared_heart();
+    if (!shared.ok) {
+      in.log = shared.log;
+      return in;
+    }
+    in.heart = shared.prepared;
+    std::error_code ec;
+    const auto size = fs::file_size(CARDIOBO_EXECUTABLE, ec);
+    const auto time = fs::last_write_time(CARDIOBO_EXECUTABLE, ec).time_since_epoch().count();
+    const fs::path cache =
+        fs::temp_directory_path() / ("cardiobo_cli_estimate_" + std::to_string(size) + "_" + std::to_string(time));
+    if (!fs::exists(cache / "done")) {
+      const fs::path folder = fs::temp_directory_path() / ("cardiobo_estimate_" + std::to_string(::getpid()));
+      fs::create_directories(folder);
+      const std::string f = folder.string();
+      for (const std::string& command :
+           {"dataset -q " + in.heart + " -o " + f + "/train.h5 --samples 3000 --seed 2",
+            "train -q " + in.heart + " " + f + "/train.h5 -o " + f + "/vae.h5 --epochs 8 --hidden 128 --seed 3",
+            "synth -q " + in.heart + " --infarct \"segments=7,8 theta=0.5\"" + kShort + " --seed 4 -o " + f +
+                "/measured.h5",
+            "geometry -q --nodes 420 -o " + f + "/other.h5",
+            "dataset -q " + f + "/other.h5 -o " + f + "/other_train.h5 --samples 200",
+            "train -q " + f + "/other.h5 " + f + "/other_train.h5 -o " + f + "/other_vae.h5 --epochs 1 --hidden 16"}) {
+        const auto run = run_cardiobo(command);
+        in.log += command + "\n" + run.output;
+        if (run.exit_code != 0) return in;
+      }
+      std::ofstream(folder / "done") << "ok\n";
+      fs::rename(folder, cache, ec);  // fails harmlessly when another test got there first
+      if (ec) fs::remove_all(folder);
+    }
+    in.vae = (cache / "vae.h5").string();
+    in.measured = (cache / "measured.h5").string();
+    in.other_vae = (cache / "other_vae.h5").string();
+    in.ok = fs::exists(cache / "done");
+    return in;
+  }();
+  return inputs;
+}
+
+/// The trace of an estimate (or checkpoint) file as a BayesOptState, for same_trace.
+inline BayesOptState read_trace(const std::string& path) {
+  const h5::File file = h5::File::open_read(path);
+  BayesOptState state;
+  const long d = file.attribute_int("/trace", "dimension");
+  state.iterations = file.attribute_int("/trace", "iterations");
+  const std::vector<double> values = file.read_vector<double>("/trace/values", -1);
+  state.values = Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<long>(values.size()));
+  state.points = file.read_matrix<double>("/trace/points", state.values.size(), d);
+  for (std::int64_t i : file.read_vector<std::int64_t>("/trace/iteration", state.values.size())) {
+    state.point_iteration.push_back(static_cast<long>(i));
+  }
+  state.hyperparameters = file.read_matrix<double>("/trace/hyperparameters", state.iterations, d + 2);
+  return state;
+}
+
+}  // namespace cardiobo::test
