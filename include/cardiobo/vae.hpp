@@ -38,6 +38,13 @@ struct VaeArchitecture {
   void validate() const;
 };
 
+/// @brief The input checks every engine makes (InputError naming @p what): a parameter-shaped
+///        vector's length, the data's width (N columns), and x's values (finite, and in [0, 1]
+///        under the Bernoulli likelihood).
+void require_parameter_length(const VaeArchitecture& architecture, std::size_t length, const char* what);
+void require_input_width(const VaeArchitecture& architecture, long columns, const char* what);
+void require_input_values(const VaeArchitecture& architecture, const FloatMatrixRM& x, const char* what);
+
 /// @brief "sigmoid" / "elu" / "softplus"; "bernoulli" / "gaussian"; parse_* throw ConfigError
 ///        naming @p key for anything else.
 std::string to_string(VaeActivation activation);

@@ -62,6 +62,33 @@ long VaeArchitecture::parameter_count() const {
   return count;
 }
 
+void require_parameter_length(const VaeArchitecture& architecture, std::size_t length, const char* what) {
+  const long expected = architecture.parameter_count();
+  if (static_cast<long>(length) != expected) {
+    throw InputError(std::string("VAE: ") + what + " have " + std::to_string(length) + " entries, the architecture " +
+                     std::to_string(expected));
+  }
+}
+
+void require_input_width(const VaeArchitecture& architecture, long columns, const char* what) {
+  if (columns != architecture.inputs) {
+    throw InputError(std::string("VAE data: ") + what + " has " + std::to_string(columns) + " columns, the architecture " +
+                     std::to_string(architecture.inputs) + " inputs");
+  }
+}
+
+void require_input_values(const VaeArchitecture& architecture, const FloatMatrixRM& x, const char* what) {
+  const bool unit_range = architecture.likelihood == VaeLikelihood::Bernoulli;
+  for (long k = 0; k < x.size(); ++k) {
+    const float v = x.data()[k];
+    if (!std::isfinite(v) || (unit_range && (v < 0.0f || v > 1.0f))) {
+      throw InputError(std::string(what) + ": x of sample " + std::to_string(k / x.cols()) + " at node " +
+                       std::to_string(k % x.cols()) + " = " + std::to_string(v) +
+                       (unit_range ? " is outside [0, 1] (Bernoulli likelihood)" : " is not finite"));
+    }
+  }
+}
+
 void VaeArchitecture::validate() const {
   if (inputs < 1) throw InputError("VAE architecture: inputs (node count) must be ≥ 1, got " + std::to_string(inputs));
   if (hidden < 1) throw InputError("VAE architecture: hidden must be ≥ 1, got " + std::to_string(hidden));

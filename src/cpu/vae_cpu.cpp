@@ -47,7 +47,7 @@ class CpuVaeEngine final : public VaeEngine {
   }
 
   void set_parameters(const std::vector<float>& parameters) override {
-    check_length(parameters.size(), "parameters");
+    require_parameter_length(architecture_, parameters.size(), "parameters");
     for (size_t k = 0; k < parameters.size(); ++k) {
       if (!std::isfinite(parameters[k])) {
         throw InputError("VAE parameters: entry " + std::to_string(k) + " is not finite");
@@ -66,8 +66,8 @@ class CpuVaeEngine final : public VaeEngine {
       std::fill(first_moment_.begin(), first_moment_.end(), S(0));
       std::fill(second_moment_.begin(), second_moment_.end(), S(0));
     } else {
-      check_length(state.first_moment.size(), "Adam first moment");
-      check_length(state.second_moment.size(), "Adam second moment");
+      require_parameter_length(architecture_, state.first_moment.size(), "Adam first moment");
+      require_parameter_length(architecture_, state.second_moment.size(), "Adam second moment");
       first_moment_.assign(state.first_moment.begin(), state.first_moment.end());
       second_moment_.assign(state.second_moment.begin(), state.second_moment.end());
     }
@@ -77,7 +77,7 @@ class CpuVaeEngine final : public VaeEngine {
   long optimizer_step() const override { return step_; }
 
   void load_data(const MaskMatrix& masks) override {
-    check_width(masks.cols(), "masks");
+    require_input_width(architecture_, masks.cols(), "masks");
     for (long k = 0; k < masks.size(); ++k) {
       if (masks.data()[k] > 1) {
         throw InputError("VAE data: mask of sample " + std::to_string(k / masks.cols()) + " at node " +
@@ -90,8 +90,8 @@ class CpuVaeEngine final : public VaeEngine {
   }
 
   void load_data(const FloatMatrixRM& x) override {
-    check_width(x.cols(), "x");
-    check_values(x, "VAE data");
+    require_input_width(architecture_, x.cols(), "x");
+    require_input_values(architecture_, x, "VAE data");
     values_ = x;
     masks_.resize(0, 0);
   }
@@ -129,7 +129,7 @@ class CpuVaeEngine final : public VaeEngine {
 
   BatchLoss loss_and_gradient(const std::vector<long>& batch, const NoiseKey& noise,
                               const std::vector<double>& parameters, std::vector<double>& gradient) override {
-    check_length(parameters.size(), "parameters");
+    require_parameter_length(architecture_, parameters.size(), "parameters");
     const std::vector<S> point(parameters.begin(), parameters.end());
     std::vector<S> g(point.size());
     const BatchLoss loss = pass(point.data(), batch, noise, g.data());
@@ -138,8 +138,8 @@ class CpuVaeEngine final : public VaeEngine {
   }
 
   VaeEncoding encode(const FloatMatrixRM& x) override {
-    check_width(x.cols(), "encode: x");
-    check_values(x, "encode");
+    require_input_width(architecture_, x.cols(), "encode: x");
+    require_input_values(architecture_, x, "encode");
     VaeEncoding encoding;
     const long d = architecture_.latent;
     encoding.mean.resize(x.rows(), d);
@@ -379,32 +379,6 @@ class CpuVaeEngine final : public VaeEngine {
       } else {
         const float* src = values_.data() + row * n;
         for (long k = 0; k < n; ++k) dst[k] = static_cast<S>(src[k]);
-      }
-    }
-  }
-
-  void check_length(size_t length, const char* what) const {
-    if (static_cast<long>(length) != static_cast<long>(parameters_.size())) {
-      throw InputError(std::string("VAE: ") + what + " have " + std::to_string(length) + " entries, the architecture " +
-                       std::to_string(parameters_.size()));
-    }
-  }
-
-  void check_width(long columns, const char* what) const {
-    if (columns != architecture_.inputs) {
-      throw InputError(std::string("VAE data: ") + what + " has " + std::to_string(columns) +
-                       " columns, the architecture " + std::to_string(architecture_.inputs) + " inputs");
-    }
-  }
-
-  void check_values(const FloatMatrixRM& x, const char* what) const {
-    const bool unit_range = architecture_.likelihood == VaeLikelihood::Bernoulli;
-    for (long k = 0; k < x.size(); ++k) {
-      const float v = x.data()[k];
-      if (!std::isfinite(v) || (unit_range && (v < 0.0f || v > 1.0f))) {
-        throw InputError(std::string(what) + ": x of sample " + std::to_string(k / x.cols()) + " at node " +
-                         std::to_string(k % x.cols()) + " = " + std::to_string(v) +
-                         (unit_range ? " is outside [0, 1] (Bernoulli likelihood)" : " is not finite"));
       }
     }
   }

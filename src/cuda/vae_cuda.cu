@@ -308,7 +308,7 @@ class CudaVaeEngine final : public VaeEngine {
   }
 
   void set_parameters(const std::vector<float>& parameters) override {
-    check_length(parameters.size(), "parameters");
+    require_parameter_length(architecture_, parameters.size(), "parameters");
     for (size_t k = 0; k < parameters.size(); ++k) {
       if (!std::isfinite(parameters[k])) throw InputError("VAE parameters: entry " + std::to_string(k) + " is not finite");
     }
@@ -329,8 +329,8 @@ class CudaVaeEngine final : public VaeEngine {
       CARDIOBO_CUDA_CHECK(cudaMemsetAsync(first_moment_.data(), 0, count * sizeof(float), stream_.get()));
       CARDIOBO_CUDA_CHECK(cudaMemsetAsync(second_moment_.data(), 0, count * sizeof(float), stream_.get()));
     } else {
-      check_length(state.first_moment.size(), "Adam first moment");
-      check_length(state.second_moment.size(), "Adam second moment");
+      require_parameter_length(architecture_, state.first_moment.size(), "Adam first moment");
+      require_parameter_length(architecture_, state.second_moment.size(), "Adam second moment");
       upload_async(first_moment_.data(), state.first_moment.data(), count, stream_.get());
       upload_async(second_moment_.data(), state.second_moment.data(), count, stream_.get());
     }
@@ -341,7 +341,7 @@ class CudaVaeEngine final : public VaeEngine {
   long optimizer_step() const override { return step_; }
 
   void load_data(const MaskMatrix& masks) override {
-    check_width(masks.cols(), "masks");
+    require_input_width(architecture_, masks.cols(), "masks");
     for (long k = 0; k < masks.size(); ++k) {
       if (masks.data()[k] > 1) {
         throw InputError("VAE data: mask of sample " + std::to_string(k / masks.cols()) + " at node " +
@@ -361,8 +361,8 @@ class CudaVaeEngine final : public VaeEngine {
   }
 
   void load_data(const FloatMatrixRM& x) override {
-    check_width(x.cols(), "x");
-    check_values(x, "VAE data");
+    require_input_width(architecture_, x.cols(), "x");
+    require_input_values(architecture_, x, "VAE data");
     check_rows(x.rows());
     select();
     graph_ = CudaGraphExec();
@@ -472,7 +472,7 @@ class CudaVaeEngine final : public VaeEngine {
 
   BatchLoss loss_and_gradient(const std::vector<long>& batch, const NoiseKey& noise,
                               const std::vector<double>& parameters, std::vector<double>& gradient) override {
-    check_length(parameters.size(), "parameters");
+    require_parameter_length(architecture_, parameters.size(), "parameters");
     if (batch.empty()) throw InputError("VAE: empty batch");
     check_indices(batch);
     select();
@@ -496,8 +496,8 @@ class CudaVaeEngine final : public VaeEngine {
   }
 
   VaeEncoding encode(const FloatMatrixRM& x) override {
-    check_width(x.cols(), "encode: x");
-    check_values(x, "encode");
+    require_input_width(architecture_, x.cols(), "encode: x");
+    require_input_values(architecture_, x, "encode");
     select();
     return encode_rows(x.rows(), [&](long first, long rows) {
       upload_async(work_.x.data(), x.data() + first * x.cols(), static_cast<std::size_t>(rows * x.cols()), stream_.get());
@@ -807,32 +807,6 @@ class CudaVaeEngine final : public VaeEngine {
   void check_rows(long rows) const {
     // Sample indices travel as int32 and the Philox counter takes 32 bits of them.
     if (rows > 0x7fffffffL) throw InputError("VAE data: " + std::to_string(rows) + " samples exceed the GPU engine's 2³¹ − 1");
-  }
-
-  void check_length(size_t length, const char* what) const {
-    if (length != parameters_.size()) {
-      throw InputError(std::string("VAE: ") + what + " have " + std::to_string(length) + " entries, the architecture " +
-                       std::to_string(parameters_.size()));
-    }
-  }
-
-  void check_width(long columns, const char* what) const {
-    if (columns != architecture_.inputs) {
-      throw InputError(std::string("VAE data: ") + what + " has " + std::to_string(columns) +
-                       " columns, the architecture " + std::to_string(architecture_.inputs) + " inputs");
-    }
-  }
-
-  void check_values(const FloatMatrixRM& x, const char* what) const {
-    const bool unit_range = architecture_.likelihood == VaeLikelihood::Bernoulli;
-    for (long k = 0; k < x.size(); ++k) {
-      const float v = x.data()[k];
-      if (!std::isfinite(v) || (unit_range && (v < 0.0f || v > 1.0f))) {
-        throw InputError(std::string(what) + ": x of sample " + std::to_string(k / x.cols()) + " at node " +
-                         std::to_string(k % x.cols()) + " = " + std::to_string(v) +
-                         (unit_range ? " is outside [0, 1] (Bernoulli likelihood)" : " is not finite"));
-      }
-    }
   }
 
   DeviceSelection device_;

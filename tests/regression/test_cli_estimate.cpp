@@ -30,12 +30,7 @@ namespace fs = std::filesystem;
 using test::expect_clean_failure;
 using test::run_cardiobo;
 
-std::string file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  return bytes.str();
-}
+using test::file_bytes;
 
 using test::estimate_inputs;
 using test::kShort;

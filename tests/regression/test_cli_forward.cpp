@@ -37,15 +37,9 @@ constexpr double kSampleMs = 1.0;  // time.sample_interval_ms of the embedded si
 constexpr long kElectrodes = 120;
 constexpr const char* kNoCalibration = " --set conductivity.calibrate=false";
 
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream bytes;
-  bytes << in.rdbuf();
-  return bytes.str();
-}
 
 /// True when @p path holds exactly @p bytes (a bool, so that a failure does not print megabytes).
-bool unchanged(const std::string& path, const std::string& bytes) { return read_bytes(path) == bytes; }
+bool unchanged(const std::string& path, const std::string& bytes) { return test::file_bytes(path) == bytes; }
 
 void write_bytes(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
@@ -404,14 +398,14 @@ TEST_F(CliForward, PrepareOnFilesThatAreNotHearts) {
   test::expect_clean_failure("prepare -q " + dir + "/missing.h5" + kNoCalibration, {dir + "/missing.h5: no such file"},
                          dir + "/missing.h5");
   const std::string thetas = theta_file("theta.h5", MatrixRM::Constant(nodes, 1, kHealthyTheta));
-  const std::string theta_bytes = read_bytes(thetas);
+  const std::string theta_bytes = test::file_bytes(thetas);
   test::expect_clean_failure("prepare -q " + thetas + kNoCalibration,
                          {thetas + ": /meta/schema: is 'cardiobo.theta', expected 'cardiobo.heart'"});
   EXPECT_TRUE(unchanged(thetas, theta_bytes)) << thetas << " was changed";
   EXPECT_FALSE(fs::exists(thetas + ".tmp"));
   const std::string sim = dir + "/S.h5";
   ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7\" -o " + sim)).exit_code, 0);
-  const std::string sim_bytes = read_bytes(sim);
+  const std::string sim_bytes = test::file_bytes(sim);
   test::expect_clean_failure("prepare -q " + sim + kNoCalibration,
                          {sim + ": /meta/schema: is 'cardiobo.simulation', expected 'cardiobo.heart'"});
   EXPECT_TRUE(unchanged(sim, sim_bytes)) << sim << " was changed";
@@ -456,7 +450,7 @@ TEST_F(CliForward, UnknownKeysAndMismatchedModelAreNamed) {
   test::expect_clean_failure(simulate("--infarct \"segments=7\" -o " + dir + "/no/such/folder/S.h5"),
                          {"no/such/folder", "does not exist"}, dir + "/no/such/folder/S.h5");
   const std::string h = copy_of_heart();
-  const std::string bytes = read_bytes(h);
+  const std::string bytes = test::file_bytes(h);
   test::expect_clean_failure("prepare -q " + h + " --set conductivity.calibrat=false", {"conductivity.calibrat: unknown key"});
   test::expect_clean_failure("prepare -q " + h + " --set meshfree.support_factor=0.5", {"meshfree.support_factor", "out of range"});
   EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
@@ -488,7 +482,7 @@ TEST_F(CliForward, PrecisionAndDeviceOptions) {
 TEST_F(CliForward, FailedSimulateLeavesAnExistingOutputUnchanged) {
   const std::string out = dir + "/S.h5";
   ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7\" -o " + out)).exit_code, 0);
-  const std::string bytes = read_bytes(out), xdmf = read_bytes(dir + "/S.xdmf");
+  const std::string bytes = test::file_bytes(out), xdmf = test::file_bytes(dir + "/S.xdmf");
   ASSERT_FALSE(bytes.empty());
   MatrixRM theta = MatrixRM::Constant(nodes, 1, kHealthyTheta);
   theta(3, 0) = 1.5;
@@ -515,7 +509,7 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
     SCOPED_TRACE(source);
     const std::string h = dir + "/h.h5";
     fs::copy_file(source, h, fs::copy_options::overwrite_existing);
-    const std::string bytes = read_bytes(h);
+    const std::string bytes = test::file_bytes(h);
     test::expect_clean_failure("prepare -q " + h + " --set model.kk=3", {"model.kk: unknown key"});
     test::expect_clean_failure("prepare -q " + h + " --set 'stimulus.sites=[{nodes: [1], segments: [2]}]'", {"stimulus.sites"});
     test::expect_clean_failure("prepare -q " + h + " --device frobnicator", {"--device"});
@@ -531,7 +525,7 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
     nodes_xyz(4, 2) = std::numeric_limits<double>::quiet_NaN();
     file.write_matrix("/heart/nodes", nodes_xyz);
   }
-  const std::string bytes = read_bytes(h);
+  const std::string bytes = test::file_bytes(h);
   test::expect_clean_failure("prepare -q " + h + kNoCalibration, {h + ": /heart/nodes", "not finite"});
   EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
   EXPECT_FALSE(fs::exists(h + ".tmp"));
@@ -541,7 +535,7 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
 TEST_F(CliForward, OutputThatIsTheHeartFileIsRefused) {
   // `simulate H.h5 -o H.h5` currently replaces the prepared heart by the simulation file.
   const std::string h = copy_of_heart();
-  const std::string bytes = read_bytes(h);
+  const std::string bytes = test::file_bytes(h);
   test::expect_clean_failure("simulate -q " + h + " --duration 60 --infarct \"segments=7\" -o " + h, {h});
   EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
 }

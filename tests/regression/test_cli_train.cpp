@@ -31,12 +31,7 @@ namespace fs = std::filesystem;
 using test::expect_clean_failure;
 using test::run_cardiobo;
 
-std::string file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  return bytes.str();
-}
+using test::file_bytes;
 
 /// One heart and dataset for the whole suite (~1 s), plus a second heart for the refusals.
 class CliTrain : public ::testing::Test {

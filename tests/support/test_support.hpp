@@ -12,6 +12,10 @@ std::string scratch_dir();
 /// Path of a file in the source tree (configs, tests/data).
 std::string source_path(const std::string& relative);
 
+/// The bytes of the file @p path ("" when it cannot be read), to check that a failed run left a
+/// file unchanged.
+std::string file_bytes(const std::string& path);
+
 /// Result of running the cardiobo executable.
 struct CommandResult {
   int exit_code = 0;
