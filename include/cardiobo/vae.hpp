@@ -44,6 +44,8 @@ struct VaeArchitecture {
 void require_parameter_length(const VaeArchitecture& architecture, std::size_t length, const char* what);
 void require_input_width(const VaeArchitecture& architecture, long columns, const char* what);
 void require_input_values(const VaeArchitecture& architecture, const FloatMatrixRM& x, const char* what);
+/// @brief The masks' width and values (0 or 1 only).
+void require_input_masks(const VaeArchitecture& architecture, const MaskMatrix& masks);
 
 /// @brief "sigmoid" / "elu" / "softplus"; "bernoulli" / "gaussian"; parse_* throw ConfigError
 ///        naming @p key for anything else.

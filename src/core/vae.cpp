@@ -77,6 +77,16 @@ void require_input_width(const VaeArchitecture& architecture, long columns, cons
   }
 }
 
+void require_input_masks(const VaeArchitecture& architecture, const MaskMatrix& masks) {
+  require_input_width(architecture, masks.cols(), "masks");
+  for (long k = 0; k < masks.size(); ++k) {
+    if (masks.data()[k] > 1) {
+      throw InputError("VAE data: mask of sample " + std::to_string(k / masks.cols()) + " at node " +
+                       std::to_string(k % masks.cols()) + " is " + std::to_string(masks.data()[k]) + ", expected 0 or 1");
+    }
+  }
+}
+
 void require_input_values(const VaeArchitecture& architecture, const FloatMatrixRM& x, const char* what) {
   const bool unit_range = architecture.likelihood == VaeLikelihood::Bernoulli;
   for (long k = 0; k < x.size(); ++k) {

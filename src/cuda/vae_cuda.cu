@@ -341,14 +341,7 @@ class CudaVaeEngine final : public VaeEngine {
   long optimizer_step() const override { return step_; }
 
   void load_data(const MaskMatrix& masks) override {
-    require_input_width(architecture_, masks.cols(), "masks");
-    for (long k = 0; k < masks.size(); ++k) {
-      if (masks.data()[k] > 1) {
-        throw InputError("VAE data: mask of sample " + std::to_string(k / masks.cols()) + " at node " +
-                         std::to_string(k % masks.cols()) + " is " + std::to_string(masks.data()[k]) +
-                         ", expected 0 or 1");
-      }
-    }
+    require_input_masks(architecture_, masks);
     check_rows(masks.rows());
     select();
     graph_ = CudaGraphExec();  // it read the old data
