@@ -13,11 +13,22 @@
 // its copy into the ECG record are captured once in a CUDA graph and replayed, so a step costs a
 // graph node rather than a host launch. The kernels find the step number in a device counter
 // that the graph advances, which is what lets one graph serve every period.
+//
+// Small hearts with few fields are bound by latency, not bandwidth: there a "resident" plan runs
+// a whole sampling period in one kernel on a thread-block cluster that keeps the state in shared
+// memory (resident_euler_period); a latency model picks the plan per run (choose_resident_plan).
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdint>
 #include <limits>
+#include <map>
+#include <memory>
+#include <type_traits>
+
+#include <cooperative_groups.h>
+#include <math_constants.h>
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/error.hpp"
@@ -93,12 +104,38 @@ __device__ __forceinline__ void store_fields(float* p, const float (&x)[P]) {
   }
 }
 
+/// One forward-Euler step of the Aliev & Panfilov 1996 model at one node-field (the CPU
+/// backend's formula, cardiobo/aliev_panfilov.hpp): returns the next u and advances @p v.
+__device__ __forceinline__ float aliev_panfilov_update(float u, float& v, float theta, float current, float diffusion,
+                                                       const ModelConstants& m, float dt) {
+  const float du = -m.k * u * (u - theta) * (u - 1.0f) - u * v + current;
+  const float epsilon = m.constant_epsilon ? m.epsilon_constant : m.epsilon0 + m.mu1 * v / (u + m.mu2);
+  const float dv = epsilon * (-v - m.k * u * (u - theta - 1.0f));
+  v = v + dt * dv;
+  return u + dt * (diffusion + du);
+}
+
+/// Records the first upward crossing of u = 0.5 (activation) and the downward one after it
+/// (repolarisation), interpolated within the step from @p t to t + dt; true when one was recorded.
+__device__ __forceinline__ bool track_crossings(float u, float u_next, float t, float dt, float& activation,
+                                                float& repolarisation) {
+  if (u < 0.5f && u_next >= 0.5f && isnan(activation)) {
+    activation = t + dt * (0.5f - u) / (u_next - u);
+    return true;
+  }
+  if (u >= 0.5f && u_next < 0.5f && !isnan(activation) && isnan(repolarisation)) {
+    repolarisation = t + dt * (u - 0.5f) / (u - u_next);
+    return true;
+  }
+  return false;
+}
+
 /// One forward-Euler step of F = P·T fields of one slice: block = 32 rows × T threads, each
 /// thread P consecutive fields of one row.
-template <int P, int T>
-__global__ void __launch_bounds__(kSliceRows * T)
+template <int P, int T, int S>
+__global__ void __launch_bounds__(kSliceRows * T * S)
     sliced_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
-  extern __shared__ float halo_state[];  // halo × F
+  extern __shared__ float halo_state[];  // halo × F, then (S - 1) × 32 × F partial sums
   constexpr int F = P * T;
   const long step = *clock.step_counter + clock.local_step;
   const float* __restrict__ u = (step & 1) ? s.u_odd : s.u_even;
@@ -131,13 +168,17 @@ __global__ void __launch_bounds__(kSliceRows * T)
   }
   __syncthreads();
 
-  const int r = threadIdx.x / T, lane = threadIdx.x - r * T;
+  // S groups of 32 × T threads each sum every S-th group of four non-zeros of the rows, which
+  // shortens each thread's chain of dependent loads S-fold; the first group adds the others'
+  // partial sums from shared memory and finishes the step.
+  const int split = threadIdx.x / (kSliceRows * T), within = threadIdx.x - split * kSliceRows * T;
+  const int r = within / T, lane = within - r * T;
   const int row = slice * kSliceRows + r;
-  if (row >= op.nodes) return;
+  const bool active = row < op.nodes;
   // Four consecutive non-zeros of the row per iteration: one 16-byte load of values, one 8-byte
   // load of halo indices (sliced_operator.hpp), and each row stops at its own length.
   const long first = op.entry_start[slice];
-  const int groups = op.row_nonzeros[row] / 4;
+  const int groups = active ? op.row_nonzeros[row] / 4 : 0;
   const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + first) + r;
   const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
   float diffusion[P] = {};
@@ -148,7 +189,7 @@ __global__ void __launch_bounds__(kSliceRows * T)
     for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
   };
 #pragma unroll 4
-  for (int g = 0; g < groups; ++g) {
+  for (int g = split; g < groups; g += S) {
     const float4 a = values[g * kSliceRows];
     const uint2 c = columns[g * kSliceRows];
     accumulate(a.x, c.x & 0xffffu);
@@ -156,11 +197,24 @@ __global__ void __launch_bounds__(kSliceRows * T)
     accumulate(a.z, c.y & 0xffffu);
     accumulate(a.w, c.y >> 16);
   }
+  if constexpr (S > 1) {
+    float* partial = halo_state + halo * F;
+    if (split > 0) store_fields<P>(partial + ((split - 1) * kSliceRows + r) * F + lane * P, diffusion);
+    __syncthreads();
+    if (split > 0) return;
+    for (int other = 1; other < S; ++other) {
+      float x[P];
+      load_fields<P>(partial + ((other - 1) * kSliceRows + r) * F + lane * P, x);
+#pragma unroll
+      for (int p = 0; p < P; ++p) diffusion[p] += x[p];
+    }
+  }
+  if (!active) return;
 
   const long index = static_cast<long>(row) * s.padded_fields + field0 + lane * P;
   const float t = static_cast<float>(step) * clock.dt;
   const float current = (step >= s.stimulus_first[row] && step < s.stimulus_last[row]) ? s.amplitude[row] : 0.0f;
-  float ui[P], vi[P], th[P], un[P], vn[P], act[P], rep[P];
+  float ui[P], vi[P], th[P], un[P], act[P], rep[P];
   load_fields<P>(u + index, ui);
   load_fields<P>(s.v + index, vi);
   load_fields<P>(s.theta + index, th);
@@ -169,23 +223,144 @@ __global__ void __launch_bounds__(kSliceRows * T)
   bool crossed = false;
 #pragma unroll
   for (int p = 0; p < P; ++p) {
-    // Aliev & Panfilov 1996 (cardiobo/aliev_panfilov.hpp, the same formula as the CPU backend).
-    const float du = -m.k * ui[p] * (ui[p] - th[p]) * (ui[p] - 1.0f) - ui[p] * vi[p] + current;
-    const float epsilon = m.constant_epsilon ? m.epsilon_constant : m.epsilon0 + m.mu1 * vi[p] / (ui[p] + m.mu2);
-    const float dv = epsilon * (-vi[p] - m.k * ui[p] * (ui[p] - th[p] - 1.0f));
-    un[p] = ui[p] + clock.dt * (diffusion[p] + du);
-    vn[p] = vi[p] + clock.dt * dv;
-    if (ui[p] < 0.5f && un[p] >= 0.5f && isnan(act[p])) {
-      act[p] = t + clock.dt * (0.5f - ui[p]) / (un[p] - ui[p]);
-      crossed = true;
-    } else if (ui[p] >= 0.5f && un[p] < 0.5f && !isnan(act[p]) && isnan(rep[p])) {
-      rep[p] = t + clock.dt * (ui[p] - 0.5f) / (ui[p] - un[p]);
-      crossed = true;
-    }
+    un[p] = aliev_panfilov_update(ui[p], vi[p], th[p], current, diffusion[p], m, clock.dt);
+    crossed |= track_crossings(ui[p], un[p], t, clock.dt, act[p], rep[p]);
   }
   store_fields<P>(u_next + index, un);
-  store_fields<P>(s.v + index, vn);
+  store_fields<P>(s.v + index, vi);
   if (crossed) {
+    store_fields<P>(s.activation + index, act);
+    store_fields<P>(s.repolarisation + index, rep);
+  }
+}
+
+/// A whole sampling period of P ≤ 4 fields on one thread-block cluster, which keeps the state on
+/// chip between steps. Block b of the cluster owns rows [b·R, (b+1)·R) (one "slice" of the
+/// operator sliced with R rows) and holds their u in shared memory, double-buffered; v, θ, the
+/// stimulus window and the activation/repolarisation times stay in each thread's registers. A
+/// step gathers the block's halo from the owners' shared memory (distributed shared memory,
+/// Hopper), applies the operator from there, and updates its rows in place; one cluster barrier
+/// per step orders a step's writes before the next step's reads. S threads share a row, each
+/// summing every S-th group of its non-zeros, so that the chain of dependent loads per thread is
+/// S times shorter — a small heart's step is bound by that chain, not by bandwidth
+/// (docs/simulation.md). Compared with one kernel per step this removes the per-step launch, the
+/// state's round trip through L2 and the halo's L2 gathers.
+constexpr int kMaxResidentThreads = 1024;
+
+/// Register budget: P = 4 needs ~100 registers a thread, so at most 512 threads a block.
+template <int P>
+constexpr int resident_thread_limit() {
+  return P == 4 ? 512 : kMaxResidentThreads;
+}
+
+template <int P, int S>
+__global__ void __launch_bounds__(resident_thread_limit<P>())
+    resident_euler_period(OperatorView op, StateView s, Clock clock, ModelConstants m, int rows, int steps) {
+  // Shared memory: own u (2 × rows × P floats), the halo's state (halo × P), its sources (halo ints).
+  extern __shared__ float shared[];
+  namespace cg = cooperative_groups;
+  cg::cluster_group cluster = cg::this_cluster();
+  const int rank = static_cast<int>(cluster.block_rank());
+  const int halo0 = op.halo_start[rank];
+  const int halo = op.halo_start[rank + 1] - halo0;
+  float* const halo_state = shared + 2 * rows * P;
+  int* const halo_source = reinterpret_cast<int*>(halo_state + halo * P);
+  // Owner block (low 4 bits, C ≤ 16) and float offset in its u buffer of every halo node.
+  for (int h = threadIdx.x; h < halo; h += blockDim.x) {
+    const int node = op.halo_nodes[halo0 + h];
+    const int owner = node / rows;
+    halo_source[h] = ((node - owner * rows) * P) << 4 | owner;
+  }
+  const int split = threadIdx.x % S, r = threadIdx.x / S;
+  const int row = rank * rows + r;
+  // The block is rounded up to whole warps (the row split's shuffles need them); threads past
+  // its rows only take part in the gathers and barriers.
+  const bool owns = r < rows && split == 0;
+  const bool active = r < rows && row < op.nodes;
+  const long step0 = *clock.step_counter + clock.local_step;
+  const long index = static_cast<long>(row) * s.padded_fields + blockIdx.y * P;
+  float ui[P] = {}, vi[P] = {}, th[P] = {}, act[P], rep[P];
+#pragma unroll
+  for (int p = 0; p < P; ++p) act[p] = rep[p] = CUDART_NAN_F;
+  int stimulus_first = 0, stimulus_last = 0;
+  float amplitude = 0.0f;
+  if (active) {
+    load_fields<P>(((step0 & 1) ? s.u_odd : s.u_even) + index, ui);
+    load_fields<P>(s.v + index, vi);
+    load_fields<P>(s.theta + index, th);
+    load_fields<P>(s.activation + index, act);
+    load_fields<P>(s.repolarisation + index, rep);
+    stimulus_first = s.stimulus_first[row];
+    stimulus_last = s.stimulus_last[row];
+    amplitude = s.amplitude[row];
+  }
+  if (owns) store_fields<P>(shared + r * P, ui);
+  const int groups = active ? op.row_nonzeros[row] / 4 : 0;
+  const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + op.entry_start[rank]) + r;
+  const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + op.entry_start[rank]) + r;
+  cluster.sync();
+
+  for (int k = 0; k < steps; ++k) {
+    const long step = step0 + k;
+    float* const current_u = shared + (k & 1) * rows * P;
+    float* const next_u = shared + ((k + 1) & 1) * rows * P;
+    constexpr int kInFlight = 4;
+    for (int base = threadIdx.x; base < halo; base += kInFlight * blockDim.x) {
+      float x[kInFlight][P];
+#pragma unroll
+      for (int j = 0; j < kInFlight; ++j) {
+        const int entry = base + j * blockDim.x;
+        if (entry < halo) {
+          const int source = halo_source[entry];
+          load_fields<P>(cluster.map_shared_rank(current_u, source & 15) + (source >> 4), x[j]);
+        }
+      }
+#pragma unroll
+      for (int j = 0; j < kInFlight; ++j) {
+        const int entry = base + j * blockDim.x;
+        if (entry < halo) store_fields<P>(halo_state + entry * P, x[j]);
+      }
+    }
+    __syncthreads();
+
+    float diffusion[P] = {};
+    auto accumulate = [&](float a, unsigned column) {
+      float x[P];
+      load_fields<P>(halo_state + column * P, x);
+#pragma unroll
+      for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
+    };
+#pragma unroll 4
+    for (int g = split; g < groups; g += S) {
+      const float4 a = values[g * rows];
+      const uint2 c = columns[g * rows];
+      accumulate(a.x, c.x & 0xffffu);
+      accumulate(a.y, c.x >> 16);
+      accumulate(a.z, c.y & 0xffffu);
+      accumulate(a.w, c.y >> 16);
+    }
+    // The S partial sums of a row sit in S consecutive lanes; every lane ends with the total.
+#pragma unroll
+    for (int width = S / 2; width > 0; width /= 2) {
+#pragma unroll
+      for (int p = 0; p < P; ++p) diffusion[p] += __shfl_xor_sync(0xffffffffu, diffusion[p], width, S);
+    }
+    const float t = static_cast<float>(step) * clock.dt;
+    const float current = (step >= stimulus_first && step < stimulus_last) ? amplitude : 0.0f;
+#pragma unroll
+    for (int p = 0; p < P; ++p) {
+      const float un = aliev_panfilov_update(ui[p], vi[p], th[p], current, diffusion[p], m, clock.dt);
+      track_crossings(ui[p], un, t, clock.dt, act[p], rep[p]);
+      ui[p] = un;
+    }
+    if (owns) store_fields<P>(next_u + r * P, ui);
+    // Every block has read this step's u (its halo) and written the next before any block reads
+    // the next or overwrites this one.
+    cluster.sync();
+  }
+  if (active && owns) {
+    store_fields<P>((((step0 + steps) & 1) ? s.u_odd : s.u_even) + index, ui);
+    store_fields<P>(s.v + index, vi);
     store_fields<P>(s.activation + index, act);
     store_fields<P>(s.repolarisation + index, rep);
   }
@@ -217,13 +392,14 @@ int fields_per_block(long fields, long max_halo) {
   return best;
 }
 
-template <int P, int T>
+template <int P, int T, int S>
 void launch_step(const OperatorView& op, const StateView& s, const Clock& clock, const ModelConstants& m, long halo_bytes,
                  cudaStream_t stream) {
   static_assert(P * T <= 32, "a block handles at most 32 fields");
   const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows),
                   static_cast<unsigned>(s.padded_fields / (P * T)));
-  sliced_euler_step<P, T><<<grid, kSliceRows * T, halo_bytes, stream>>>(op, s, clock, m);
+  const long partial_bytes = (S - 1) * kSliceRows * P * T * static_cast<long>(sizeof(float));
+  sliced_euler_step<P, T, S><<<grid, kSliceRows * T * S, halo_bytes + partial_bytes, stream>>>(op, s, clock, m);
   CARDIOBO_CUDA_CHECK_LAUNCH();
 }
 
@@ -231,28 +407,114 @@ void launch_step(const OperatorView& op, const StateView& s, const Clock& clock,
 /// default); once per simulator, outside any graph capture.
 void allow_large_halos() {
   auto allow = [](auto kernel) {
-    CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(kMaxHaloBytes)));
+    // The halo, plus the partial sums of a second thread group per row (32 rows × 32 fields).
+    constexpr long partial_bytes = kSliceRows * 32 * static_cast<long>(sizeof(float));
+    CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                             static_cast<int>(kMaxHaloBytes + partial_bytes)));
   };
-  allow(sliced_euler_step<1, 1>);
-  allow(sliced_euler_step<2, 1>);
-  allow(sliced_euler_step<4, 1>);
-  allow(sliced_euler_step<4, 2>);
-  allow(sliced_euler_step<4, 4>);
-  allow(sliced_euler_step<4, 8>);
+  auto allow_splits = [&](auto kernel_1, auto kernel_2) { allow(kernel_1), allow(kernel_2); };
+  allow_splits(sliced_euler_step<1, 1, 1>, sliced_euler_step<1, 1, 2>);
+  allow_splits(sliced_euler_step<2, 1, 1>, sliced_euler_step<2, 1, 2>);
+  allow_splits(sliced_euler_step<4, 1, 1>, sliced_euler_step<4, 1, 2>);
+  allow_splits(sliced_euler_step<4, 2, 1>, sliced_euler_step<4, 2, 2>);
+  allow_splits(sliced_euler_step<4, 4, 1>, sliced_euler_step<4, 4, 2>);
+  allow_splits(sliced_euler_step<4, 8, 1>, sliced_euler_step<4, 8, 2>);
 }
 
-void launch_step(int fields_per_block, const OperatorView& op, const StateView& s, const Clock& clock,
+/// A cluster-resident plan: C blocks of R rows per cluster, F fields per cluster.
+struct ResidentPlan {
+  int cluster = 0;  ///< 0: no resident plan, one kernel per step
+  int rows = 0;
+  int fields = 1;
+  int split = 1;    ///< threads per row
+  long shared_bytes = 0;
+  /// Threads of a block: its rows × S, rounded up to whole warps.
+  int threads() const { return (rows * split + 31) / 32 * 32; }
+};
+
+cudaLaunchConfig_t resident_config(const ResidentPlan& plan, long padded_fields, cudaStream_t stream,
+                                   cudaLaunchAttribute* attribute) {
+  cudaLaunchConfig_t config{};
+  config.gridDim = dim3(static_cast<unsigned>(plan.cluster), static_cast<unsigned>(padded_fields / plan.fields));
+  config.blockDim = dim3(static_cast<unsigned>(plan.threads()));
+  config.dynamicSmemBytes = static_cast<size_t>(plan.shared_bytes);
+  config.stream = stream;
+  attribute->id = cudaLaunchAttributeClusterDimension;
+  attribute->val.clusterDim.x = static_cast<unsigned>(plan.cluster);
+  attribute->val.clusterDim.y = 1;
+  attribute->val.clusterDim.z = 1;
+  config.attrs = attribute;
+  config.numAttrs = 1;
+  return config;
+}
+
+/// Clusters of @p plan that the device runs at once (0: the plan cannot be launched), after
+/// allowing the kernel the device's shared memory per block and, for C > 8, a non-portable
+/// cluster size (attributes of the kernel, so the same for every plan).
+template <int P, int S>
+int resident_capacity(const ResidentPlan& plan, long padded_fields, long shared_limit) {
+  auto kernel = resident_euler_period<P, S>;
+  CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(shared_limit)));
+  if (plan.cluster > 8) CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(kernel, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
+  cudaLaunchAttribute attribute{};
+  const cudaLaunchConfig_t config = resident_config(plan, padded_fields, nullptr, &attribute);
+  int clusters = 0;
+  if (cudaOccupancyMaxActiveClusters(&clusters, kernel, &config) != cudaSuccess) {
+    cudaGetLastError();  // an unsupported shape is an answer here, not a failure
+    return 0;
+  }
+  return clusters;
+}
+
+template <int P, int S>
+void launch_resident(const ResidentPlan& plan, const OperatorView& op, const StateView& s, const Clock& clock,
+                     const ModelConstants& m, int steps, cudaStream_t stream) {
+  cudaLaunchAttribute attribute{};
+  const cudaLaunchConfig_t config = resident_config(plan, s.padded_fields, stream, &attribute);
+  CARDIOBO_CUDA_CHECK(cudaLaunchKernelEx(&config, resident_euler_period<P, S>, op, s, clock, m, plan.rows, steps));
+}
+
+/// Calls @p action with a resident plan's fields P and row split S as template arguments.
+template <class Action>
+auto with_resident_kernel(const ResidentPlan& plan, Action&& action) {
+  auto split = [&](auto p) {
+    switch (plan.split) {
+      case 1: return action(p, std::integral_constant<int, 1>{});
+      case 2: return action(p, std::integral_constant<int, 2>{});
+      case 4: return action(p, std::integral_constant<int, 4>{});
+      case 8: return action(p, std::integral_constant<int, 8>{});
+      default: throw DeviceError("cuda simulator: no kernel for " + std::to_string(plan.split) + " threads per row");
+    }
+  };
+  switch (plan.fields) {
+    case 1: return split(std::integral_constant<int, 1>{});
+    case 2: return split(std::integral_constant<int, 2>{});
+    case 4: return split(std::integral_constant<int, 4>{});
+    default: throw DeviceError("cuda simulator: no resident kernel for " + std::to_string(plan.fields) + " fields");
+  }
+}
+
+/// Calls @p action with the (P, T) template arguments of @p fields fields per block.
+template <class Action>
+auto with_fields(int fields, Action&& action) {
+  switch (fields) {
+    case 1: return action(std::integral_constant<int, 1>{}, std::integral_constant<int, 1>{});
+    case 2: return action(std::integral_constant<int, 2>{}, std::integral_constant<int, 1>{});
+    case 4: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 1>{});
+    case 8: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 2>{});
+    case 16: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 4>{});
+    case 32: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 8>{});
+    default: throw DeviceError("cuda simulator: no kernel for " + std::to_string(fields) + " fields per block");
+  }
+}
+
+void launch_step(int fields_per_block, int split, const OperatorView& op, const StateView& s, const Clock& clock,
                  const ModelConstants& m, long max_halo, cudaStream_t stream) {
   const long halo_bytes = max_halo * fields_per_block * static_cast<long>(sizeof(float));
-  switch (fields_per_block) {
-    case 1: return launch_step<1, 1>(op, s, clock, m, halo_bytes, stream);
-    case 2: return launch_step<2, 1>(op, s, clock, m, halo_bytes, stream);
-    case 4: return launch_step<4, 1>(op, s, clock, m, halo_bytes, stream);
-    case 8: return launch_step<4, 2>(op, s, clock, m, halo_bytes, stream);
-    case 16: return launch_step<4, 4>(op, s, clock, m, halo_bytes, stream);
-    case 32: return launch_step<4, 8>(op, s, clock, m, halo_bytes, stream);
-    default: throw DeviceError("cuda simulator: no kernel for " + std::to_string(fields_per_block) + " fields per block");
-  }
+  with_fields(fields_per_block, [&](auto p, auto t) {
+    if (split == 2) return launch_step<p(), t(), 2>(op, s, clock, m, halo_bytes, stream);
+    launch_step<p(), t(), 1>(op, s, clock, m, halo_bytes, stream);
+  });
 }
 
 /// The first step s whose time s·dt is at or after @p time, by the CPU backend's own test (the
@@ -278,21 +540,34 @@ std::vector<float> permuted(const std::vector<double>& values, const std::vector
   return out;
 }
 
+/// A sliced operator and its copy on the device.
+struct DeviceOperator {
+  SlicedOperator host;
+  DeviceBuffer<std::int32_t> halo_start, halo_nodes;
+  DeviceBuffer<std::int64_t> entry_start;
+  DeviceBuffer<float> values;
+  DeviceBuffer<std::uint16_t> local_columns;
+  DeviceBuffer<std::int32_t> row_nonzeros;
+
+  explicit DeviceOperator(SlicedOperator sliced)
+      : host(std::move(sliced)), halo_start(host.halo_start), halo_nodes(host.halo_nodes), entry_start(host.entry_start),
+        values(host.values), local_columns(host.local_columns), row_nonzeros(host.row_nonzeros) {}
+  OperatorView view() const {
+    return {halo_start.data(), halo_nodes.data(), entry_start.data(), values.data(), local_columns.data(),
+            row_nonzeros.data(), static_cast<int>(host.nodes)};
+  }
+};
+
 class CudaEnsembleSimulator final : public EnsembleSimulator {
  public:
-  CudaEnsembleSimulator(const SimulationProblem& problem, int ordinal) : problem_(problem), ordinal_(ordinal) {
+  CudaEnsembleSimulator(const SimulationProblem& problem, int ordinal, StepKernel kernel)
+      : problem_(problem), ordinal_(ordinal), kernel_(kernel) {
     CARDIOBO_CUDA_CHECK(cudaSetDevice(ordinal_));
     const long n = problem.nodes();
     std::vector<long> order(static_cast<size_t>(n));
     for (long k = 0; k < n; ++k) order[static_cast<size_t>(k)] = k;
     if (problem.coordinates.rows() == n) order = locality_order(problem.coordinates, kSliceRows);
-    sliced_ = slice_operator(problem.diffusion, order, kSliceRows);
-    halo_start_ = DeviceBuffer<std::int32_t>(sliced_.halo_start);
-    halo_nodes_ = DeviceBuffer<std::int32_t>(sliced_.halo_nodes);
-    entry_start_ = DeviceBuffer<std::int64_t>(sliced_.entry_start);
-    values_ = DeviceBuffer<float>(sliced_.values);
-    local_columns_ = DeviceBuffer<std::uint16_t>(sliced_.local_columns);
-    row_nonzeros_ = DeviceBuffer<std::int32_t>(sliced_.row_nonzeros);
+    sliced_ = std::make_unique<DeviceOperator>(slice_operator(problem.diffusion, order, kSliceRows));
     stimulus_first_ = DeviceBuffer<int>(step_windows(problem.stimulus.onset, order, problem.dt));
     stimulus_last_ = DeviceBuffer<int>(step_windows(problem.stimulus.end, order, problem.dt));
     amplitude_ = DeviceBuffer<float>(permuted(problem.stimulus.amplitude, order));
@@ -313,15 +588,25 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     cudaDeviceProp properties{};
     CARDIOBO_CUDA_CHECK(cudaGetDeviceProperties(&properties, ordinal_));
     name_ = properties.name;
+    shared_limit_ = static_cast<long>(properties.sharedMemPerBlockOptin);
   }
 
-  std::string description() const override { return "cuda:" + std::to_string(ordinal_) + " (" + name_ + ", float32)"; }
+  std::string description() const override {
+    return "cuda:" + std::to_string(ordinal_) + " (" + name_ + ", float32, " + plan_description_ + ")";
+  }
 
   NodeStepCost cost_per_node_step(long fields) const override {
-    const double per_row = static_cast<double>(sliced_.nonzeros) / static_cast<double>(sliced_.nodes);
-    // The operator (4-byte value + 2-byte halo index per non-zero) is read once per step and
+    const double per_row = static_cast<double>(sliced_->host.nonzeros) / static_cast<double>(sliced_->host.nodes);
+    const double flops = 2.0 * per_row + kReactionFlopsPerNodeStep;
+    // The operator (4-byte value + 2-byte halo index per non-zero) is read once per launch and
     // shared by the fields; per node-field: u, v read and written, θ, activation, repolarisation read.
-    return {per_row * 6.0 / static_cast<double>(fields) + 7.0 * sizeof(float), 2.0 * per_row + kReactionFlopsPerNodeStep,
+    const double per_launch = per_row * 6.0 / static_cast<double>(fields) + 7.0 * sizeof(float);
+    if (plan_.cluster > 0) {
+      return {per_launch / static_cast<double>(problem_.steps_per_sample()), flops,
+              "resident: operator and state read, state written once per sampling period (" +
+                  std::to_string(problem_.steps_per_sample()) + " steps), on chip in between"};
+    }
+    return {per_launch, flops,
             "sliced operator (float value + 16-bit halo index) once per step for all fields; u, v read and written, θ, "
             "activation, repolarisation read"};
   }
@@ -334,20 +619,27 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
 
   SimulationProblem problem_;
   int ordinal_;
+  StepKernel kernel_;
   std::string name_;
-  SlicedOperator sliced_;
+  /// The best resident plan for @p fields fields (cluster 0 when none fits), building the
+  /// operator sliced for its block rows on first use.
+  ResidentPlan choose_resident_plan(long fields);
+  /// Steps [@p local_step, @p local_step + @p count) of the current launch series.
+  void advance(const StateView& state, long local_step, long count);
+
+  std::unique_ptr<DeviceOperator> sliced_;                       ///< 32-row slices, the per-step kernel's
+  std::map<int, std::unique_ptr<DeviceOperator>> resident_ops_;  ///< by block rows
+  ResidentPlan plan_;
+  int fields_per_block_ = 1;
+  int step_split_ = 1;  ///< thread groups per row of the per-step kernel
+  std::string plan_description_ = "no run yet";
+  long shared_limit_ = 0;
   CudaStream stream_;
   CublasHandle blas_;
   DeviceBuffer<unsigned char> blas_workspace_;
-  DeviceBuffer<std::int32_t> halo_start_, halo_nodes_;
-  DeviceBuffer<std::int64_t> entry_start_;
-  DeviceBuffer<float> values_;
-  DeviceBuffer<std::uint16_t> local_columns_;
-  DeviceBuffer<std::int32_t> row_nonzeros_;
   DeviceBuffer<int> stimulus_first_, stimulus_last_;
   DeviceBuffer<float> amplitude_, transfer_;
   ModelConstants constants_{};
-  int fields_per_block_ = 1;
   DeviceBuffer<long> step_counter_{1};
 };
 
@@ -363,15 +655,83 @@ void CudaEnsembleSimulator::ecg_product(const float* u, long fields, long padded
   }
 }
 
+void CudaEnsembleSimulator::advance(const StateView& state, long local_step, long count) {
+  const auto dt = static_cast<float>(problem_.dt);
+  if (plan_.cluster > 0) {
+    const DeviceOperator& op = *resident_ops_.at(plan_.rows);
+    with_resident_kernel(plan_, [&](auto p, auto split) {
+      launch_resident<p(), split()>(plan_, op.view(), state, Clock{step_counter_.data(), static_cast<int>(local_step), dt},
+                                    constants_, static_cast<int>(count), stream_.get());
+    });
+    return;
+  }
+  for (long k = local_step; k < local_step + count; ++k) {
+    launch_step(fields_per_block_, step_split_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt},
+                constants_, sliced_->host.max_halo(), stream_.get());
+  }
+}
+
+// The planner's latency model of one step, in µs, fitted to the sweep of docs/performance.md
+// (1.2 k nodes, 129 non-zeros a row, H100/H200): a resident block costs a fixed 3.5 µs (halo
+// gather, barriers, reaction) plus its chain of ⌈groups/S⌉ operator loads at 0.15 + 0.035·P µs
+// each, once per wave of clusters; the per-step kernel costs 6.5 µs (launch within the graph,
+// staging) plus 6.5e-5 µs per node-field.
+constexpr double kResidentFixedMicroseconds = 3.5, kResidentPerLoadMicroseconds = 0.15,
+                 kResidentPerLoadPerFieldMicroseconds = 0.035;
+constexpr double kStepFixedMicroseconds = 6.5, kStepPerNodeFieldMicroseconds = 6.5e-5;
+
+ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
+  const long n = problem_.nodes();
+  const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
+  ResidentPlan best;
+  double best_cost = kStepFixedMicroseconds + kStepPerNodeFieldMicroseconds * static_cast<double>(n * fields);
+  if (kernel_ == StepKernel::Resident) best_cost = std::numeric_limits<double>::infinity();
+  // Resident plans give each thread one row's P ≤ 4 fields: with more fields per block the
+  // per-step kernel, which streams each operator load to 32 fields, is the faster one (measured).
+  for (int cluster : {1, 2, 4, 8, 16}) {
+    const int rows = static_cast<int>((n + cluster - 1) / cluster);
+    for (int f : {1, 2, 4}) {
+      for (int split : {1, 2, 4, 8}) {
+        if ((static_cast<long>(rows) * split + 31) / 32 * 32 > (f == 4 ? resident_thread_limit<4>() : kMaxResidentThreads)) continue;
+        auto& op = resident_ops_[rows];
+        if (!op) op = std::make_unique<DeviceOperator>(slice_operator(problem_.diffusion, sliced_->host.order, rows));
+        const long halo = op->host.max_halo();
+        ResidentPlan plan{cluster, rows, f, split, ((2L * rows + halo) * f + halo) * static_cast<long>(sizeof(float))};
+        if (plan.shared_bytes > shared_limit_) continue;
+        const long padded = (fields + f - 1) / f * f;
+        const int capacity = with_resident_kernel(
+            plan, [&](auto p, auto sp) { return resident_capacity<p(), sp()>(plan, padded, shared_limit_); });
+        if (capacity == 0) continue;
+        const double waves = std::ceil(static_cast<double>(padded / f) / capacity);
+        const double cost = waves * (kResidentFixedMicroseconds + std::ceil(groups / split) * (kResidentPerLoadMicroseconds +
+                                                                                               kResidentPerLoadPerFieldMicroseconds * f));
+        if (cost < best_cost) best = plan, best_cost = cost;
+      }
+    }
+  }
+  return best;
+}
+
 SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   CARDIOBO_CUDA_CHECK(cudaSetDevice(ordinal_));
   const long n = problem_.nodes();
   validate_theta(theta_in, n, "simulate");
   const long fields = theta_in.cols();
-  fields_per_block_ = fields_per_block(fields, sliced_.max_halo());
+  plan_ = kernel_ == StepKernel::PerStep ? ResidentPlan{} : choose_resident_plan(fields);
+  if (kernel_ == StepKernel::Resident && plan_.cluster == 0) {
+    throw DeviceError("cuda simulator: no resident plan fits " + std::to_string(n) + " nodes × " + std::to_string(fields) +
+                      " fields on this device");
+  }
+  fields_per_block_ = plan_.cluster > 0 ? plan_.fields : fields_per_block(fields, sliced_->host.max_halo());
+  step_split_ = std::getenv("CARDIOBO_STEP_SPLIT") ? std::atoi(std::getenv("CARDIOBO_STEP_SPLIT")) : 1;
+  plan_description_ = plan_.cluster > 0 ? "resident: clusters of " + std::to_string(plan_.cluster) + " blocks × " +
+                                              std::to_string(plan_.rows) + " rows, " + std::to_string(plan_.fields) +
+                                              " fields, " + std::to_string(plan_.split) + " threads per row"
+                                        : "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block, " +
+                                              std::to_string(step_split_) + " thread groups per row";
   const long padded = (fields + fields_per_block_ - 1) / fields_per_block_ * fields_per_block_;
   const long total = n * padded;
-  const std::vector<long>& order = sliced_.order;
+  const std::vector<long>& order = sliced_->host.order;
   // Padding fields repeat the last real one: valid θ, computed and never read back.
   std::vector<float> theta(static_cast<size_t>(total));
   for (long k = 0; k < n; ++k) {
@@ -425,20 +785,15 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   if (per_snapshot > 0) take_snapshot(0);
   CARDIOBO_CUDA_CHECK(cudaMemsetAsync(step_counter_.data(), 0, sizeof(long), stream_.get()));
   Progress progress("simulating " + std::to_string(fields) + " field(s) on the GPU", steps, "steps");
-  const OperatorView op{halo_start_.data(), halo_nodes_.data(), entry_start_.data(), values_.data(),
-                        local_columns_.data(), row_nonzeros_.data(), static_cast<int>(n)};
   if (replays > 0) {
     CARDIOBO_CUDA_CHECK(cudaStreamBeginCapture(stream_.get(), cudaStreamCaptureModeThreadLocal));
-    for (long local = 0; local < graph_steps; ++local) {
-      launch_step(fields_per_block_, op, state, Clock{step_counter_.data(), static_cast<int>(local), static_cast<float>(problem_.dt)},
-                  constants_, sliced_.max_halo(), stream_.get());
-      if ((local + 1) % per_sample == 0) {
-        ecg_product(((local + 1) & 1) ? u_odd.data() : u_even.data(), fields, padded, scratch.data());
-        store_sample<<<std::max(1L, std::min(64L, (sample_values + 255) / 256)), 256, 0, stream_.get()>>>(
-            scratch.data(), ecg.data(), sample_values, step_counter_.data(), static_cast<int>(local + 1),
-            static_cast<int>(per_sample));
-        CARDIOBO_CUDA_CHECK_LAUNCH();
-      }
+    for (long local = 0; local < graph_steps; local += per_sample) {
+      advance(state, local, per_sample);
+      ecg_product(((local + per_sample) & 1) ? u_odd.data() : u_even.data(), fields, padded, scratch.data());
+      store_sample<<<std::max(1L, std::min(64L, (sample_values + 255) / 256)), 256, 0, stream_.get()>>>(
+          scratch.data(), ecg.data(), sample_values, step_counter_.data(), static_cast<int>(local + per_sample),
+          static_cast<int>(per_sample));
+      CARDIOBO_CUDA_CHECK_LAUNCH();
     }
     advance_counter<<<1, 1, 0, stream_.get()>>>(step_counter_.data(), static_cast<int>(graph_steps));
     CARDIOBO_CUDA_CHECK_LAUNCH();
@@ -451,16 +806,18 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
     }
   }
   // The steps no whole replay covers (all of them when snapshots do not fall between replays) run
-  // by direct launches; the counter holds the steps the replays did.
+  // by direct launches up to the next sample or snapshot; the counter holds the steps the replays did.
   const long first = replays * graph_steps;
-  for (long step = first; step < steps; ++step) {
-    launch_step(fields_per_block_, op, state, Clock{step_counter_.data(), static_cast<int>(step - first), static_cast<float>(problem_.dt)},
-                constants_, sliced_.max_halo(), stream_.get());
-    if ((step + 1) % per_sample == 0) {
-      ecg_product(((step + 1) & 1) ? u_odd.data() : u_even.data(), fields, padded, ecg.data() + (step + 1) / per_sample * sample_values);
+  for (long step = first; step < steps;) {
+    long next = std::min(steps, (step / per_sample + 1) * per_sample);
+    if (per_snapshot > 0) next = std::min(next, (step / per_snapshot + 1) * per_snapshot);
+    advance(state, step - first, next - step);
+    if (next % per_sample == 0) {
+      ecg_product((next & 1) ? u_odd.data() : u_even.data(), fields, padded, ecg.data() + next / per_sample * sample_values);
     }
-    if (per_snapshot > 0 && (step + 1) % per_snapshot == 0) take_snapshot(step + 1);
-    progress.advance();
+    if (per_snapshot > 0 && next % per_snapshot == 0) take_snapshot(next);
+    progress.advance(next - step);
+    step = next;
   }
   CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
   progress.finish();
@@ -519,9 +876,9 @@ __global__ void fma_peak_kernel(float* out, int iterations) {
 }  // namespace
 
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision,
-                                                           int ordinal) {
+                                                           int ordinal, StepKernel kernel) {
   if (precision != Precision::Float32) throw DeviceError("--device cuda: the CUDA simulator computes in float32");
-  return std::make_unique<CudaEnsembleSimulator>(problem, ordinal);
+  return std::make_unique<CudaEnsembleSimulator>(problem, ordinal, kernel);
 }
 
 DevicePeaks measure_device_peaks(int ordinal) {

@@ -7,9 +7,15 @@
 
 namespace cardiobo::cuda {
 
-/// The simulator on device @p ordinal; DeviceError for float64 (the GPU path computes in float32).
+/// How the simulator advances the state (docs/simulation.md): `Automatic` picks a resident plan
+/// (a thread-block cluster keeps a sampling period's state on chip) when one fits the heart and
+/// else one kernel per step; the others force one, so that tests can hold each against the CPU.
+enum class StepKernel { Automatic, PerStep, Resident };
+
+/// The simulator on device @p ordinal; DeviceError for float64 (the GPU path computes in float32)
+/// and, when @p kernel is `Resident`, for a run no resident plan fits.
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision,
-                                                           int ordinal);
+                                                           int ordinal, StepKernel kernel = StepKernel::Automatic);
 
 /// Device-to-device copy bandwidth and float32 FMA peak of device @p ordinal, measured.
 DevicePeaks measure_device_peaks(int ordinal);

@@ -4,12 +4,17 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
+#include <tuple>
 #include <random>
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/config_reader.hpp"
+#include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cuda/ensemble_cuda.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
@@ -58,15 +63,30 @@ MatrixRM random_infarcts(const Heart& heart, long fields, std::uint64_t seed) {
   return theta;
 }
 
-class CudaParity : public ::testing::TestWithParam<long> {};
+using cuda::StepKernel;
+
+std::unique_ptr<EnsembleSimulator> gpu_simulator(const SimulationProblem& problem, StepKernel kernel) {
+#if CARDIOBO_HAVE_CUDA
+  return cuda::make_ensemble_simulator(problem, Precision::Float32, resolve_device("cuda").cuda_ordinal, kernel);
+#else
+  (void)problem, (void)kernel;
+  throw DeviceError("cardiobo was built without CUDA");
+#endif
+}
+
+std::string kernel_name(StepKernel kernel) { return kernel == StepKernel::Resident ? "Resident" : "PerStep"; }
+
+class CudaParity : public ::testing::TestWithParam<std::tuple<long, StepKernel>> {};
 
 TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
   const ParityCase& c = parity_case();
-  const long fields = GetParam();
+  const auto [fields, kernel] = GetParam();
   const MatrixRM theta = random_infarcts(c.heart, fields, 1000 + fields);
   const SimulationResult cpu_result = cpu::make_ensemble_simulator(c.problem, Precision::Float32)->run(theta);
-  const SimulationResult gpu_result = make_ensemble_simulator(resolve_device("cuda"), c.problem)->run(theta);
+  const auto simulator = gpu_simulator(c.problem, kernel);
+  const SimulationResult gpu_result = simulator->run(theta);
+  std::printf("B = %ld on %s\n", fields, simulator->description().c_str());
   ASSERT_EQ(cpu_result.ecg.size(), gpu_result.ecg.size());
   ASSERT_EQ(cpu_result.samples(), gpu_result.samples());
   for (long b = 0; b < fields; ++b) {
@@ -93,12 +113,18 @@ TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
   std::printf("B = %ld: %ld node-fields never activate on either backend\n", fields, both_nan);
 }
 
-// 1, 2, 3, 7, 105 and 64 fields select the kernel variants of 1, 2, 4, 8, 16 and 32 fields per block.
-INSTANTIATE_TEST_SUITE_P(Fields, CudaParity, ::testing::Values(1L, 2L, 3L, 7L, 64L, 105L));
+// For the per-step kernel 1, 2, 3, 7, 105 and 64 fields select the variants of 1, 2, 4, 8, 16 and
+// 32 fields per block; the resident plans of these sizes are printed.
+INSTANTIATE_TEST_SUITE_P(Fields, CudaParity,
+                         ::testing::Combine(::testing::Values(1L, 2L, 3L, 7L, 64L, 105L),
+                                            ::testing::Values(StepKernel::PerStep, StepKernel::Resident)),
+                         [](const auto& info) {
+                           return std::to_string(std::get<0>(info.param)) + "_" + kernel_name(std::get<1>(info.param));
+                         });
 
 // Snapshots at multiples of the graph's period are taken between graph replays; any other
-// interval runs every step by direct launches. Both must give the CPU backend's potentials.
-class CudaSnapshotParity : public ::testing::TestWithParam<double> {};
+// interval runs by direct launches up to each sample or snapshot. Both must give the CPU backend's potentials.
+class CudaSnapshotParity : public ::testing::TestWithParam<std::tuple<double, StepKernel>> {};
 
 TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
@@ -107,10 +133,11 @@ TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
   problem.duration = 40.0 / problem.model.ms_per_unit;
   const long per_sample = problem.steps_per_sample();
   const long graph_steps = per_sample % 2 == 0 ? per_sample : 2 * per_sample;
-  problem.snapshot_interval = GetParam() * graph_steps * problem.dt;
+  const auto [periods, kernel] = GetParam();
+  problem.snapshot_interval = periods * graph_steps * problem.dt;
   const MatrixRM theta = random_infarcts(c.heart, 5, 77);
   const SimulationResult cpu_result = cpu::make_ensemble_simulator(problem, Precision::Float32)->run(theta);
-  const SimulationResult gpu_result = make_ensemble_simulator(resolve_device("cuda"), problem)->run(theta);
+  const SimulationResult gpu_result = gpu_simulator(problem, kernel)->run(theta);
   ASSERT_EQ(cpu_result.snapshot_times, gpu_result.snapshot_times);
   ASSERT_EQ(cpu_result.snapshots.size(), gpu_result.snapshots.size());
   ASSERT_GT(cpu_result.snapshot_times.size(), 2u);
@@ -124,7 +151,13 @@ TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
   EXPECT_LT(std::sqrt(difference / reference), 1e-3);
 }
 
-INSTANTIATE_TEST_SUITE_P(Intervals, CudaSnapshotParity, ::testing::Values(2.0, 1.5));
+INSTANTIATE_TEST_SUITE_P(Intervals, CudaSnapshotParity,
+                         ::testing::Combine(::testing::Values(2.0, 1.5),
+                                            ::testing::Values(StepKernel::PerStep, StepKernel::Resident)),
+                         [](const auto& info) {
+                           return (std::get<0>(info.param) == 2.0 ? std::string("TwoPeriods") : std::string("OneAndAHalf")) +
+                                  "_" + kernel_name(std::get<1>(info.param));
+                         });
 
 }  // namespace
 }  // namespace cardiobo

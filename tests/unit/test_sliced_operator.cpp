@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <numeric>
 #include <random>
+#include <utility>
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/sliced_operator.hpp"
@@ -67,8 +68,10 @@ TEST(LocalityOrder, ShrinksTheHalosOfSlices) {
 
 TEST(SlicedOperator, ProductEqualsEigenInThePermutedOrder) {
   const Cloud c = random_cloud(700, 3.5, 7);
-  for (long slice_rows : {1L, 32L, 64L}) {
-    const std::vector<long> order = locality_order(c.points, slice_rows);
+  // Slices of the bisection's own leaves, and the resident kernel's blocks: ⌈N / C⌉ rows of the
+  // 32-node order (C = 16 and 8 blocks per cluster here).
+  for (const auto& [group, slice_rows] : {std::pair{1L, 1L}, {32L, 32L}, {64L, 64L}, {32L, 44L}, {32L, 88L}}) {
+    const std::vector<long> order = locality_order(c.points, group);
     const SlicedOperator op = slice_operator(c.operator_, order, slice_rows);
     std::mt19937_64 rng(11);
     std::normal_distribution<double> normal;
