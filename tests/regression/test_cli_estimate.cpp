@@ -3,8 +3,8 @@
 // file reads back with its trace, best θ, metrics and XDMF; a run resumed from its checkpoint
 // reproduces an uninterrupted run's trace bit for bit (the reference: that uninterrupted run);
 // every class of bad input fails with one error line and leaves existing files untouched.
-// EstimateQuality is the end-to-end check: five planted infarcts of 5–30 %, ei-post1 with
-// 105 evaluations, median Dice ≥ 0.5 (each case printed).
+// The quality of the estimates (five planted infarcts, median Dice) is EstimateQuality, in
+// tests/regression/test_estimate_quality.cpp.
 
 #include <gtest/gtest.h>
 
