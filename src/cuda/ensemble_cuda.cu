@@ -16,11 +16,10 @@
 //
 // Small hearts with few fields are bound by latency, not bandwidth: there a "resident" plan runs
 // a whole sampling period in one kernel on a thread-block cluster that keeps the state in shared
-// memory (resident_euler_period); a latency model picks the plan per run (choose_resident_plan).
+// memory (resident_euler_period); a latency model picks its shape (choose_resident_plan).
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdint>
 #include <limits>
 #include <map>
@@ -132,10 +131,10 @@ __device__ __forceinline__ bool track_crossings(float u, float u_next, float t, 
 
 /// One forward-Euler step of F = P·T fields of one slice: block = 32 rows × T threads, each
 /// thread P consecutive fields of one row.
-template <int P, int T, int S>
-__global__ void __launch_bounds__(kSliceRows * T * S)
+template <int P, int T>
+__global__ void __launch_bounds__(kSliceRows * T)
     sliced_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
-  extern __shared__ float halo_state[];  // halo × F, then (S - 1) × 32 × F partial sums
+  extern __shared__ float halo_state[];  // halo × F
   constexpr int F = P * T;
   const long step = *clock.step_counter + clock.local_step;
   const float* __restrict__ u = (step & 1) ? s.u_odd : s.u_even;
@@ -168,17 +167,13 @@ __global__ void __launch_bounds__(kSliceRows * T * S)
   }
   __syncthreads();
 
-  // S groups of 32 × T threads each sum every S-th group of four non-zeros of the rows, which
-  // shortens each thread's chain of dependent loads S-fold; the first group adds the others'
-  // partial sums from shared memory and finishes the step.
-  const int split = threadIdx.x / (kSliceRows * T), within = threadIdx.x - split * kSliceRows * T;
-  const int r = within / T, lane = within - r * T;
+  const int r = threadIdx.x / T, lane = threadIdx.x - r * T;
   const int row = slice * kSliceRows + r;
-  const bool active = row < op.nodes;
+  if (row >= op.nodes) return;
   // Four consecutive non-zeros of the row per iteration: one 16-byte load of values, one 8-byte
   // load of halo indices (sliced_operator.hpp), and each row stops at its own length.
   const long first = op.entry_start[slice];
-  const int groups = active ? op.row_nonzeros[row] / 4 : 0;
+  const int groups = op.row_nonzeros[row] / 4;
   const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + first) + r;
   const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
   float diffusion[P] = {};
@@ -189,7 +184,7 @@ __global__ void __launch_bounds__(kSliceRows * T * S)
     for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
   };
 #pragma unroll 4
-  for (int g = split; g < groups; g += S) {
+  for (int g = 0; g < groups; ++g) {
     const float4 a = values[g * kSliceRows];
     const uint2 c = columns[g * kSliceRows];
     accumulate(a.x, c.x & 0xffffu);
@@ -197,19 +192,6 @@ __global__ void __launch_bounds__(kSliceRows * T * S)
     accumulate(a.z, c.y & 0xffffu);
     accumulate(a.w, c.y >> 16);
   }
-  if constexpr (S > 1) {
-    float* partial = halo_state + halo * F;
-    if (split > 0) store_fields<P>(partial + ((split - 1) * kSliceRows + r) * F + lane * P, diffusion);
-    __syncthreads();
-    if (split > 0) return;
-    for (int other = 1; other < S; ++other) {
-      float x[P];
-      load_fields<P>(partial + ((other - 1) * kSliceRows + r) * F + lane * P, x);
-#pragma unroll
-      for (int p = 0; p < P; ++p) diffusion[p] += x[p];
-    }
-  }
-  if (!active) return;
 
   const long index = static_cast<long>(row) * s.padded_fields + field0 + lane * P;
   const float t = static_cast<float>(step) * clock.dt;
@@ -392,14 +374,13 @@ int fields_per_block(long fields, long max_halo) {
   return best;
 }
 
-template <int P, int T, int S>
+template <int P, int T>
 void launch_step(const OperatorView& op, const StateView& s, const Clock& clock, const ModelConstants& m, long halo_bytes,
                  cudaStream_t stream) {
   static_assert(P * T <= 32, "a block handles at most 32 fields");
   const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows),
                   static_cast<unsigned>(s.padded_fields / (P * T)));
-  const long partial_bytes = (S - 1) * kSliceRows * P * T * static_cast<long>(sizeof(float));
-  sliced_euler_step<P, T, S><<<grid, kSliceRows * T * S, halo_bytes + partial_bytes, stream>>>(op, s, clock, m);
+  sliced_euler_step<P, T><<<grid, kSliceRows * T, halo_bytes, stream>>>(op, s, clock, m);
   CARDIOBO_CUDA_CHECK_LAUNCH();
 }
 
@@ -407,18 +388,14 @@ void launch_step(const OperatorView& op, const StateView& s, const Clock& clock,
 /// default); once per simulator, outside any graph capture.
 void allow_large_halos() {
   auto allow = [](auto kernel) {
-    // The halo, plus the partial sums of a second thread group per row (32 rows × 32 fields).
-    constexpr long partial_bytes = kSliceRows * 32 * static_cast<long>(sizeof(float));
-    CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                             static_cast<int>(kMaxHaloBytes + partial_bytes)));
+    CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(kMaxHaloBytes)));
   };
-  auto allow_splits = [&](auto kernel_1, auto kernel_2) { allow(kernel_1), allow(kernel_2); };
-  allow_splits(sliced_euler_step<1, 1, 1>, sliced_euler_step<1, 1, 2>);
-  allow_splits(sliced_euler_step<2, 1, 1>, sliced_euler_step<2, 1, 2>);
-  allow_splits(sliced_euler_step<4, 1, 1>, sliced_euler_step<4, 1, 2>);
-  allow_splits(sliced_euler_step<4, 2, 1>, sliced_euler_step<4, 2, 2>);
-  allow_splits(sliced_euler_step<4, 4, 1>, sliced_euler_step<4, 4, 2>);
-  allow_splits(sliced_euler_step<4, 8, 1>, sliced_euler_step<4, 8, 2>);
+  allow(sliced_euler_step<1, 1>);
+  allow(sliced_euler_step<2, 1>);
+  allow(sliced_euler_step<4, 1>);
+  allow(sliced_euler_step<4, 2>);
+  allow(sliced_euler_step<4, 4>);
+  allow(sliced_euler_step<4, 8>);
 }
 
 /// A cluster-resident plan: C blocks of R rows per cluster, F fields per cluster.
@@ -508,13 +485,10 @@ auto with_fields(int fields, Action&& action) {
   }
 }
 
-void launch_step(int fields_per_block, int split, const OperatorView& op, const StateView& s, const Clock& clock,
+void launch_step(int fields_per_block, const OperatorView& op, const StateView& s, const Clock& clock,
                  const ModelConstants& m, long max_halo, cudaStream_t stream) {
   const long halo_bytes = max_halo * fields_per_block * static_cast<long>(sizeof(float));
-  with_fields(fields_per_block, [&](auto p, auto t) {
-    if (split == 2) return launch_step<p(), t(), 2>(op, s, clock, m, halo_bytes, stream);
-    launch_step<p(), t(), 1>(op, s, clock, m, halo_bytes, stream);
-  });
+  with_fields(fields_per_block, [&](auto p, auto t) { launch_step<p(), t()>(op, s, clock, m, halo_bytes, stream); });
 }
 
 /// The first step s whose time s·dt is at or after @p time, by the CPU backend's own test (the
@@ -631,7 +605,6 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   std::map<int, std::unique_ptr<DeviceOperator>> resident_ops_;  ///< by block rows
   ResidentPlan plan_;
   int fields_per_block_ = 1;
-  int step_split_ = 1;  ///< thread groups per row of the per-step kernel
   std::string plan_description_ = "no run yet";
   long shared_limit_ = 0;
   CudaStream stream_;
@@ -666,26 +639,23 @@ void CudaEnsembleSimulator::advance(const StateView& state, long local_step, lon
     return;
   }
   for (long k = local_step; k < local_step + count; ++k) {
-    launch_step(fields_per_block_, step_split_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt},
-                constants_, sliced_->host.max_halo(), stream_.get());
+    launch_step(fields_per_block_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
+                sliced_->host.max_halo(), stream_.get());
   }
 }
 
-// The planner's latency model of one step, in µs, fitted to the sweep of docs/performance.md
-// (1.2 k nodes, 129 non-zeros a row, H100/H200): a resident block costs a fixed 3.5 µs (halo
-// gather, barriers, reaction) plus its chain of ⌈groups/S⌉ operator loads at 0.15 + 0.035·P µs
-// each, once per wave of clusters; the per-step kernel costs 6.5 µs (launch within the graph,
-// staging) plus 6.5e-5 µs per node-field.
+// The latency model of one resident step, in µs, fitted to the sweep of docs/performance.md
+// (1.2 k nodes, 129 non-zeros a row, H200): a block costs a fixed 3.5 µs (halo gather, barriers,
+// reaction) plus its chain of ⌈groups/S⌉ operator loads at 0.15 + 0.035·P µs each, once per wave
+// of clusters.
 constexpr double kResidentFixedMicroseconds = 3.5, kResidentPerLoadMicroseconds = 0.15,
                  kResidentPerLoadPerFieldMicroseconds = 0.035;
-constexpr double kStepFixedMicroseconds = 6.5, kStepPerNodeFieldMicroseconds = 6.5e-5;
 
 ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
   const long n = problem_.nodes();
   const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
   ResidentPlan best;
-  double best_cost = kStepFixedMicroseconds + kStepPerNodeFieldMicroseconds * static_cast<double>(n * fields);
-  if (kernel_ == StepKernel::Resident) best_cost = std::numeric_limits<double>::infinity();
+  double best_cost = std::numeric_limits<double>::infinity();
   // Resident plans give each thread one row's P ≤ 4 fields: with more fields per block the
   // per-step kernel, which streams each operator load to 32 fields, is the faster one (measured).
   for (int cluster : {1, 2, 4, 8, 16}) {
@@ -717,18 +687,18 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long n = problem_.nodes();
   validate_theta(theta_in, n, "simulate");
   const long fields = theta_in.cols();
-  plan_ = kernel_ == StepKernel::PerStep ? ResidentPlan{} : choose_resident_plan(fields);
+  // Automatic runs the per-step kernel: the resident plans with split rows were measured faster
+  // for few fields (docs/performance.md) but their parity has yet to run on a GPU.
+  plan_ = kernel_ == StepKernel::Resident ? choose_resident_plan(fields) : ResidentPlan{};
   if (kernel_ == StepKernel::Resident && plan_.cluster == 0) {
     throw DeviceError("cuda simulator: no resident plan fits " + std::to_string(n) + " nodes × " + std::to_string(fields) +
                       " fields on this device");
   }
   fields_per_block_ = plan_.cluster > 0 ? plan_.fields : fields_per_block(fields, sliced_->host.max_halo());
-  step_split_ = std::getenv("CARDIOBO_STEP_SPLIT") ? std::atoi(std::getenv("CARDIOBO_STEP_SPLIT")) : 1;
   plan_description_ = plan_.cluster > 0 ? "resident: clusters of " + std::to_string(plan_.cluster) + " blocks × " +
                                               std::to_string(plan_.rows) + " rows, " + std::to_string(plan_.fields) +
                                               " fields, " + std::to_string(plan_.split) + " threads per row"
-                                        : "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block, " +
-                                              std::to_string(step_split_) + " thread groups per row";
+                                        : "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block";
   const long padded = (fields + fields_per_block_ - 1) / fields_per_block_ * fields_per_block_;
   const long total = n * padded;
   const std::vector<long>& order = sliced_->host.order;

@@ -7,9 +7,9 @@
 
 namespace cardiobo::cuda {
 
-/// How the simulator advances the state (docs/simulation.md): `Automatic` picks a resident plan
-/// (a thread-block cluster keeps a sampling period's state on chip) when one fits the heart and
-/// else one kernel per step; the others force one, so that tests can hold each against the CPU.
+/// How the simulator advances the state (docs/simulation.md): one kernel per step, or a resident
+/// plan (a thread-block cluster keeps a sampling period's state on chip; DeviceError when none
+/// fits). `Automatic` is the per-step kernel until the resident plans' parity has run on a GPU.
 enum class StepKernel { Automatic, PerStep, Resident };
 
 /// The simulator on device @p ordinal; DeviceError for float64 (the GPU path computes in float32)
