@@ -34,14 +34,16 @@ inline void row_times_chunk(const std::int32_t* column, const Scalar* value, std
   for (long b = 0; b < W; ++b) out[b] = acc[b];
 }
 
-template <class Scalar>
-inline void row_times_remainder(const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
-                                const Scalar* u, long stride, long b0, long width, Scalar* out) {
-  for (long b = 0; b < width; ++b) out[b] = Scalar(0);
-  for (std::int32_t k = k0; k < k1; ++k) {
-    const Scalar a = value[k];
-    const Scalar* u_j = u + static_cast<long>(column[k]) * stride + b0;
-    for (long b = 0; b < width; ++b) out[b] += a * u_j[b];
+/// row_times_chunk for a block of @p width < kChunk fields, dispatched to the width's own
+/// instantiation so that its accumulators stay in registers too: accumulating into memory instead,
+/// which the compiler must assume may alias the state, ran B = 2…7 several times slower per field
+/// than B = 1 or 8 (measured, docs/performance.md).
+template <class Scalar, long W = kChunk - 1>
+inline void row_times_narrow(long width, const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
+                             const Scalar* u, long stride, long b0, Scalar* out) {
+  if constexpr (W >= 1) {
+    if (width == W) return row_times_chunk<Scalar, W>(column, value, k0, k1, u, stride, b0, out);
+    row_times_narrow<Scalar, W - 1>(width, column, value, k0, k1, u, stride, b0, out);
   }
 }
 
@@ -163,10 +165,8 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
           diffusion[0] = row_times_vector(column, value, k0, k1, u_data);
         } else if (width == kChunk) {
           row_times_chunk<Scalar, kChunk>(column, value, k0, k1, u_data, fields, b0, diffusion);
-        } else if (width == kChunk / 2) {
-          row_times_chunk<Scalar, kChunk / 2>(column, value, k0, k1, u_data, fields, b0, diffusion);
         } else {
-          row_times_remainder(column, value, k0, k1, u_data, fields, b0, width, diffusion);
+          row_times_narrow<Scalar>(width, column, value, k0, k1, u_data, fields, b0, diffusion);
         }
         for (long b = b0; b < b0 + width; ++b) {
           const Scalar ui = u(i, b), vi = v(i, b);
