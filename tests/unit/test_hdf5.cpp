@@ -456,12 +456,15 @@ TEST(Hdf5Meta, WriteAndReadRoundTrip) {
   const std::string path = test::scratch_dir() + "/meta.h5";
   const std::string config = "name: patient1\nheart:\n  nodes: 1500\n  units: µm\n";
   const std::uint64_t seed = 0xF00DFACECAFEBEEFull;  // above 2^63: the full uint64 range must survive
-  const std::time_t before = std::time(nullptr);
+  // The library's clock: std::time reads the kernel's coarse clock, which can still show the
+  // previous second for a few milliseconds after system_clock has passed it (seen in CI).
+  auto now = [] { return std::chrono::system_clock::to_time_t(std::chrono::system_clock::now()); };
+  const std::time_t before = now();
   {
     auto file = h5::File::create(path);
     h5::write_meta(file, "cardiobo.heart", 3, config, seed);
   }
-  const std::time_t after = std::time(nullptr);
+  const std::time_t after = now();
   auto file = h5::File::open_read(path);
   const h5::Meta meta = h5::read_meta(file);
   EXPECT_EQ(meta.schema, "cardiobo.heart");
