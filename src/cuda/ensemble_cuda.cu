@@ -230,13 +230,10 @@ __global__ void __launch_bounds__(kSliceRows * T)
 constexpr int kMaxResidentThreads = 1024;
 
 /// Register budget: P = 4 needs ~100 registers a thread, so at most 512 threads a block.
-template <int P>
-constexpr int resident_thread_limit() {
-  return P == 4 ? 512 : kMaxResidentThreads;
-}
+constexpr int resident_thread_limit(int fields) { return fields == 4 ? 512 : kMaxResidentThreads; }
 
 template <int P, int S>
-__global__ void __launch_bounds__(resident_thread_limit<P>())
+__global__ void __launch_bounds__(resident_thread_limit(P))
     resident_euler_period(OperatorView op, StateView s, Clock clock, ModelConstants m, int rows, int steps) {
   // Shared memory: own u (2 × rows × P floats), the halo's state (halo × P), its sources (halo ints).
   extern __shared__ float shared[];
@@ -406,7 +403,7 @@ struct ResidentPlan {
   int split = 1;    ///< threads per row
   long shared_bytes = 0;
   /// Threads of a block: its rows × S, rounded up to whole warps.
-  int threads() const { return (rows * split + 31) / 32 * 32; }
+  long threads() const { return (static_cast<long>(rows) * split + 31) / 32 * 32; }
 };
 
 cudaLaunchConfig_t resident_config(const ResidentPlan& plan, long padded_fields, cudaStream_t stream,
@@ -662,11 +659,12 @@ ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
     const int rows = static_cast<int>((n + cluster - 1) / cluster);
     for (int f : {1, 2, 4}) {
       for (int split : {1, 2, 4, 8}) {
-        if ((static_cast<long>(rows) * split + 31) / 32 * 32 > (f == 4 ? resident_thread_limit<4>() : kMaxResidentThreads)) continue;
+        ResidentPlan plan{cluster, rows, f, split, 0};
+        if (plan.threads() > resident_thread_limit(f)) continue;
         auto& op = resident_ops_[rows];
         if (!op) op = std::make_unique<DeviceOperator>(slice_operator(problem_.diffusion, sliced_->host.order, rows));
         const long halo = op->host.max_halo();
-        ResidentPlan plan{cluster, rows, f, split, ((2L * rows + halo) * f + halo) * static_cast<long>(sizeof(float))};
+        plan.shared_bytes = ((2L * rows + halo) * f + halo) * static_cast<long>(sizeof(float));
         if (plan.shared_bytes > shared_limit_) continue;
         const long padded = (fields + f - 1) / f * f;
         const int capacity = with_resident_kernel(
