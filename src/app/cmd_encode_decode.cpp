@@ -2,10 +2,13 @@
 // file) under a trained VAE, into a codes file for latent-space plots (the paper's Fig. 5).
 // cardiobo decode: the decoder mean θ(z) of given latent points, into a θ file for `simulate`.
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "app/app.hpp"
@@ -34,6 +37,7 @@ struct EncodeCommandOptions {
 struct DecodeCommandOptions {
   std::string heart_file, vae_file, output;
   std::vector<std::string> points;  ///< --z, one "z1,z2,..." per field
+  std::string points_file;          ///< --z-file, one point per line after the --z ones
   std::string device = "auto";
 };
 
@@ -46,12 +50,16 @@ void refuse_output_over_input(const std::string& output, const std::vector<std::
   }
 }
 
-/// "0.3,-1.2" as d numbers; InputError naming the flag otherwise.
-std::vector<double> parse_point(const std::string& text, long dimension) {
+/// "0.3,-1.2" (or "0.3 -1.2") as d numbers; InputError naming @p source (the flag, or file:line).
+std::vector<double> parse_point(const std::string& text, long dimension, const std::string& source) {
   std::vector<double> z;
-  std::istringstream items(text);
+  std::string separated = text;
+  for (char& c : separated) {
+    if (c == ',' || c == '\t') c = ' ';
+  }
+  std::istringstream items(separated);
   std::string item;
-  while (std::getline(items, item, ',')) {
+  while (items >> item) {
     size_t used = 0;
     double value = 0.0;
     try {
@@ -59,17 +67,35 @@ std::vector<double> parse_point(const std::string& text, long dimension) {
     } catch (const std::logic_error&) {
       used = 0;
     }
-    while (used < item.size() && item[used] == ' ') ++used;
     if (used == 0 || used != item.size() || !std::isfinite(value)) {
-      throw InputError("--z \"" + text + "\": '" + item + "' is not a finite number");
+      throw InputError(source + ": '" + item + "' is not a finite number");
     }
     z.push_back(value);
   }
   if (static_cast<long>(z.size()) != dimension) {
-    throw InputError("--z \"" + text + "\": " + std::to_string(z.size()) + " value(s), the VAE's latent space has " +
+    throw InputError(source + ": " + std::to_string(z.size()) + " value(s), the VAE's latent space has " +
                      std::to_string(dimension) + " dimensions");
   }
   return z;
+}
+
+/// The latent points of --z, then those of --z-file (one per line; blank lines and '#' comments
+/// skipped), each with the text recorded in the output's provenance.
+std::vector<std::pair<std::vector<double>, std::string>> read_points(const DecodeCommandOptions& options, long dimension) {
+  std::vector<std::pair<std::vector<double>, std::string>> points;
+  for (const std::string& text : options.points) points.emplace_back(parse_point(text, dimension, "--z \"" + text + "\""), text);
+  if (options.points_file.empty()) return points;
+  std::ifstream file(options.points_file);
+  if (!file) throw InputError(options.points_file + ": cannot be read (--z-file)");
+  std::string line;
+  for (long number = 1; std::getline(file, line); ++number) {
+    line = line.substr(0, line.find('#'));
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::vector<double> z = parse_point(line, dimension, options.points_file + ":" + std::to_string(number));
+    points.emplace_back(z, fmt::format("{}", fmt::join(z, ",")));  // shortest round-trip digits
+  }
+  if (file.bad()) throw InputError(options.points_file + ": read error (--z-file)");
+  return points;
 }
 
 /// The engine of the VAE read from a file, with its trained parameters.
@@ -138,19 +164,24 @@ int run_encode(const EncodeCommandOptions& options) {
 }
 
 int run_decode(const DecodeCommandOptions& options) {
-  if (options.points.empty()) throw InputError("decode: give at least one --z point, e.g. --z \"0.3,-1.2\"");
-  refuse_output_over_input(options.output, {options.heart_file, options.vae_file});
+  if (options.points.empty() && options.points_file.empty()) {
+    throw InputError("decode: give at least one --z point, e.g. --z \"0.3,-1.2\", or a --z-file");
+  }
+  refuse_output_over_input(options.output, {options.heart_file, options.vae_file, options.points_file});
   { const AtomicOutput probe(options.output); }
   const Geometry geometry = read_geometry(options.heart_file);
   const VaeFile vae = read_vae_file(options.vae_file);
   require_same_heart(options.vae_file, vae, heart_identity(geometry.heart));
-  const long d = vae.state.architecture.latent, fields = static_cast<long>(options.points.size());
+  const long d = vae.state.architecture.latent;
+  const auto points = read_points(options, d);
+  if (points.empty()) throw InputError(options.points_file + ": no latent point in the file (--z-file)");
+  const long fields = static_cast<long>(points.size());
   FloatMatrixRM z(fields, d);
   std::string points_yaml;
   for (long b = 0; b < fields; ++b) {
-    const std::vector<double> point = parse_point(options.points[static_cast<size_t>(b)], d);
+    const auto& [point, text] = points[static_cast<size_t>(b)];
     for (long j = 0; j < d; ++j) z(b, j) = static_cast<float>(point[static_cast<size_t>(j)]);
-    points_yaml += "    - [" + options.points[static_cast<size_t>(b)] + "]\n";
+    points_yaml += "    - [" + text + "]\n";
   }
   auto engine = trained_engine(vae, options.device);
   // θ = 0.15 + 0.35 x̂: the decoder mean mapped back (DESIGN.md §2.7: θ(z) = decoder mean).
@@ -190,8 +221,10 @@ Runner register_decode(CLI::App& app) {
   command->add_option("heart", options->heart_file, "Heart file the VAE was trained for")->required();
   command->add_option("vae", options->vae_file, "VAE file (`cardiobo train`)")->required();
   command->add_option("--z", options->points, "Latent point \"z1,z2,...\" (d values); repeat for more fields")
-      ->required()
       ->take_all();
+  command->add_option("--z-file", options->points_file,
+                      "Text file of latent points, one per line (values separated by commas or spaces; '#' comments), "
+                      "decoded after the --z ones");
   command->add_option("-o,--output", options->output, "θ file to write (HDF5), e.g. theta.h5")->required();
   command->add_option("--device", options->device, "Compute device: auto, cpu or cuda")->capture_default_str();
   return [options] { return run_decode(*options); };

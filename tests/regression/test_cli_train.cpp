@@ -243,6 +243,23 @@ TEST_F(CliTrain, EncodeAndDecodeRoundTrip) {
   ASSERT_EQ(fields.cols(), 3);
   EXPECT_GE(fields.minCoeff(), 0.15);
   EXPECT_LE(fields.maxCoeff(), 0.5);
+  {
+    // The same points from a file (comments, blank lines, spaces or commas) decode to the same fields.
+    const std::string points = dir + "/points.txt", from_file = dir + "/theta_file.h5";
+    std::ofstream(points) << "# z1 z2\n0.3 -1.2\n\n-2,0.5   # second\n";
+    const auto run = run_cardiobo("decode " + *heart + " " + vae + " --z-file " + points + " --z 0,0 -o " + from_file);
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    const MatrixRM file_fields = read_theta(from_file, nodes);
+    ASSERT_EQ(file_fields.cols(), 3);
+    EXPECT_EQ(file_fields.col(0), fields.col(2));  // the --z points come first
+    EXPECT_EQ(file_fields.col(1), fields.col(0));
+    EXPECT_EQ(file_fields.col(2), fields.col(1));
+    std::ofstream(dir + "/bad_points.txt") << "0.3,-1.2\n# fine\n0.5,x\n";
+    expect_clean_failure("decode " + *heart + " " + vae + " --z-file " + dir + "/bad_points.txt -o " + dir + "/refused.h5",
+                         {"bad_points.txt:3", "'x' is not a finite number"}, dir + "/refused.h5");
+    expect_clean_failure("decode " + *heart + " " + vae + " --z-file " + dir + "/missing.txt -o " + dir + "/refused.h5",
+                         {"missing.txt", "cannot be read"}, dir + "/refused.h5");
+  }
   const auto theta_run = run_cardiobo("encode " + vae + " --theta " + theta + " -o " + theta_codes);
   ASSERT_EQ(theta_run.exit_code, 0) << theta_run.output;
   EXPECT_EQ(h5::File::open_read(theta_codes).shape("/codes/mean"), (std::vector<std::uint64_t>{3, 2}));
