@@ -16,7 +16,7 @@
 //
 // Small hearts with few fields are bound by latency, not bandwidth: there a "resident" plan runs
 // a whole sampling period in one kernel on a thread-block cluster that keeps the state in shared
-// memory (resident_euler_period); a latency model picks its shape (choose_resident_plan).
+// memory (resident_euler_period); a model of both paths' step times picks one (choose_resident_plan).
 
 #include <algorithm>
 #include <cmath>
@@ -129,6 +129,31 @@ __device__ __forceinline__ bool track_crossings(float u, float u_next, float t, 
   return false;
 }
 
+/// Adds one row's product with the halo state to @p diffusion: groups [@p first, @p groups) of
+/// four consecutive non-zeros in steps of S (SELL order: group g of the row at g·@p pitch; one
+/// 16-byte load of values and one 8-byte load of halo indices each, sliced_operator.hpp); the P
+/// fields of halo column j are at @p halo_state[j·Stride + @p offset].
+template <int P, int Stride, int S>
+__device__ __forceinline__ void sell_row_product(const float4* __restrict__ values, const uint2* __restrict__ columns,
+                                                 int pitch, int first, int groups, const float* halo_state,
+                                                 int offset, float (&diffusion)[P]) {
+  auto accumulate = [&](float a, unsigned column) {
+    float x[P];
+    load_fields<P>(halo_state + column * Stride + offset, x);
+#pragma unroll
+    for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
+  };
+#pragma unroll 4
+  for (int g = first; g < groups; g += S) {
+    const float4 a = values[g * pitch];
+    const uint2 c = columns[g * pitch];
+    accumulate(a.x, c.x & 0xffffu);
+    accumulate(a.y, c.x >> 16);
+    accumulate(a.z, c.y & 0xffffu);
+    accumulate(a.w, c.y >> 16);
+  }
+}
+
 /// One forward-Euler step of F = P·T fields of one slice: block = 32 rows × T threads, each
 /// thread P consecutive fields of one row.
 template <int P, int T>
@@ -177,21 +202,7 @@ __global__ void __launch_bounds__(kSliceRows * T)
   const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + first) + r;
   const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
   float diffusion[P] = {};
-  auto accumulate = [&](float a, unsigned column) {
-    float x[P];
-    load_fields<P>(halo_state + column * F + lane * P, x);
-#pragma unroll
-    for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
-  };
-#pragma unroll 4
-  for (int g = 0; g < groups; ++g) {
-    const float4 a = values[g * kSliceRows];
-    const uint2 c = columns[g * kSliceRows];
-    accumulate(a.x, c.x & 0xffffu);
-    accumulate(a.y, c.x >> 16);
-    accumulate(a.z, c.y & 0xffffu);
-    accumulate(a.w, c.y >> 16);
-  }
+  sell_row_product<P, F, 1>(values, columns, kSliceRows, 0, groups, halo_state, lane * P, diffusion);
 
   const long index = static_cast<long>(row) * s.padded_fields + field0 + lane * P;
   const float t = static_cast<float>(step) * clock.dt;
@@ -303,21 +314,7 @@ __global__ void __launch_bounds__(resident_thread_limit(P))
     __syncthreads();
 
     float diffusion[P] = {};
-    auto accumulate = [&](float a, unsigned column) {
-      float x[P];
-      load_fields<P>(halo_state + column * P, x);
-#pragma unroll
-      for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
-    };
-#pragma unroll 4
-    for (int g = split; g < groups; g += S) {
-      const float4 a = values[g * rows];
-      const uint2 c = columns[g * rows];
-      accumulate(a.x, c.x & 0xffffu);
-      accumulate(a.y, c.x >> 16);
-      accumulate(a.z, c.y & 0xffffu);
-      accumulate(a.w, c.y >> 16);
-    }
+    sell_row_product<P, P, S>(values, columns, rows, split, groups, halo_state, 0, diffusion);
     // The S partial sums of a row sit in S consecutive lanes; every lane ends with the total.
 #pragma unroll
     for (int width = S / 2; width > 0; width /= 2) {
@@ -402,6 +399,7 @@ struct ResidentPlan {
   int fields = 1;
   int split = 1;    ///< threads per row
   long shared_bytes = 0;
+  double step_microseconds = 0.0;  ///< modelled (choose_resident_plan)
   /// Threads of a block: its rows × S, rounded up to whole warps.
   long threads() const { return (static_cast<long>(rows) * split + 31) / 32 * 32; }
 };
@@ -560,6 +558,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     CARDIOBO_CUDA_CHECK(cudaGetDeviceProperties(&properties, ordinal_));
     name_ = properties.name;
     shared_limit_ = static_cast<long>(properties.sharedMemPerBlockOptin);
+    multiprocessors_ = properties.multiProcessorCount;
   }
 
   std::string description() const override {
@@ -604,6 +603,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   int fields_per_block_ = 1;
   std::string plan_description_ = "no run yet";
   long shared_limit_ = 0;
+  int multiprocessors_ = 1;
   CudaStream stream_;
   CublasHandle blas_;
   DeviceBuffer<unsigned char> blas_workspace_;
@@ -641,18 +641,20 @@ void CudaEnsembleSimulator::advance(const StateView& state, long local_step, lon
   }
 }
 
-// The latency model of one resident step, in µs, fitted to the sweep of docs/performance.md
-// (1.2 k nodes, 129 non-zeros a row, H200): a block costs a fixed 3.5 µs (halo gather, barriers,
-// reaction) plus its chain of ⌈groups/S⌉ operator loads at 0.15 + 0.035·P µs each, once per wave
-// of clusters.
+// The model of one resident step, in µs, fitted to the sweeps of docs/performance.md (1.2 k
+// nodes, 129 non-zeros a row, H200 and H100). Latency: a block costs a fixed 3.5 µs (halo
+// gather, barriers, reaction) plus its chain of ⌈groups/S⌉ operator loads at 0.15 + 0.035·P µs
+// each, once per wave of clusters. Throughput: once several blocks share an SM they contend, and
+// a step costs at least the fixed part plus 0.6 ns per (group of four non-zeros × field) on each
+// SM, whatever the plan's shape.
 constexpr double kResidentFixedMicroseconds = 3.5, kResidentPerLoadMicroseconds = 0.15,
-                 kResidentPerLoadPerFieldMicroseconds = 0.035;
+                 kResidentPerLoadPerFieldMicroseconds = 0.035, kResidentPerGroupFieldMicroseconds = 6e-4;
 
 ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
   const long n = problem_.nodes();
   const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
   ResidentPlan best;
-  double best_cost = std::numeric_limits<double>::infinity();
+  double best_cost = std::numeric_limits<double>::infinity(), best_latency = best_cost;
   // Resident plans give each thread one row's P ≤ 4 fields: with more fields per block the
   // per-step kernel, which streams each operator load to 32 fields, is the faster one (measured).
   for (int cluster : {1, 2, 4, 8, 16}) {
@@ -671,13 +673,31 @@ ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
             plan, [&](auto p, auto sp) { return resident_capacity<p(), sp()>(plan, padded, shared_limit_); });
         if (capacity == 0) continue;
         const double waves = std::ceil(static_cast<double>(padded / f) / capacity);
-        const double cost = waves * (kResidentFixedMicroseconds + std::ceil(groups / split) * (kResidentPerLoadMicroseconds +
-                                                                                               kResidentPerLoadPerFieldMicroseconds * f));
-        if (cost < best_cost) best = plan, best_cost = cost;
+        const double latency = waves * (kResidentFixedMicroseconds + std::ceil(groups / split) * (kResidentPerLoadMicroseconds +
+                                                                                                  kResidentPerLoadPerFieldMicroseconds * f));
+        const double throughput = kResidentFixedMicroseconds + kResidentPerGroupFieldMicroseconds * groups *
+                                                                   static_cast<double>(n * padded) / multiprocessors_;
+        const double cost = std::max(latency, throughput);
+        // Among plans the throughput term ties, the one of shortest latency.
+        if (cost < best_cost || (cost == best_cost && latency < best_latency)) {
+          best = plan, best_cost = cost, best_latency = latency;
+        }
       }
     }
   }
+  best.step_microseconds = best_cost;
   return best;
+}
+
+// The per-step kernel's step in µs, fitted to the same sweeps: an 11 µs floor (launch, the
+// halo's and the operator's L2 round trips) up to about 5·10⁴ node-fields, then 6.6 µs plus
+// 7.6·10⁻⁵ µs per node-field.
+constexpr double kPerStepFloorMicroseconds = 11.0, kPerStepFixedMicroseconds = 6.6,
+                 kPerStepPerNodeFieldMicroseconds = 7.6e-5;
+
+double per_step_microseconds(long nodes, long fields) {
+  return std::max(kPerStepFloorMicroseconds,
+                  kPerStepFixedMicroseconds + kPerStepPerNodeFieldMicroseconds * static_cast<double>(nodes * fields));
 }
 
 SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
@@ -685,9 +705,12 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long n = problem_.nodes();
   validate_theta(theta_in, n, "simulate");
   const long fields = theta_in.cols();
-  // Automatic runs the per-step kernel: the resident plans with split rows were measured faster
-  // for few fields (docs/performance.md) but their parity has yet to run on a GPU.
-  plan_ = kernel_ == StepKernel::Resident ? choose_resident_plan(fields) : ResidentPlan{};
+  // Automatic takes whichever path's modelled step is shorter: resident plans for few fields of a
+  // small heart, the per-step kernel otherwise (docs/simulation.md).
+  plan_ = kernel_ == StepKernel::PerStep ? ResidentPlan{} : choose_resident_plan(fields);
+  if (kernel_ == StepKernel::Automatic && plan_.cluster > 0 && plan_.step_microseconds >= per_step_microseconds(n, fields)) {
+    plan_ = ResidentPlan{};
+  }
   if (kernel_ == StepKernel::Resident && plan_.cluster == 0) {
     throw DeviceError("cuda simulator: no resident plan fits " + std::to_string(n) + " nodes × " + std::to_string(fields) +
                       " fields on this device");

@@ -9,7 +9,8 @@ namespace cardiobo::cuda {
 
 /// How the simulator advances the state (docs/simulation.md): one kernel per step, or a resident
 /// plan (a thread-block cluster keeps a sampling period's state on chip; DeviceError when none
-/// fits). `Automatic` is the per-step kernel until the resident plans' parity has run on a GPU.
+/// fits). `Automatic` takes the one of shorter modelled step: resident for few fields of a small
+/// heart, per-step otherwise.
 enum class StepKernel { Automatic, PerStep, Resident };
 
 /// The simulator on device @p ordinal; DeviceError for float64 (the GPU path computes in float32)
