@@ -64,6 +64,30 @@ struct SlicedOperator {
 ///        by construction unless a slice touches more than 65 535 distinct columns (InputError).
 SlicedOperator slice_operator(const SparseMatrixRM& a, const std::vector<long>& order, long slice_rows = 32);
 
+/// @brief Each 32-row slice of a SlicedOperator as a dense 32 × K tile over its halo (K = the halo
+///        rounded up to 8), stored in the register order of the tensor-core instruction
+///        mma.m16n8k8 with TF32 inputs (PTX ISA, "Matrix fragments for mma.m16n8k8"): for k-step j
+///        (halo columns 8j…8j+7), m-tile t (rows 16t…16t+15) and lane ℓ (g = ℓ / 4, c = ℓ % 4) the
+///        four floats at tile_start[s] + ((2j + t)·32 + ℓ)·4 are the entries (g, c), (g + 8, c),
+///        (g, c + 4), (g + 8, c + 4) of that 16 × 8 block — one 16-byte load per lane and k-step.
+///        Why: a slice's rows touch ~130 of its ~300 halo columns (44% dense at 1.2 k nodes), and
+///        a dense tile lets the tensor cores reuse each staged halo value for 16 rows.
+struct DenseSliceTiles {
+  std::vector<std::int64_t> tile_start;  ///< slices + 1 offsets (floats) into values
+  std::vector<std::int32_t> steps;       ///< per slice: K / 8
+  std::vector<float> values;
+
+  long max_steps() const;
+  /// @brief Entry (@p row, @p column) of the tile of @p slice (0 outside the operator's pattern).
+  float at(long slice, long row, long column) const;
+};
+
+/// @brief The dense tiles of @p op, which must have 32-row slices (InputError otherwise).
+DenseSliceTiles dense_slice_tiles(const SlicedOperator& op);
+
+/// @brief y = A x through the dense tiles (the oracle of their layout), as apply_sliced.
+MatrixRM apply_dense_tiles(const SlicedOperator& op, const DenseSliceTiles& tiles, const MatrixRM& x);
+
 /// @brief y = A x in the sliced layout, x and y N×B in the *new* node order (the oracle of the
 ///        GPU kernel and the test of the layout).
 MatrixRM apply_sliced(const SlicedOperator& op, const MatrixRM& x);

@@ -108,6 +108,71 @@ SlicedOperator slice_operator(const SparseMatrixRM& a, const std::vector<long>& 
   return op;
 }
 
+namespace {
+
+constexpr long kTileRows = 16, kTileSteps = 8, kDenseSliceRows = 32;
+
+/// Position in DenseSliceTiles::values, relative to the slice's start, of tile entry (row, column).
+long tile_offset(long row, long column) {
+  const long step = column / kTileSteps, c = column % kTileSteps, m_tile = row / kTileRows, r = row % kTileRows;
+  const long lane = (r % 8) * 4 + c % 4;
+  const long element = (r / 8) + 2 * (c / 4);  // (g, c), (g + 8, c), (g, c + 4), (g + 8, c + 4)
+  return ((2 * step + m_tile) * 32 + lane) * 4 + element;
+}
+
+}  // namespace
+
+long DenseSliceTiles::max_steps() const {
+  long most = 0;
+  for (std::int32_t s : steps) most = std::max<long>(most, s);
+  return most;
+}
+
+float DenseSliceTiles::at(long slice, long row, long column) const {
+  return values[static_cast<size_t>(tile_start[static_cast<size_t>(slice)] + tile_offset(row, column))];
+}
+
+DenseSliceTiles dense_slice_tiles(const SlicedOperator& op) {
+  if (op.slice_rows != kDenseSliceRows) {
+    throw InputError("dense_slice_tiles: the tiles are made of 32-row slices, this operator has " +
+                     std::to_string(op.slice_rows));
+  }
+  DenseSliceTiles tiles;
+  tiles.tile_start.push_back(0);
+  for (long s = 0; s < op.slices(); ++s) {
+    const long steps = (op.halo_size(s) + kTileSteps - 1) / kTileSteps;
+    tiles.steps.push_back(static_cast<std::int32_t>(steps));
+    tiles.tile_start.push_back(tiles.tile_start.back() + steps * kTileSteps * kDenseSliceRows);
+  }
+  tiles.values.assign(static_cast<size_t>(tiles.tile_start.back()), 0.0f);
+  for (long s = 0; s < op.slices(); ++s) {
+    const long first = s * op.slice_rows;
+    for (long r = 0; r < op.slice_rows && first + r < op.nodes; ++r) {
+      for (long k = 0; k < op.row_nonzeros[static_cast<size_t>(first + r)]; ++k) {
+        const auto entry = static_cast<size_t>(op.entry(s, r, k));
+        tiles.values[static_cast<size_t>(tiles.tile_start[static_cast<size_t>(s)] + tile_offset(r, op.local_columns[entry]))] +=
+            op.values[entry];
+      }
+    }
+  }
+  return tiles;
+}
+
+MatrixRM apply_dense_tiles(const SlicedOperator& op, const DenseSliceTiles& tiles, const MatrixRM& x) {
+  if (x.rows() != op.nodes) throw InputError("apply_dense_tiles: x has the wrong row count");
+  MatrixRM y = MatrixRM::Zero(op.nodes, x.cols());
+  for (long s = 0; s < op.slices(); ++s) {
+    const std::int32_t* halo = op.halo_nodes.data() + op.halo_start[static_cast<size_t>(s)];
+    const long first = s * op.slice_rows;
+    for (long r = 0; r < op.slice_rows && first + r < op.nodes; ++r) {
+      for (long c = 0; c < op.halo_size(s); ++c) {
+        y.row(first + r) += static_cast<double>(tiles.at(s, r, c)) * x.row(halo[c]);
+      }
+    }
+  }
+  return y;
+}
+
 MatrixRM apply_sliced(const SlicedOperator& op, const MatrixRM& x) {
   if (x.rows() != op.nodes) throw InputError("apply_sliced: x has the wrong row count");
   MatrixRM y = MatrixRM::Zero(op.nodes, x.cols());

@@ -17,6 +17,8 @@
 // Small hearts with few fields are bound by latency, not bandwidth: there a "resident" plan runs
 // a whole sampling period in one kernel on a thread-block cluster that keeps the state in shared
 // memory (resident_euler_period); a model of both paths' step times picks one (choose_resident_plan).
+// Many fields at once can instead take each slice's operator as a dense tile on the tensor cores
+// (dense_tile_euler_step, 3×TF32), reached through StepKernel::DenseTiles.
 
 #include <algorithm>
 #include <cmath>
@@ -58,6 +60,12 @@ struct OperatorView {
   const std::uint16_t* local_columns;
   const std::int32_t* row_nonzeros;
   int nodes;
+};
+
+struct DenseTileView {
+  const std::int64_t* tile_start;
+  const std::int32_t* steps;
+  const float* values;
 };
 
 struct StateView {
@@ -224,6 +232,124 @@ __global__ void __launch_bounds__(kSliceRows * T)
   if (crossed) {
     store_fields<P>(s.activation + index, act);
     store_fields<P>(s.repolarisation + index, rep);
+  }
+}
+
+/// x = hi + lo with hi and lo TF32 (10-bit mantissa) values: hi·hi + hi·lo + lo·hi on the tensor
+/// cores carries x·y to about 2⁻²² relative, float32-like ("3×TF32"; Ootomo & Yokota, IJHPCA 2022).
+__device__ __forceinline__ void split_tf32(float x, unsigned& hi, unsigned& lo) {
+  asm("cvt.rna.tf32.f32 %0, %1;" : "=r"(hi) : "f"(x));
+  asm("cvt.rna.tf32.f32 %0, %1;" : "=r"(lo) : "f"(x - __uint_as_float(hi)));
+}
+
+/// d += a·b for one 16 × 8 × 8 TF32 tile (PTX mma.m16n8k8, fragments as in DenseSliceTiles).
+__device__ __forceinline__ void mma_tf32(float (&d)[4], const unsigned (&a)[4], unsigned b0, unsigned b1) {
+  asm("mma.sync.aligned.m16n8k8.row.col.f32.tf32.tf32.f32 {%0, %1, %2, %3}, {%4, %5, %6, %7}, {%8, %9}, {%0, %1, %2, %3};"
+      : "+f"(d[0]), "+f"(d[1]), "+f"(d[2]), "+f"(d[3])
+      : "r"(a[0]), "r"(a[1]), "r"(a[2]), "r"(a[3]), "r"(b0), "r"(b1));
+}
+
+/// One forward-Euler step of F = 8·NT·NG fields of one slice with the operator as a dense tile
+/// on the tensor cores (cardiobo/sliced_operator.hpp, DenseSliceTiles): the block stages the
+/// halo's state (K × F, zero beyond the halo) in shared memory; warp w multiplies m-tile w % 2 of
+/// the 32 × K tile by NT n-tiles of 8 fields in k-steps of 8, with 3×TF32 products; then each
+/// thread applies the reaction to the 4·NT node-fields its accumulators hold (rows g, g + 8,
+/// fields 2c, 2c + 1 of each n-tile). Where the per-step kernel loads a halo value once per
+/// non-zero and field, a fragment here serves 16 rows, so shared-memory traffic per step falls
+/// by the tile's density × 16 (about 7× at 1.2 k nodes).
+template <int NT, int NG>
+__global__ void __launch_bounds__(64 * NG)
+    dense_tile_euler_step(OperatorView op, DenseTileView tiles, StateView s, Clock clock, ModelConstants m) {
+  extern __shared__ float halo_state[];  // K × (F + 8): the pad puts a fragment's four rows on distinct banks
+  constexpr int F = 8 * NT * NG, kStride = F + 8, kChunks = F / 4;
+  const long step = *clock.step_counter + clock.local_step;
+  const float* __restrict__ u = (step & 1) ? s.u_odd : s.u_even;
+  float* __restrict__ u_next = (step & 1) ? s.u_even : s.u_odd;
+  const int slice = blockIdx.x;
+  const int field0 = blockIdx.y * F;
+  const int halo0 = op.halo_start[slice];
+  const int halo = op.halo_start[slice + 1] - halo0;
+  const int steps = tiles.steps[slice];
+  const int items = steps * 8 * kChunks;
+  constexpr int kInFlight = 8;
+  for (int base = threadIdx.x; base < items; base += kInFlight * blockDim.x) {
+    int node[kInFlight];
+#pragma unroll
+    for (int j = 0; j < kInFlight; ++j) {
+      const int index = base + j * blockDim.x, k = index / kChunks;
+      node[j] = index < items && k < halo ? op.halo_nodes[halo0 + k] : -1;
+    }
+    float4 x[kInFlight];
+#pragma unroll
+    for (int j = 0; j < kInFlight; ++j) {
+      const int chunk = (base + j * blockDim.x) % kChunks;
+      x[j] = node[j] >= 0 ? *reinterpret_cast<const float4*>(u + static_cast<long>(node[j]) * s.padded_fields + field0 + chunk * 4)
+                          : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+    }
+#pragma unroll
+    for (int j = 0; j < kInFlight; ++j) {
+      const int index = base + j * blockDim.x;
+      if (index < items) *reinterpret_cast<float4*>(halo_state + (index / kChunks) * kStride + (index % kChunks) * 4) = x[j];
+    }
+  }
+  __syncthreads();
+
+  const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
+  const int m_tile = warp % 2, group = warp / 2, g = lane / 4, c = lane % 4;
+  // Products of the high parts and the two cross terms in separate accumulators: two independent
+  // chains of tensor-core instructions per n-tile instead of one of three.
+  float main_sum[NT][4] = {}, correction[NT][4] = {};
+  const float4* __restrict__ a_tile = reinterpret_cast<const float4*>(tiles.values + tiles.tile_start[slice]) + m_tile * 32 + lane;
+  const float* b_base = halo_state + c * kStride + group * NT * 8 + g;
+#pragma unroll 2
+  for (int j = 0; j < steps; ++j) {
+    const float4 a = a_tile[j * 64];
+    unsigned a_hi[4], a_lo[4];
+    split_tf32(a.x, a_hi[0], a_lo[0]);
+    split_tf32(a.y, a_hi[1], a_lo[1]);
+    split_tf32(a.z, a_hi[2], a_lo[2]);
+    split_tf32(a.w, a_hi[3], a_lo[3]);
+    const float* b = b_base + j * 8 * kStride;
+#pragma unroll
+    for (int t = 0; t < NT; ++t) {
+      unsigned b_hi[2], b_lo[2];
+      split_tf32(b[t * 8], b_hi[0], b_lo[0]);
+      split_tf32(b[t * 8 + 4 * kStride], b_hi[1], b_lo[1]);
+      mma_tf32(main_sum[t], a_hi, b_hi[0], b_hi[1]);
+      mma_tf32(correction[t], a_lo, b_hi[0], b_hi[1]);
+      mma_tf32(correction[t], a_hi, b_lo[0], b_lo[1]);
+    }
+  }
+
+  const float time = static_cast<float>(step) * clock.dt;
+#pragma unroll
+  for (int half = 0; half < 2; ++half) {
+    const int row = slice * kSliceRows + m_tile * 16 + g + 8 * half;
+    if (row >= op.nodes) continue;
+    const float current = (step >= s.stimulus_first[row] && step < s.stimulus_last[row]) ? s.amplitude[row] : 0.0f;
+#pragma unroll
+    for (int t = 0; t < NT; ++t) {
+      const long index = static_cast<long>(row) * s.padded_fields + field0 + group * NT * 8 + t * 8 + 2 * c;
+      float ui[2], vi[2], th[2], act[2], rep[2], un[2];
+      load_fields<2>(u + index, ui);
+      load_fields<2>(s.v + index, vi);
+      load_fields<2>(s.theta + index, th);
+      load_fields<2>(s.activation + index, act);
+      load_fields<2>(s.repolarisation + index, rep);
+      bool crossed = false;
+#pragma unroll
+      for (int p = 0; p < 2; ++p) {
+        const float diffusion = main_sum[t][2 * half + p] + correction[t][2 * half + p];
+        un[p] = aliev_panfilov_update(ui[p], vi[p], th[p], current, diffusion, m, clock.dt);
+        crossed |= track_crossings(ui[p], un[p], time, clock.dt, act[p], rep[p]);
+      }
+      store_fields<2>(u_next + index, un);
+      store_fields<2>(s.v + index, vi);
+      if (crossed) {
+        store_fields<2>(s.activation + index, act);
+        store_fields<2>(s.repolarisation + index, rep);
+      }
+    }
   }
 }
 
@@ -486,6 +612,32 @@ void launch_step(int fields_per_block, const OperatorView& op, const StateView& 
   with_fields(fields_per_block, [&](auto p, auto t) { launch_step<p(), t()>(op, s, clock, m, halo_bytes, stream); });
 }
 
+/// Calls @p action with the (NT, NG) template arguments of the dense-tile kernel for @p fields
+/// fields per block.
+template <class Action>
+auto with_dense_fields(int fields, Action&& action) {
+  switch (fields) {
+    case 16: return action(std::integral_constant<int, 1>{}, std::integral_constant<int, 2>{});
+    case 32: return action(std::integral_constant<int, 2>{}, std::integral_constant<int, 2>{});
+    case 64: return action(std::integral_constant<int, 2>{}, std::integral_constant<int, 4>{});
+    default: throw DeviceError("cuda simulator: no dense-tile kernel for " + std::to_string(fields) + " fields per block");
+  }
+}
+
+/// Shared memory of a dense-tile block: the halo's state, K × (F + 8) floats for the widest halo.
+long dense_tile_shared_bytes(int fields, long max_steps) {
+  return max_steps * 8 * (fields + 8) * static_cast<long>(sizeof(float));
+}
+
+void launch_dense_step(int fields, const OperatorView& op, const DenseTileView& tiles, const StateView& s,
+                       const Clock& clock, const ModelConstants& m, long max_steps, cudaStream_t stream) {
+  with_dense_fields(fields, [&](auto nt, auto ng) {
+    const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows), static_cast<unsigned>(s.padded_fields / fields));
+    dense_tile_euler_step<nt(), ng()><<<grid, 64 * ng(), dense_tile_shared_bytes(fields, max_steps), stream>>>(op, tiles, s, clock, m);
+    CARDIOBO_CUDA_CHECK_LAUNCH();
+  });
+}
+
 /// The first step s whose time s·dt is at or after @p time, by the CPU backend's own test (the
 /// double product s·dt against the double time), so that both backends switch the stimulus on and
 /// off at the same step; INT_MAX for a stimulus that never comes.
@@ -525,6 +677,18 @@ struct DeviceOperator {
     return {halo_start.data(), halo_nodes.data(), entry_start.data(), values.data(), local_columns.data(),
             row_nonzeros.data(), static_cast<int>(host.nodes)};
   }
+};
+
+/// The dense tiles of the 32-row slices and their copy on the device.
+struct DeviceDenseTiles {
+  DenseSliceTiles host;
+  DeviceBuffer<std::int64_t> tile_start;
+  DeviceBuffer<std::int32_t> steps;
+  DeviceBuffer<float> values;
+
+  explicit DeviceDenseTiles(DenseSliceTiles tiles)
+      : host(std::move(tiles)), tile_start(host.tile_start), steps(host.steps), values(host.values) {}
+  DenseTileView view() const { return {tile_start.data(), steps.data(), values.data()}; }
 };
 
 class CudaEnsembleSimulator final : public EnsembleSimulator {
@@ -571,6 +735,13 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     // The operator (4-byte value + 2-byte halo index per non-zero) is read once per launch and
     // shared by the fields; per node-field: u, v read and written, θ, activation, repolarisation read.
     const double per_launch = per_row * 6.0 / static_cast<double>(fields) + 7.0 * sizeof(float);
+    if (dense_fields_ > 0) {
+      // The tile (4 bytes per entry of 32 × K per slice) once per step for all fields.
+      const double tile_per_row = 4.0 * static_cast<double>(dense_tiles_->host.values.size()) / static_cast<double>(problem_.nodes());
+      return {tile_per_row / static_cast<double>(fields) + 7.0 * sizeof(float), 2.0 * tile_per_row / 4.0 + kReactionFlopsPerNodeStep,
+              "dense slice tiles (float, 32 × halo) once per step for all fields; u, v read and written, θ, activation, "
+              "repolarisation read"};
+    }
     if (plan_.cluster > 0) {
       return {per_launch / static_cast<double>(problem_.steps_per_sample()), flops,
               "resident: operator and state read, state written once per sampling period (" +
@@ -597,7 +768,13 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   /// Steps [@p local_step, @p local_step + @p count) of the current launch series.
   void advance(const StateView& state, long local_step, long count);
 
+  /// Fields per block of the dense-tile kernel for @p fields fields (building the tiles on first
+  /// use); DeviceError when its shared memory does not fit.
+  int choose_dense_fields(long fields);
+
   std::unique_ptr<DeviceOperator> sliced_;                       ///< 32-row slices, the per-step kernel's
+  std::unique_ptr<DeviceDenseTiles> dense_tiles_;                ///< the same slices as dense tiles
+  int dense_fields_ = 0;                                         ///< fields per dense-tile block; 0: not used
   std::map<int, std::unique_ptr<DeviceOperator>> resident_ops_;  ///< by block rows
   ResidentPlan plan_;
   int fields_per_block_ = 1;
@@ -627,6 +804,14 @@ void CudaEnsembleSimulator::ecg_product(const float* u, long fields, long padded
 
 void CudaEnsembleSimulator::advance(const StateView& state, long local_step, long count) {
   const auto dt = static_cast<float>(problem_.dt);
+  if (dense_fields_ > 0) {
+    for (long k = local_step; k < local_step + count; ++k) {
+      launch_dense_step(dense_fields_, sliced_->view(), dense_tiles_->view(), state,
+                        Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_, dense_tiles_->host.max_steps(),
+                        stream_.get());
+    }
+    return;
+  }
   if (plan_.cluster > 0) {
     const DeviceOperator& op = *resident_ops_.at(plan_.rows);
     with_resident_kernel(plan_, [&](auto p, auto split) {
@@ -700,6 +885,29 @@ double per_step_microseconds(long nodes, long fields) {
                   kPerStepFixedMicroseconds + kPerStepPerNodeFieldMicroseconds * static_cast<double>(nodes * fields));
 }
 
+int CudaEnsembleSimulator::choose_dense_fields(long fields) {
+  if (!dense_tiles_) dense_tiles_ = std::make_unique<DeviceDenseTiles>(dense_slice_tiles(sliced_->host));
+  const long max_steps = dense_tiles_->host.max_steps();
+  // As fields_per_block: padding B to a multiple of F against sharing each tile load by F fields.
+  int best = 0;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int f : {16, 32, 64}) {
+    const long bytes = dense_tile_shared_bytes(f, max_steps);
+    if (bytes > shared_limit_) break;
+    with_dense_fields(f, [&](auto nt, auto ng) {
+      CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(dense_tile_euler_step<nt(), ng()>, cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                               static_cast<int>(bytes)));
+    });
+    const double cost = static_cast<double>((fields + f - 1) / f * f) * (1.0 + 16.0 / f);
+    if (cost < best_cost) best = f, best_cost = cost;
+  }
+  if (best == 0) {
+    throw DeviceError("cuda simulator: the dense-tile kernel's halo (" + std::to_string(8 * max_steps) +
+                      " columns) does not fit this device's shared memory");
+  }
+  return best;
+}
+
 SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   CARDIOBO_CUDA_CHECK(cudaSetDevice(ordinal_));
   const long n = problem_.nodes();
@@ -707,7 +915,8 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long fields = theta_in.cols();
   // Automatic takes whichever path's modelled step is shorter: resident plans for few fields of a
   // small heart, the per-step kernel otherwise (docs/simulation.md).
-  plan_ = kernel_ == StepKernel::PerStep ? ResidentPlan{} : choose_resident_plan(fields);
+  dense_fields_ = kernel_ == StepKernel::DenseTiles ? choose_dense_fields(fields) : 0;
+  plan_ = kernel_ == StepKernel::PerStep || kernel_ == StepKernel::DenseTiles ? ResidentPlan{} : choose_resident_plan(fields);
   if (kernel_ == StepKernel::Automatic && plan_.cluster > 0 && plan_.step_microseconds >= per_step_microseconds(n, fields)) {
     plan_ = ResidentPlan{};
   }
@@ -715,11 +924,18 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
     throw DeviceError("cuda simulator: no resident plan fits " + std::to_string(n) + " nodes × " + std::to_string(fields) +
                       " fields on this device");
   }
-  fields_per_block_ = plan_.cluster > 0 ? plan_.fields : fields_per_block(fields, sliced_->host.max_halo());
-  plan_description_ = plan_.cluster > 0 ? "resident: clusters of " + std::to_string(plan_.cluster) + " blocks × " +
-                                              std::to_string(plan_.rows) + " rows, " + std::to_string(plan_.fields) +
-                                              " fields, " + std::to_string(plan_.split) + " threads per row"
-                                        : "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block";
+  fields_per_block_ = dense_fields_ > 0   ? dense_fields_
+                      : plan_.cluster > 0 ? plan_.fields
+                                          : fields_per_block(fields, sliced_->host.max_halo());
+  if (dense_fields_ > 0) {
+    plan_description_ = "one kernel per step, dense tiles on the tensor cores (3×TF32), " + std::to_string(dense_fields_) +
+                        " fields per block";
+  } else if (plan_.cluster > 0) {
+    plan_description_ = "resident: clusters of " + std::to_string(plan_.cluster) + " blocks × " + std::to_string(plan_.rows) +
+                        " rows, " + std::to_string(plan_.fields) + " fields, " + std::to_string(plan_.split) + " threads per row";
+  } else {
+    plan_description_ = "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block";
+  }
   const long padded = (fields + fields_per_block_ - 1) / fields_per_block_ * fields_per_block_;
   const long total = n * padded;
   const std::vector<long>& order = sliced_->host.order;

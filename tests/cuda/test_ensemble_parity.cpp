@@ -74,7 +74,13 @@ std::unique_ptr<EnsembleSimulator> gpu_simulator(const SimulationProblem& proble
 #endif
 }
 
-std::string kernel_name(StepKernel kernel) { return kernel == StepKernel::Resident ? "Resident" : "PerStep"; }
+std::string kernel_name(StepKernel kernel) {
+  switch (kernel) {
+    case StepKernel::Resident: return "Resident";
+    case StepKernel::DenseTiles: return "DenseTiles";
+    default: return "PerStep";
+  }
+}
 
 class CudaParity : public ::testing::TestWithParam<std::tuple<long, StepKernel>> {};
 
@@ -117,7 +123,7 @@ TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
 // 32 fields per block; the resident plans of these sizes are printed.
 INSTANTIATE_TEST_SUITE_P(Fields, CudaParity,
                          ::testing::Combine(::testing::Values(1L, 2L, 3L, 7L, 64L, 105L),
-                                            ::testing::Values(StepKernel::PerStep, StepKernel::Resident)),
+                                            ::testing::Values(StepKernel::PerStep, StepKernel::Resident, StepKernel::DenseTiles)),
                          [](const auto& info) {
                            return std::to_string(std::get<0>(info.param)) + "_" + kernel_name(std::get<1>(info.param));
                          });
@@ -153,7 +159,7 @@ TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
 
 INSTANTIATE_TEST_SUITE_P(Intervals, CudaSnapshotParity,
                          ::testing::Combine(::testing::Values(2.0, 1.5),
-                                            ::testing::Values(StepKernel::PerStep, StepKernel::Resident)),
+                                            ::testing::Values(StepKernel::PerStep, StepKernel::Resident, StepKernel::DenseTiles)),
                          [](const auto& info) {
                            return (std::get<0>(info.param) == 2.0 ? std::string("TwoPeriods") : std::string("OneAndAHalf")) +
                                   "_" + kernel_name(std::get<1>(info.param));

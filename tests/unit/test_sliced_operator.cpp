@@ -99,6 +99,44 @@ TEST(SlicedOperator, ProductEqualsEigenInThePermutedOrder) {
   }
 }
 
+TEST(DenseSliceTiles, ProductEqualsTheSlicedOneAndEntriesSitInTheMmaFragmentOrder) {
+  const Cloud c = random_cloud(700, 3.5, 7);
+  const SlicedOperator op = slice_operator(c.operator_, locality_order(c.points, 32), 32);
+  const DenseSliceTiles tiles = dense_slice_tiles(op);
+  ASSERT_EQ(static_cast<long>(tiles.steps.size()), op.slices());
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> normal;
+  MatrixRM x(700, 3);
+  for (long k = 0; k < x.size(); ++k) x.data()[k] = normal(rng);
+  const MatrixRM sliced = apply_sliced(op, x), dense = apply_dense_tiles(op, tiles, x);
+  for (long k = 0; k < 700; ++k) ASSERT_LT((dense.row(k) - sliced.row(k)).norm(), 1e-12 * (sliced.row(k).norm() + 1.0)) << k;
+  for (long s = 0; s < op.slices(); ++s) {
+    EXPECT_EQ(tiles.steps[static_cast<size_t>(s)], (op.halo_size(s) + 7) / 8);
+    // Every non-zero of row r, halo column j lands on the tile's (r, j) ...
+    long stored = 0;
+    for (long r = 0; r < 32 && s * 32 + r < op.nodes; ++r) {
+      for (long k = 0; k < op.row_nonzeros[static_cast<size_t>(s * 32 + r)]; ++k) {
+        const auto entry = static_cast<size_t>(op.entry(s, r, k));
+        if (op.values[entry] == 0.0f) continue;
+        EXPECT_EQ(tiles.at(s, r, op.local_columns[entry]), op.values[entry]);
+        ++stored;
+      }
+    }
+    // ... and nothing else is stored.
+    long nonzero = 0;
+    for (long q = tiles.tile_start[static_cast<size_t>(s)]; q < tiles.tile_start[static_cast<size_t>(s) + 1]; ++q) {
+      nonzero += tiles.values[static_cast<size_t>(q)] != 0.0f;
+    }
+    EXPECT_EQ(nonzero, stored);
+  }
+  // The fragment order spelled out for one entry: row 19 = m-tile 1, g = 3, upper half; column
+  // 13 = k-step 1, c = 1, right half → lane 4·3 + 1 = 13, element 2 (the (g, c + 4) register).
+  const long slice = 0;
+  ASSERT_GE(tiles.steps[slice], 2);
+  EXPECT_EQ(tiles.at(slice, 19, 13), tiles.values[static_cast<size_t>(tiles.tile_start[slice] + ((2 * 1 + 1) * 32 + 13) * 4 + 2)]);
+  EXPECT_THROW(dense_slice_tiles(slice_operator(c.operator_, locality_order(c.points, 32), 44)), InputError);
+}
+
 TEST(SlicedOperator, RefusesAnOrderThatIsNotAPermutation) {
   const Cloud c = random_cloud(50, 3.0, 1);
   std::vector<long> order(50, 0);
