@@ -776,6 +776,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   std::unique_ptr<DeviceDenseTiles> dense_tiles_;                ///< the same slices as dense tiles
   int dense_fields_ = 0;                                         ///< fields per dense-tile block; 0: not used
   std::map<int, std::unique_ptr<DeviceOperator>> resident_ops_;  ///< by block rows
+  std::map<long, ResidentPlan> resident_plans_;                  ///< by fields, as chosen
   ResidentPlan plan_;
   int fields_per_block_ = 1;
   std::string plan_description_ = "no run yet";
@@ -836,6 +837,8 @@ constexpr double kResidentFixedMicroseconds = 3.5, kResidentPerLoadMicroseconds 
                  kResidentPerLoadPerFieldMicroseconds = 0.035, kResidentPerGroupFieldMicroseconds = 6e-4;
 
 ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
+  // An estimation runs the same batch size a hundred times: plan it once.
+  if (const auto known = resident_plans_.find(fields); known != resident_plans_.end()) return known->second;
   const long n = problem_.nodes();
   const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
   ResidentPlan best;
@@ -871,6 +874,7 @@ ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
     }
   }
   best.step_microseconds = best_cost;
+  resident_plans_[fields] = best;
   return best;
 }
 
