@@ -90,9 +90,19 @@ struct DevicePeaks {
 ///        the CPU, whose benchmark compares against a reference run instead).
 DevicePeaks measure_device_peaks(const Device& device);
 
-/// @brief The simulator of @p device (DeviceError for a backend not compiled in).
+/// @brief How the CUDA simulator advances the state (docs/simulation.md): `Automatic` (the path
+///        of shorter modelled step), one kernel per step, a cluster-resident plan, or one kernel
+///        per step on dense tiles with the tensor cores. The CPU backend has one path.
+enum class StepPath { Automatic, PerStep, Resident, DenseTiles };
+
+/// @brief "auto", "per-step", "resident" or "dense-tiles"; InputError naming @p flag otherwise.
+StepPath parse_step_path(const std::string& text, const std::string& flag);
+
+/// @brief The simulator of @p device (DeviceError for a backend not compiled in, and for a
+///        @p path other than Automatic on the CPU).
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,
-                                                           Precision precision = Precision::Float32);
+                                                           Precision precision = Precision::Float32,
+                                                           StepPath path = StepPath::Automatic);
 
 /// @brief Checks θ (N×B): size, finiteness, range [0, 1]; InputError naming @p source otherwise.
 void validate_theta(const MatrixRM& theta, long nodes, const std::string& source);

@@ -24,6 +24,7 @@ struct BenchOptions {
   double simulated_ms = 50.0;
   bool no_reference = false;
   std::string export_folder;
+  std::string step_kernel = "auto";
 };
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -62,7 +63,12 @@ double reference_seconds(const SimulationProblem& problem, const MatrixRM& theta
 }
 
 int run_bench_simulate(const BenchOptions& options) {
+  const StepPath path = parse_step_path(options.step_kernel, "--step-kernel");
   const Device device = resolve_device(options.common.device);
+  if (path != StepPath::Automatic && device.kind != DeviceKind::Cuda) {
+    throw DeviceError("--step-kernel " + options.step_kernel + ": kernels are chosen on --device cuda only (this run: " +
+                      to_string(device.kind) + ")");
+  }
   const ForwardConfig config =
       read_forward_config(load_config(options.common, overrides_of(options.common), DefaultConfig::Simulation));
   GeometryConfig heart_config;
@@ -111,7 +117,7 @@ int run_bench_simulate(const BenchOptions& options) {
     run_config.time.duration_ms = options.simulated_ms;
     const SimulationProblem problem = make_problem(heart, prepared, run_config);
     MatrixRM theta = MatrixRM::Constant(heart.size(), fields, kHealthyTheta);
-    const auto simulator = make_ensemble_simulator(device, problem, Precision::Float32);
+    const auto simulator = make_ensemble_simulator(device, problem, Precision::Float32, path);
     simulator->run(theta);  // warm-up: page in the operator, start the threads, load the kernels of this B
     const auto start = std::chrono::steady_clock::now();
     simulator->run(theta);
@@ -162,6 +168,10 @@ Runner register_bench(CLI::App& app) {
   simulate->add_option("--cases", options->cases, "NODESxFIELDS cases")->capture_default_str();
   simulate->add_option("--simulated-ms", options->simulated_ms, "Simulated time per case in ms")->capture_default_str();
   simulate->add_flag("--no-reference", options->no_reference, "Skip the Eigen CPU reference run (slow for large hearts)");
+  simulate->add_option("--step-kernel", options->step_kernel,
+                       "CUDA only: auto (the path of shorter modelled step), per-step, resident or dense-tiles "
+                       "(docs/simulation.md), to time one path against another")
+      ->capture_default_str();
   simulate->add_option("--export", options->export_folder,
                        "Write each case's problem (case_NxB.h5) and cardiobo's figures (cardiobo_results.tsv) here, "
                        "for tools/reference/ap_torch.py");

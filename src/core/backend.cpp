@@ -34,17 +34,32 @@ void validate_theta(const MatrixRM& theta, long nodes, const std::string& source
   }
 }
 
+StepPath parse_step_path(const std::string& text, const std::string& flag) {
+  if (text == "auto") return StepPath::Automatic;
+  if (text == "per-step") return StepPath::PerStep;
+  if (text == "resident") return StepPath::Resident;
+  if (text == "dense-tiles") return StepPath::DenseTiles;
+  throw InputError(flag + " " + text + ": expected auto, per-step, resident or dense-tiles");
+}
+
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,
-                                                           Precision precision) {
+                                                           Precision precision, StepPath path) {
   if (device.kind == DeviceKind::Cuda) {
 #ifdef CARDIOBO_HAVE_CUDA
     // float64 stays on the CPU under --device auto; asked for explicitly on a GPU it is an error.
     if (precision == Precision::Float32 || !device.automatic) {
-      return cuda::make_ensemble_simulator(problem, precision, device.cuda_ordinal);
+      const cuda::StepKernel kernel = path == StepPath::PerStep      ? cuda::StepKernel::PerStep
+                                      : path == StepPath::Resident   ? cuda::StepKernel::Resident
+                                      : path == StepPath::DenseTiles ? cuda::StepKernel::DenseTiles
+                                                                     : cuda::StepKernel::Automatic;
+      return cuda::make_ensemble_simulator(problem, precision, device.cuda_ordinal, kernel);
     }
 #else
     throw DeviceError("--device cuda: this cardiobo was built without CUDA (reconfigure with -DCARDIOBO_CUDA=ON)");
 #endif
+  }
+  if (path != StepPath::Automatic) {
+    throw DeviceError("--step-kernel: the CPU backend has one way to step; a kernel can be chosen with --device cuda only");
   }
   return cpu::make_ensemble_simulator(problem, precision);
 }
