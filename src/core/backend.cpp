@@ -48,11 +48,7 @@ std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device,
 #ifdef CARDIOBO_HAVE_CUDA
     // float64 stays on the CPU under --device auto; asked for explicitly on a GPU it is an error.
     if (precision == Precision::Float32 || !device.automatic) {
-      const cuda::StepKernel kernel = path == StepPath::PerStep      ? cuda::StepKernel::PerStep
-                                      : path == StepPath::Resident   ? cuda::StepKernel::Resident
-                                      : path == StepPath::DenseTiles ? cuda::StepKernel::DenseTiles
-                                                                     : cuda::StepKernel::Automatic;
-      return cuda::make_ensemble_simulator(problem, precision, device.cuda_ordinal, kernel);
+      return cuda::make_ensemble_simulator(problem, precision, device.cuda_ordinal, path);
     }
 #else
     throw DeviceError("--device cuda: this cardiobo was built without CUDA (reconfigure with -DCARDIOBO_CUDA=ON)");

@@ -112,6 +112,17 @@ namespace {
 
 constexpr long kTileRows = 16, kTileSteps = 8, kDenseSliceRows = 32;
 
+/// Calls @p visit(slice, local row, entry index) for every stored entry of every real row.
+template <class Visit>
+void for_each_entry(const SlicedOperator& op, Visit&& visit) {
+  for (long s = 0; s < op.slices(); ++s) {
+    const long first = s * op.slice_rows;
+    for (long r = 0; r < op.slice_rows && first + r < op.nodes; ++r) {
+      for (long k = 0; k < op.row_nonzeros[static_cast<size_t>(first + r)]; ++k) visit(s, r, static_cast<size_t>(op.entry(s, r, k)));
+    }
+  }
+}
+
 /// Position in DenseSliceTiles::values, relative to the slice's start, of tile entry (row, column).
 long tile_offset(long row, long column) {
   const long step = column / kTileSteps, c = column % kTileSteps, m_tile = row / kTileRows, r = row % kTileRows;
@@ -145,16 +156,10 @@ DenseSliceTiles dense_slice_tiles(const SlicedOperator& op) {
     tiles.tile_start.push_back(tiles.tile_start.back() + steps * kTileSteps * kDenseSliceRows);
   }
   tiles.values.assign(static_cast<size_t>(tiles.tile_start.back()), 0.0f);
-  for (long s = 0; s < op.slices(); ++s) {
-    const long first = s * op.slice_rows;
-    for (long r = 0; r < op.slice_rows && first + r < op.nodes; ++r) {
-      for (long k = 0; k < op.row_nonzeros[static_cast<size_t>(first + r)]; ++k) {
-        const auto entry = static_cast<size_t>(op.entry(s, r, k));
-        tiles.values[static_cast<size_t>(tiles.tile_start[static_cast<size_t>(s)] + tile_offset(r, op.local_columns[entry]))] +=
-            op.values[entry];
-      }
-    }
-  }
+  for_each_entry(op, [&](long s, long r, size_t entry) {
+    tiles.values[static_cast<size_t>(tiles.tile_start[static_cast<size_t>(s)] + tile_offset(r, op.local_columns[entry]))] +=
+        op.values[entry];
+  });
   return tiles;
 }
 
@@ -176,16 +181,10 @@ MatrixRM apply_dense_tiles(const SlicedOperator& op, const DenseSliceTiles& tile
 MatrixRM apply_sliced(const SlicedOperator& op, const MatrixRM& x) {
   if (x.rows() != op.nodes) throw InputError("apply_sliced: x has the wrong row count");
   MatrixRM y = MatrixRM::Zero(op.nodes, x.cols());
-  for (long s = 0; s < op.slices(); ++s) {
+  for_each_entry(op, [&](long s, long r, size_t entry) {
     const std::int32_t* halo = op.halo_nodes.data() + op.halo_start[static_cast<size_t>(s)];
-    const long first = s * op.slice_rows;
-    for (long r = 0; r < op.slice_rows && first + r < op.nodes; ++r) {
-      for (long k = 0; k < op.row_nonzeros[static_cast<size_t>(first + r)]; ++k) {
-        const auto entry = static_cast<size_t>(op.entry(s, r, k));
-        y.row(first + r) += static_cast<double>(op.values[entry]) * x.row(halo[op.local_columns[entry]]);
-      }
-    }
-  }
+    y.row(s * op.slice_rows + r) += static_cast<double>(op.values[entry]) * x.row(halo[op.local_columns[entry]]);
+  });
   return y;
 }
 

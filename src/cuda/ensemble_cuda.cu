@@ -18,7 +18,7 @@
 // a whole sampling period in one kernel on a thread-block cluster that keeps the state in shared
 // memory (resident_euler_period); a model of both paths' step times picks one (choose_resident_plan).
 // Many fields at once can instead take each slice's operator as a dense tile on the tensor cores
-// (dense_tile_euler_step, 3×TF32), reached through StepKernel::DenseTiles.
+// (dense_tile_euler_step, 3×TF32), reached through StepPath::DenseTiles.
 
 #include <algorithm>
 #include <cmath>
@@ -693,7 +693,7 @@ struct DeviceDenseTiles {
 
 class CudaEnsembleSimulator final : public EnsembleSimulator {
  public:
-  CudaEnsembleSimulator(const SimulationProblem& problem, int ordinal, StepKernel kernel)
+  CudaEnsembleSimulator(const SimulationProblem& problem, int ordinal, StepPath kernel)
       : problem_(problem), ordinal_(ordinal), kernel_(kernel) {
     CARDIOBO_CUDA_CHECK(cudaSetDevice(ordinal_));
     const long n = problem.nodes();
@@ -760,7 +760,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
 
   SimulationProblem problem_;
   int ordinal_;
-  StepKernel kernel_;
+  StepPath kernel_;
   std::string name_;
   /// The best resident plan for @p fields fields (cluster 0 when none fits), building the
   /// operator sliced for its block rows on first use.
@@ -919,12 +919,12 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long fields = theta_in.cols();
   // Automatic takes whichever path's modelled step is shorter: resident plans for few fields of a
   // small heart, the per-step kernel otherwise (docs/simulation.md).
-  dense_fields_ = kernel_ == StepKernel::DenseTiles ? choose_dense_fields(fields) : 0;
-  plan_ = kernel_ == StepKernel::PerStep || kernel_ == StepKernel::DenseTiles ? ResidentPlan{} : choose_resident_plan(fields);
-  if (kernel_ == StepKernel::Automatic && plan_.cluster > 0 && plan_.step_microseconds >= per_step_microseconds(n, fields)) {
+  dense_fields_ = kernel_ == StepPath::DenseTiles ? choose_dense_fields(fields) : 0;
+  plan_ = kernel_ == StepPath::PerStep || kernel_ == StepPath::DenseTiles ? ResidentPlan{} : choose_resident_plan(fields);
+  if (kernel_ == StepPath::Automatic && plan_.cluster > 0 && plan_.step_microseconds >= per_step_microseconds(n, fields)) {
     plan_ = ResidentPlan{};
   }
-  if (kernel_ == StepKernel::Resident && plan_.cluster == 0) {
+  if (kernel_ == StepPath::Resident && plan_.cluster == 0) {
     throw DeviceError("cuda simulator: no resident plan fits " + std::to_string(n) + " nodes × " + std::to_string(fields) +
                       " fields on this device");
   }
@@ -1087,7 +1087,7 @@ __global__ void fma_peak_kernel(float* out, int iterations) {
 }  // namespace
 
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision,
-                                                           int ordinal, StepKernel kernel) {
+                                                           int ordinal, StepPath kernel) {
   if (precision != Precision::Float32) throw DeviceError("--device cuda: the CUDA simulator computes in float32");
   return std::make_unique<CudaEnsembleSimulator>(problem, ordinal, kernel);
 }

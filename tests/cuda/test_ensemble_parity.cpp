@@ -63,9 +63,7 @@ MatrixRM random_infarcts(const Heart& heart, long fields, std::uint64_t seed) {
   return theta;
 }
 
-using cuda::StepKernel;
-
-std::unique_ptr<EnsembleSimulator> gpu_simulator(const SimulationProblem& problem, StepKernel kernel) {
+std::unique_ptr<EnsembleSimulator> gpu_simulator(const SimulationProblem& problem, StepPath kernel) {
 #if CARDIOBO_HAVE_CUDA
   return cuda::make_ensemble_simulator(problem, Precision::Float32, resolve_device("cuda").cuda_ordinal, kernel);
 #else
@@ -74,15 +72,15 @@ std::unique_ptr<EnsembleSimulator> gpu_simulator(const SimulationProblem& proble
 #endif
 }
 
-std::string kernel_name(StepKernel kernel) {
+std::string kernel_name(StepPath kernel) {
   switch (kernel) {
-    case StepKernel::Resident: return "Resident";
-    case StepKernel::DenseTiles: return "DenseTiles";
+    case StepPath::Resident: return "Resident";
+    case StepPath::DenseTiles: return "DenseTiles";
     default: return "PerStep";
   }
 }
 
-class CudaParity : public ::testing::TestWithParam<std::tuple<long, StepKernel>> {};
+class CudaParity : public ::testing::TestWithParam<std::tuple<long, StepPath>> {};
 
 TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
@@ -123,14 +121,14 @@ TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
 // 32 fields per block; the resident plans of these sizes are printed.
 INSTANTIATE_TEST_SUITE_P(Fields, CudaParity,
                          ::testing::Combine(::testing::Values(1L, 2L, 3L, 7L, 64L, 105L),
-                                            ::testing::Values(StepKernel::PerStep, StepKernel::Resident, StepKernel::DenseTiles)),
+                                            ::testing::Values(StepPath::PerStep, StepPath::Resident, StepPath::DenseTiles)),
                          [](const auto& info) {
                            return std::to_string(std::get<0>(info.param)) + "_" + kernel_name(std::get<1>(info.param));
                          });
 
 // Snapshots at multiples of the graph's period are taken between graph replays; any other
 // interval runs by direct launches up to each sample or snapshot. Both must give the CPU backend's potentials.
-class CudaSnapshotParity : public ::testing::TestWithParam<std::tuple<double, StepKernel>> {};
+class CudaSnapshotParity : public ::testing::TestWithParam<std::tuple<double, StepPath>> {};
 
 TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
@@ -159,7 +157,7 @@ TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
 
 INSTANTIATE_TEST_SUITE_P(Intervals, CudaSnapshotParity,
                          ::testing::Combine(::testing::Values(2.0, 1.5),
-                                            ::testing::Values(StepKernel::PerStep, StepKernel::Resident, StepKernel::DenseTiles)),
+                                            ::testing::Values(StepPath::PerStep, StepPath::Resident, StepPath::DenseTiles)),
                          [](const auto& info) {
                            return (std::get<0>(info.param) == 2.0 ? std::string("TwoPeriods") : std::string("OneAndAHalf")) +
                                   "_" + kernel_name(std::get<1>(info.param));
