@@ -137,6 +137,71 @@ __device__ __forceinline__ bool track_crossings(float u, float u_next, float t, 
   return false;
 }
 
+/// Copies the state of a slice's halo into shared memory: node k of @p halo_nodes (k < @p halo;
+/// zeros for k in [halo, rows)) to @p halo_state[k·Stride], as Chunks chunks of P fields from
+/// field @p field0 on. Eight independent gathers in flight per thread: one at a time, the staging
+/// is a chain of L2 round trips and costs more than the products that follow.
+template <int P, int Chunks>
+__device__ __forceinline__ void stage_halo(const float* __restrict__ u, int padded_fields, int field0,
+                                           const std::int32_t* __restrict__ halo_nodes, int halo, int rows, int stride,
+                                           float* halo_state) {
+  constexpr int kInFlight = 8;
+  const int items = rows * Chunks;
+  for (int base = threadIdx.x; base < items; base += kInFlight * blockDim.x) {
+    int node[kInFlight];
+#pragma unroll
+    for (int j = 0; j < kInFlight; ++j) {
+      const int index = base + j * blockDim.x, k = index / Chunks;
+      node[j] = index < items && k < halo ? halo_nodes[k] : -1;
+    }
+    float x[kInFlight][P];
+#pragma unroll
+    for (int j = 0; j < kInFlight; ++j) {
+      const int chunk = (base + j * blockDim.x) % Chunks;
+      if (node[j] >= 0) {
+        load_fields<P>(u + static_cast<long>(node[j]) * padded_fields + field0 + chunk * P, x[j]);
+      } else {
+#pragma unroll
+        for (int p = 0; p < P; ++p) x[j][p] = 0.0f;
+      }
+    }
+#pragma unroll
+    for (int j = 0; j < kInFlight; ++j) {
+      const int index = base + j * blockDim.x;
+      if (index < items) store_fields<P>(halo_state + (index / Chunks) * stride + (index % Chunks) * P, x[j]);
+    }
+  }
+  __syncthreads();
+}
+
+/// The Euler step of P consecutive node-fields of @p row at @p index, given their diffusion terms
+/// (the rows' products with u): reaction, stimulus, and the activation/repolarisation record.
+template <int P>
+__device__ __forceinline__ void update_node_fields(const StateView& s, const float* __restrict__ u, float* __restrict__ u_next,
+                                                   long index, int row, long step, float dt, const ModelConstants& m,
+                                                   const float (&diffusion)[P]) {
+  const float t = static_cast<float>(step) * dt;
+  const float current = (step >= s.stimulus_first[row] && step < s.stimulus_last[row]) ? s.amplitude[row] : 0.0f;
+  float ui[P], vi[P], th[P], un[P], act[P], rep[P];
+  load_fields<P>(u + index, ui);
+  load_fields<P>(s.v + index, vi);
+  load_fields<P>(s.theta + index, th);
+  load_fields<P>(s.activation + index, act);
+  load_fields<P>(s.repolarisation + index, rep);
+  bool crossed = false;
+#pragma unroll
+  for (int p = 0; p < P; ++p) {
+    un[p] = aliev_panfilov_update(ui[p], vi[p], th[p], current, diffusion[p], m, dt);
+    crossed |= track_crossings(ui[p], un[p], t, dt, act[p], rep[p]);
+  }
+  store_fields<P>(u_next + index, un);
+  store_fields<P>(s.v + index, vi);
+  if (crossed) {
+    store_fields<P>(s.activation + index, act);
+    store_fields<P>(s.repolarisation + index, rep);
+  }
+}
+
 /// Adds one row's product with the halo state to @p diffusion: groups [@p first, @p groups) of
 /// four consecutive non-zeros in steps of S (SELL order: group g of the row at g·@p pitch; one
 /// 16-byte load of values and one 8-byte load of halo indices each, sliced_operator.hpp); the P
@@ -176,29 +241,7 @@ __global__ void __launch_bounds__(kSliceRows * T)
   const int field0 = blockIdx.y * F;
   const int halo0 = op.halo_start[slice];
   const int halo = op.halo_start[slice + 1] - halo0;
-  // Eight independent gathers in flight per thread: one at a time, the staging is a chain of
-  // L2 round trips and costs more than the products that follow.
-  constexpr int kInFlight = 8;
-  for (int base = threadIdx.x; base < halo * T; base += kInFlight * blockDim.x) {
-    int node[kInFlight];
-#pragma unroll
-    for (int j = 0; j < kInFlight; ++j) {
-      const int index = base + j * blockDim.x;
-      node[j] = index < halo * T ? op.halo_nodes[halo0 + index / T] : -1;
-    }
-    float x[kInFlight][P];
-#pragma unroll
-    for (int j = 0; j < kInFlight; ++j) {
-      const int lane = (base + j * blockDim.x) % T;
-      if (node[j] >= 0) load_fields<P>(u + static_cast<long>(node[j]) * s.padded_fields + field0 + lane * P, x[j]);
-    }
-#pragma unroll
-    for (int j = 0; j < kInFlight; ++j) {
-      const int index = base + j * blockDim.x;
-      if (node[j] >= 0) store_fields<P>(halo_state + (index / T) * F + (index % T) * P, x[j]);
-    }
-  }
-  __syncthreads();
+  stage_halo<P, T>(u, s.padded_fields, field0, op.halo_nodes + halo0, halo, halo, F, halo_state);
 
   const int r = threadIdx.x / T, lane = threadIdx.x - r * T;
   const int row = slice * kSliceRows + r;
@@ -212,27 +255,8 @@ __global__ void __launch_bounds__(kSliceRows * T)
   float diffusion[P] = {};
   sell_row_product<P, F, 1>(values, columns, kSliceRows, 0, groups, halo_state, lane * P, diffusion);
 
-  const long index = static_cast<long>(row) * s.padded_fields + field0 + lane * P;
-  const float t = static_cast<float>(step) * clock.dt;
-  const float current = (step >= s.stimulus_first[row] && step < s.stimulus_last[row]) ? s.amplitude[row] : 0.0f;
-  float ui[P], vi[P], th[P], un[P], act[P], rep[P];
-  load_fields<P>(u + index, ui);
-  load_fields<P>(s.v + index, vi);
-  load_fields<P>(s.theta + index, th);
-  load_fields<P>(s.activation + index, act);
-  load_fields<P>(s.repolarisation + index, rep);
-  bool crossed = false;
-#pragma unroll
-  for (int p = 0; p < P; ++p) {
-    un[p] = aliev_panfilov_update(ui[p], vi[p], th[p], current, diffusion[p], m, clock.dt);
-    crossed |= track_crossings(ui[p], un[p], t, clock.dt, act[p], rep[p]);
-  }
-  store_fields<P>(u_next + index, un);
-  store_fields<P>(s.v + index, vi);
-  if (crossed) {
-    store_fields<P>(s.activation + index, act);
-    store_fields<P>(s.repolarisation + index, rep);
-  }
+  update_node_fields<P>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + lane * P, row, step, clock.dt, m,
+                        diffusion);
 }
 
 /// x = hi + lo with hi and lo TF32 (10-bit mantissa) values: hi·hi + hi·lo + lo·hi on the tensor
@@ -270,29 +294,7 @@ __global__ void __launch_bounds__(64 * NG)
   const int halo0 = op.halo_start[slice];
   const int halo = op.halo_start[slice + 1] - halo0;
   const int steps = tiles.steps[slice];
-  const int items = steps * 8 * kChunks;
-  constexpr int kInFlight = 8;
-  for (int base = threadIdx.x; base < items; base += kInFlight * blockDim.x) {
-    int node[kInFlight];
-#pragma unroll
-    for (int j = 0; j < kInFlight; ++j) {
-      const int index = base + j * blockDim.x, k = index / kChunks;
-      node[j] = index < items && k < halo ? op.halo_nodes[halo0 + k] : -1;
-    }
-    float4 x[kInFlight];
-#pragma unroll
-    for (int j = 0; j < kInFlight; ++j) {
-      const int chunk = (base + j * blockDim.x) % kChunks;
-      x[j] = node[j] >= 0 ? *reinterpret_cast<const float4*>(u + static_cast<long>(node[j]) * s.padded_fields + field0 + chunk * 4)
-                          : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
-    }
-#pragma unroll
-    for (int j = 0; j < kInFlight; ++j) {
-      const int index = base + j * blockDim.x;
-      if (index < items) *reinterpret_cast<float4*>(halo_state + (index / kChunks) * kStride + (index % kChunks) * 4) = x[j];
-    }
-  }
-  __syncthreads();
+  stage_halo<4, kChunks>(u, s.padded_fields, field0, op.halo_nodes + halo0, halo, steps * 8, kStride, halo_state);
 
   const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
   const int m_tile = warp % 2, group = warp / 2, g = lane / 4, c = lane % 4;
@@ -321,34 +323,16 @@ __global__ void __launch_bounds__(64 * NG)
     }
   }
 
-  const float time = static_cast<float>(step) * clock.dt;
 #pragma unroll
   for (int half = 0; half < 2; ++half) {
     const int row = slice * kSliceRows + m_tile * 16 + g + 8 * half;
     if (row >= op.nodes) continue;
-    const float current = (step >= s.stimulus_first[row] && step < s.stimulus_last[row]) ? s.amplitude[row] : 0.0f;
 #pragma unroll
     for (int t = 0; t < NT; ++t) {
-      const long index = static_cast<long>(row) * s.padded_fields + field0 + group * NT * 8 + t * 8 + 2 * c;
-      float ui[2], vi[2], th[2], act[2], rep[2], un[2];
-      load_fields<2>(u + index, ui);
-      load_fields<2>(s.v + index, vi);
-      load_fields<2>(s.theta + index, th);
-      load_fields<2>(s.activation + index, act);
-      load_fields<2>(s.repolarisation + index, rep);
-      bool crossed = false;
-#pragma unroll
-      for (int p = 0; p < 2; ++p) {
-        const float diffusion = main_sum[t][2 * half + p] + correction[t][2 * half + p];
-        un[p] = aliev_panfilov_update(ui[p], vi[p], th[p], current, diffusion, m, clock.dt);
-        crossed |= track_crossings(ui[p], un[p], time, clock.dt, act[p], rep[p]);
-      }
-      store_fields<2>(u_next + index, un);
-      store_fields<2>(s.v + index, vi);
-      if (crossed) {
-        store_fields<2>(s.activation + index, act);
-        store_fields<2>(s.repolarisation + index, rep);
-      }
+      const float diffusion[2] = {main_sum[t][2 * half] + correction[t][2 * half],
+                                  main_sum[t][2 * half + 1] + correction[t][2 * half + 1]};
+      update_node_fields<2>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + group * NT * 8 + t * 8 + 2 * c,
+                            row, step, clock.dt, m, diffusion);
     }
   }
 }
