@@ -356,6 +356,10 @@ constexpr int resident_thread_limit(int fields) { return fields == 4 ? 512 : kMa
 template <int P, int S>
 __global__ void __launch_bounds__(resident_thread_limit(P))
     resident_euler_period(OperatorView op, StateView s, Clock clock, ModelConstants m, int rows, int steps) {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ < 900
+  // Thread-block clusters need compute capability 9.0: choose_resident_plan plans none below it.
+  __trap();
+#else
   // Shared memory: own u (2 × rows × P floats), the halo's state (halo × P), its sources (halo ints).
   extern __shared__ float shared[];
   namespace cg = cooperative_groups;
@@ -450,6 +454,7 @@ __global__ void __launch_bounds__(resident_thread_limit(P))
     store_fields<P>(s.activation + index, act);
     store_fields<P>(s.repolarisation + index, rep);
   }
+#endif
 }
 
 /// Copies the ECG of the sample just computed (scratch, B × L column-major) into the record.
@@ -707,6 +712,8 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     name_ = properties.name;
     shared_limit_ = static_cast<long>(properties.sharedMemPerBlockOptin);
     multiprocessors_ = properties.multiProcessorCount;
+    compute_capability_ = std::to_string(properties.major) + "." + std::to_string(properties.minor);
+    has_clusters_ = properties.major >= 9;
   }
 
   std::string description() const override {
@@ -766,6 +773,8 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   std::string plan_description_ = "no run yet";
   long shared_limit_ = 0;
   int multiprocessors_ = 1;
+  std::string compute_capability_;
+  bool has_clusters_ = false;  ///< thread-block clusters (compute capability 9.0): resident plans possible
   CudaStream stream_;
   CublasHandle blas_;
   DeviceBuffer<unsigned char> blas_workspace_;
@@ -823,6 +832,7 @@ constexpr double kResidentFixedMicroseconds = 3.5, kResidentPerLoadMicroseconds 
 ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
   // An estimation runs the same batch size a hundred times: plan it once.
   if (const auto known = resident_plans_.find(fields); known != resident_plans_.end()) return known->second;
+  if (!has_clusters_) return resident_plans_[fields] = ResidentPlan{};
   const long n = problem_.nodes();
   const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
   ResidentPlan best;
@@ -907,6 +917,10 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   plan_ = kernel_ == StepPath::PerStep || kernel_ == StepPath::DenseTiles ? ResidentPlan{} : choose_resident_plan(fields);
   if (kernel_ == StepPath::Automatic && plan_.cluster > 0 && plan_.step_microseconds >= per_step_microseconds(n, fields)) {
     plan_ = ResidentPlan{};
+  }
+  if (kernel_ == StepPath::Resident && !has_clusters_) {
+    throw DeviceError("cuda simulator: resident plans need thread-block clusters (compute capability 9.0); " + name_ +
+                      " has " + compute_capability_);
   }
   if (kernel_ == StepPath::Resident && plan_.cluster == 0) {
     throw DeviceError("cuda simulator: no resident plan fits " + std::to_string(n) + " nodes × " + std::to_string(fields) +
