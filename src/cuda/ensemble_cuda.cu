@@ -227,10 +227,17 @@ __device__ __forceinline__ void sell_row_product(const float4* __restrict__ valu
   }
 }
 
-/// One forward-Euler step of F = P·T fields of one slice: block = 32 rows × T threads, each
-/// thread P consecutive fields of one row.
-template <int P, int T>
-__global__ void __launch_bounds__(kSliceRows * T)
+/// One forward-Euler step of F = P·T fields of one slice: block = 32 rows × S × T threads, thread
+/// (row, split, lane) holding fields [lane·P, lane·P + P) and summing every S-th group of the
+/// row's non-zeros. Splitting the row shortens each thread's chain of operator loads S-fold and
+/// multiplies the warps that hide them (the step is latency-bound where the problem fills a
+/// fraction of the card's thread slots: docs/performance.md). The T lanes of a (row, split) are
+/// adjacent, so that the eight threads of a quarter-warp read one halo node's 32 consecutive
+/// floats. With the splits adjacent instead (measured in session 5: 25–45% slower than one thread
+/// per row from B = 32 on), a quarter-warp reads two nodes' fields on the same banks — our
+/// reading: the product's shared-memory wavefronts double.
+template <int P, int T, int S>
+__global__ void __launch_bounds__(kSliceRows * T * S)
     sliced_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
   extern __shared__ float halo_state[];  // halo × F
   constexpr int F = P * T;
@@ -243,17 +250,25 @@ __global__ void __launch_bounds__(kSliceRows * T)
   const int halo = op.halo_start[slice + 1] - halo0;
   stage_halo<P, T>(u, s.padded_fields, field0, op.halo_nodes + halo0, halo, halo, F, halo_state);
 
-  const int r = threadIdx.x / T, lane = threadIdx.x - r * T;
+  static_assert(T * S <= 32, "the threads of a row share a warp");
+  const int lane = threadIdx.x % T, split = threadIdx.x / T % S, r = threadIdx.x / (T * S);
   const int row = slice * kSliceRows + r;
-  if (row >= op.nodes) return;
+  const bool active = row < op.nodes;
   // Four consecutive non-zeros of the row per iteration: one 16-byte load of values, one 8-byte
   // load of halo indices (sliced_operator.hpp), and each row stops at its own length.
   const long first = op.entry_start[slice];
-  const int groups = op.row_nonzeros[row] / 4;
+  const int groups = active ? op.row_nonzeros[row] / 4 : 0;
   const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + first) + r;
   const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
   float diffusion[P] = {};
-  sell_row_product<P, F, 1>(values, columns, kSliceRows, 0, groups, halo_state, lane * P, diffusion);
+  sell_row_product<P, F, S>(values, columns, kSliceRows, split, groups, halo_state, lane * P, diffusion);
+  // Rows past the heart stay until here: every lane of a warp takes part in the shuffles.
+#pragma unroll
+  for (int width = S / 2; width > 0; width /= 2) {
+#pragma unroll
+    for (int p = 0; p < P; ++p) diffusion[p] += __shfl_xor_sync(0xffffffffu, diffusion[p], width * T);
+  }
+  if (!active || split != 0) return;
 
   update_node_fields<P>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + lane * P, row, step, clock.dt, m,
                         diffusion);
@@ -280,9 +295,14 @@ __device__ __forceinline__ void mma_tf32(float (&d)[4], const unsigned (&a)[4], 
 /// thread applies the reaction to the 4·NT node-fields its accumulators hold (rows g, g + 8,
 /// fields 2c, 2c + 1 of each n-tile). Where the per-step kernel loads a halo value once per
 /// non-zero and field, a fragment here serves 16 rows, so shared-memory traffic per step falls
-/// by the tile's density × 16 (about 7× at 1.2 k nodes).
+/// by the tile's density × 16 (about 7× at 1.2 k nodes). kDenseSplit groups of warps take every
+/// kDenseSplit-th k-step each and add their partial products through shared memory at the end:
+/// with one group the 1.2 k-node halo (≤ 448 × 72 floats at F = 64) let one block of 8 warps run
+/// per SM, too few to hide the tile loads (measured, docs/performance.md).
+constexpr int kDenseSplit = 4;
+
 template <int NT, int NG>
-__global__ void __launch_bounds__(64 * NG)
+__global__ void __launch_bounds__(64 * NG * kDenseSplit)
     dense_tile_euler_step(OperatorView op, DenseTileView tiles, StateView s, Clock clock, ModelConstants m) {
   extern __shared__ float halo_state[];  // K × (F + 8): the pad puts a fragment's four rows on distinct banks
   constexpr int F = 8 * NT * NG, kStride = F + 8, kChunks = F / 4;
@@ -297,14 +317,15 @@ __global__ void __launch_bounds__(64 * NG)
   stage_halo<4, kChunks>(u, s.padded_fields, field0, op.halo_nodes + halo0, halo, steps * 8, kStride, halo_state);
 
   const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
-  const int m_tile = warp % 2, group = warp / 2, g = lane / 4, c = lane % 4;
+  constexpr int kWarpsPerPart = 2 * NG;
+  const int m_tile = warp % 2, group = warp / 2 % NG, part = warp / kWarpsPerPart, g = lane / 4, c = lane % 4;
   // Products of the high parts and the two cross terms in separate accumulators: two independent
   // chains of tensor-core instructions per n-tile instead of one of three.
   float main_sum[NT][4] = {}, correction[NT][4] = {};
   const float4* __restrict__ a_tile = reinterpret_cast<const float4*>(tiles.values + tiles.tile_start[slice]) + m_tile * 32 + lane;
   const float* b_base = halo_state + c * kStride + group * NT * 8 + g;
 #pragma unroll 2
-  for (int j = 0; j < steps; ++j) {
+  for (int j = part; j < steps; j += kDenseSplit) {
     const float4 a = a_tile[j * 64];
     unsigned a_hi[4], a_lo[4];
     split_tf32(a.x, a_hi[0], a_lo[0]);
@@ -322,6 +343,29 @@ __global__ void __launch_bounds__(64 * NG)
       mma_tf32(correction[t], a_hi, b_lo[0], b_lo[1]);
     }
   }
+  // Parts 1… hand their sums to part 0 in the staging buffer, which nobody reads any more.
+  __syncthreads();
+  float* const partial = halo_state + (warp % kWarpsPerPart) * (NT * 4 * 32) + lane;
+  constexpr int kPartStride = kWarpsPerPart * NT * 4 * 32;
+  if (part > 0) {
+#pragma unroll
+    for (int t = 0; t < NT; ++t) {
+#pragma unroll
+      for (int i = 0; i < 4; ++i) partial[(part - 1) * kPartStride + (t * 4 + i) * 32] = main_sum[t][i] + correction[t][i];
+    }
+  }
+  __syncthreads();
+  if (part > 0) return;
+  float total[NT][4];
+#pragma unroll
+  for (int t = 0; t < NT; ++t) {
+#pragma unroll
+    for (int i = 0; i < 4; ++i) {
+      total[t][i] = main_sum[t][i] + correction[t][i];
+#pragma unroll
+      for (int q = 0; q < kDenseSplit - 1; ++q) total[t][i] += partial[q * kPartStride + (t * 4 + i) * 32];
+    }
+  }
 
 #pragma unroll
   for (int half = 0; half < 2; ++half) {
@@ -329,8 +373,7 @@ __global__ void __launch_bounds__(64 * NG)
     if (row >= op.nodes) continue;
 #pragma unroll
     for (int t = 0; t < NT; ++t) {
-      const float diffusion[2] = {main_sum[t][2 * half] + correction[t][2 * half],
-                                  main_sum[t][2 * half + 1] + correction[t][2 * half + 1]};
+      const float diffusion[2] = {total[t][2 * half], total[t][2 * half + 1]};
       update_node_fields<2>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + group * NT * 8 + t * 8 + 2 * c,
                             row, step, clock.dt, m, diffusion);
     }
@@ -483,28 +526,86 @@ int fields_per_block(long fields, long max_halo) {
   return best;
 }
 
-template <int P, int T>
-void launch_step(const OperatorView& op, const StateView& s, const Clock& clock, const ModelConstants& m, long halo_bytes,
-                 cudaStream_t stream) {
-  static_assert(P * T <= 32, "a block handles at most 32 fields");
-  const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows),
-                  static_cast<unsigned>(s.padded_fields / (P * T)));
-  sliced_euler_step<P, T><<<grid, kSliceRows * T, halo_bytes, stream>>>(op, s, clock, m);
-  CARDIOBO_CUDA_CHECK_LAUNCH();
+/// The per-step kernel's shape: F fields per block (P·T) and S threads per row.
+struct StepShape {
+  int fields = 1;
+  int split = 1;
+};
+
+/// Calls @p action with the (P, T, S) template arguments of @p shape.
+template <class Action>
+auto with_step_kernel(const StepShape& shape, Action&& action) {
+  auto split = [&](auto p, auto t) {
+    switch (shape.split) {
+      case 1: return action(p, t, std::integral_constant<int, 1>{});
+      case 2: return action(p, t, std::integral_constant<int, 2>{});
+      case 4: return action(p, t, std::integral_constant<int, 4>{});
+      case 8:
+        if constexpr (t() <= 4) return action(p, t, std::integral_constant<int, 8>{});
+        [[fallthrough]];
+      default:
+        throw DeviceError("cuda simulator: no kernel for " + std::to_string(shape.fields) + " fields per block and " +
+                          std::to_string(shape.split) + " threads per row");
+    }
+  };
+  switch (shape.fields) {
+    case 1: return split(std::integral_constant<int, 1>{}, std::integral_constant<int, 1>{});
+    case 2: return split(std::integral_constant<int, 2>{}, std::integral_constant<int, 1>{});
+    case 4: return split(std::integral_constant<int, 4>{}, std::integral_constant<int, 1>{});
+    case 8: return split(std::integral_constant<int, 4>{}, std::integral_constant<int, 2>{});
+    case 16: return split(std::integral_constant<int, 4>{}, std::integral_constant<int, 4>{});
+    case 32: return split(std::integral_constant<int, 4>{}, std::integral_constant<int, 8>{});
+    default: throw DeviceError("cuda simulator: no kernel for " + std::to_string(shape.fields) + " fields per block");
+  }
 }
 
-/// Lets every kernel variant use up to kMaxHaloBytes of dynamic shared memory (above the 48 KB
-/// default); once per simulator, outside any graph capture.
+constexpr int kRowSplits[] = {1, 2, 4, 8};
+
+void launch_step(const StepShape& shape, const OperatorView& op, const StateView& s, const Clock& clock,
+                 const ModelConstants& m, long max_halo, cudaStream_t stream) {
+  const long halo_bytes = max_halo * shape.fields * static_cast<long>(sizeof(float));
+  with_step_kernel(shape, [&](auto p, auto t, auto split) {
+    const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows),
+                    static_cast<unsigned>(s.padded_fields / shape.fields));
+    sliced_euler_step<p(), t(), split()><<<grid, kSliceRows * t() * split(), halo_bytes, stream>>>(op, s, clock, m);
+    CARDIOBO_CUDA_CHECK_LAUNCH();
+  });
+}
+
+/// Lets every per-step kernel variant use up to kMaxHaloBytes of dynamic shared memory (above the
+/// 48 KB default); once per simulator, outside any graph capture.
 void allow_large_halos() {
-  auto allow = [](auto kernel) {
-    CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(kMaxHaloBytes)));
-  };
-  allow(sliced_euler_step<1, 1>);
-  allow(sliced_euler_step<2, 1>);
-  allow(sliced_euler_step<4, 1>);
-  allow(sliced_euler_step<4, 2>);
-  allow(sliced_euler_step<4, 4>);
-  allow(sliced_euler_step<4, 8>);
+  for (int fields : {1, 2, 4, 8, 16, 32}) {
+    for (int split : kRowSplits) {
+      if (fields == 32 && split == 8) continue;
+      with_step_kernel(StepShape{fields, split}, [](auto p, auto t, auto sp) {
+        CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(sliced_euler_step<p(), t(), sp()>, cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                                 static_cast<int>(kMaxHaloBytes)));
+      });
+    }
+  }
+}
+
+/// Threads per row S of the per-step kernel: the most threads the device runs at once for
+/// @p blocks blocks (each with @p halo_bytes of shared memory), fewest S among equals — as long as
+/// each thread keeps at least four groups of non-zeros (below that the shuffles outweigh the
+/// shorter chain).
+int choose_row_split(int fields, long blocks, long halo_bytes, double groups, int multiprocessors) {
+  int best = 1;
+  long best_threads = 0;
+  for (int split : kRowSplits) {
+    if (fields == 32 && split == 8) break;
+    if (split > 1 && groups / split < 4.0) break;
+    int per_multiprocessor = 0, block_threads = 0;
+    with_step_kernel(StepShape{fields, split}, [&](auto p, auto t, auto sp) {
+      block_threads = kSliceRows * t() * sp();
+      CARDIOBO_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_multiprocessor, sliced_euler_step<p(), t(), sp()>,
+                                                                        block_threads, static_cast<size_t>(halo_bytes)));
+    });
+    const long threads = std::min(blocks, static_cast<long>(per_multiprocessor) * multiprocessors) * block_threads;
+    if (threads > best_threads) best = split, best_threads = threads;
+  }
+  return best;
 }
 
 /// A cluster-resident plan: C blocks of R rows per cluster, F fields per cluster.
@@ -581,25 +682,6 @@ auto with_resident_kernel(const ResidentPlan& plan, Action&& action) {
   }
 }
 
-/// Calls @p action with the (P, T) template arguments of @p fields fields per block.
-template <class Action>
-auto with_fields(int fields, Action&& action) {
-  switch (fields) {
-    case 1: return action(std::integral_constant<int, 1>{}, std::integral_constant<int, 1>{});
-    case 2: return action(std::integral_constant<int, 2>{}, std::integral_constant<int, 1>{});
-    case 4: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 1>{});
-    case 8: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 2>{});
-    case 16: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 4>{});
-    case 32: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 8>{});
-    default: throw DeviceError("cuda simulator: no kernel for " + std::to_string(fields) + " fields per block");
-  }
-}
-
-void launch_step(int fields_per_block, const OperatorView& op, const StateView& s, const Clock& clock,
-                 const ModelConstants& m, long max_halo, cudaStream_t stream) {
-  const long halo_bytes = max_halo * fields_per_block * static_cast<long>(sizeof(float));
-  with_fields(fields_per_block, [&](auto p, auto t) { launch_step<p(), t()>(op, s, clock, m, halo_bytes, stream); });
-}
 
 /// Calls @p action with the (NT, NG) template arguments of the dense-tile kernel for @p fields
 /// fields per block.
@@ -613,16 +695,17 @@ auto with_dense_fields(int fields, Action&& action) {
   }
 }
 
-/// Shared memory of a dense-tile block: the halo's state, K × (F + 8) floats for the widest halo.
+/// Shared memory of a dense-tile block: the halo's state, K × (F + 8) floats for the widest halo,
+/// or the partial sums of kDenseSplit − 1 groups of warps (F × 32 floats each) if more.
 long dense_tile_shared_bytes(int fields, long max_steps) {
-  return max_steps * 8 * (fields + 8) * static_cast<long>(sizeof(float));
+  return std::max(max_steps * 8 * (fields + 8), (kDenseSplit - 1) * fields * 32L) * static_cast<long>(sizeof(float));
 }
 
 void launch_dense_step(int fields, const OperatorView& op, const DenseTileView& tiles, const StateView& s,
                        const Clock& clock, const ModelConstants& m, long max_steps, cudaStream_t stream) {
   with_dense_fields(fields, [&](auto nt, auto ng) {
     const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows), static_cast<unsigned>(s.padded_fields / fields));
-    dense_tile_euler_step<nt(), ng()><<<grid, 64 * ng(), dense_tile_shared_bytes(fields, max_steps), stream>>>(op, tiles, s, clock, m);
+    dense_tile_euler_step<nt(), ng()><<<grid, 64 * ng() * kDenseSplit, dense_tile_shared_bytes(fields, max_steps), stream>>>(op, tiles, s, clock, m);
     CARDIOBO_CUDA_CHECK_LAUNCH();
   });
 }
@@ -770,6 +853,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   std::map<long, ResidentPlan> resident_plans_;                  ///< by fields, as chosen
   ResidentPlan plan_;
   int fields_per_block_ = 1;
+  int row_split_ = 1;  ///< threads per row of the per-step kernel
   std::string plan_description_ = "no run yet";
   long shared_limit_ = 0;
   int multiprocessors_ = 1;
@@ -815,7 +899,7 @@ void CudaEnsembleSimulator::advance(const StateView& state, long local_step, lon
     return;
   }
   for (long k = local_step; k < local_step + count; ++k) {
-    launch_step(fields_per_block_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
+    launch_step(StepShape{fields_per_block_, row_split_}, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
                 sliced_->host.max_halo(), stream_.get());
   }
 }
@@ -935,10 +1019,18 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   } else if (plan_.cluster > 0) {
     plan_description_ = "resident: clusters of " + std::to_string(plan_.cluster) + " blocks × " + std::to_string(plan_.rows) +
                         " rows, " + std::to_string(plan_.fields) + " fields, " + std::to_string(plan_.split) + " threads per row";
-  } else {
-    plan_description_ = "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block";
   }
   const long padded = (fields + fields_per_block_ - 1) / fields_per_block_ * fields_per_block_;
+  row_split_ = 1;
+  if (dense_fields_ == 0 && plan_.cluster == 0) {
+    const long slices = (n + kSliceRows - 1) / kSliceRows;
+    const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
+    row_split_ = choose_row_split(fields_per_block_, slices * (padded / fields_per_block_),
+                                  sliced_->host.max_halo() * fields_per_block_ * static_cast<long>(sizeof(float)), groups,
+                                  multiprocessors_);
+    plan_description_ = "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block, " +
+                        std::to_string(row_split_) + " threads per row";
+  }
   const long total = n * padded;
   const std::vector<long>& order = sliced_->host.order;
   // Padding fields repeat the last real one: valid θ, computed and never read back.
