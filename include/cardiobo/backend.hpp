@@ -91,11 +91,13 @@ struct DevicePeaks {
 DevicePeaks measure_device_peaks(const Device& device);
 
 /// @brief How the CUDA simulator advances the state (docs/simulation.md): `Automatic` (the path
-///        of shorter modelled step), one kernel per step, a cluster-resident plan, or one kernel
-///        per step on dense tiles with the tensor cores. The CPU backend has one path.
-enum class StepPath { Automatic, PerStep, Resident, DenseTiles };
+///        of shorter modelled step), one kernel per step, a cluster-resident plan, one kernel
+///        per step on dense tiles with the tensor cores, or one kernel per step that reads the
+///        halo through L1 instead of staging it. The CPU backend has one path.
+enum class StepPath { Automatic, PerStep, Resident, DenseTiles, Gather };
 
-/// @brief "auto", "per-step", "resident" or "dense-tiles"; InputError naming @p flag otherwise.
+/// @brief "auto", "per-step", "resident", "dense-tiles" or "gather"; InputError naming @p flag
+///        otherwise.
 StepPath parse_step_path(const std::string& text, const std::string& flag);
 
 /// @brief The simulator of @p device (DeviceError for a backend not compiled in, and for a

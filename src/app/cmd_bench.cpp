@@ -169,7 +169,7 @@ Runner register_bench(CLI::App& app) {
   simulate->add_option("--simulated-ms", options->simulated_ms, "Simulated time per case in ms")->capture_default_str();
   simulate->add_flag("--no-reference", options->no_reference, "Skip the Eigen CPU reference run (slow for large hearts)");
   simulate->add_option("--step-kernel", options->step_kernel,
-                       "CUDA only: auto (the path of shorter modelled step), per-step, resident or dense-tiles "
+                       "CUDA only: auto (the path of shorter modelled step), per-step, resident, dense-tiles or gather "
                        "(docs/simulation.md), to time one path against another")
       ->capture_default_str();
   simulate->add_option("--export", options->export_folder,

@@ -39,7 +39,8 @@ StepPath parse_step_path(const std::string& text, const std::string& flag) {
   if (text == "per-step") return StepPath::PerStep;
   if (text == "resident") return StepPath::Resident;
   if (text == "dense-tiles") return StepPath::DenseTiles;
-  throw InputError(flag + " " + text + ": expected auto, per-step, resident or dense-tiles");
+  if (text == "gather") return StepPath::Gather;
+  throw InputError(flag + " " + text + ": expected auto, per-step, resident, dense-tiles or gather");
 }
 
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,

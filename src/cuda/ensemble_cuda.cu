@@ -204,15 +204,15 @@ __device__ __forceinline__ void update_node_fields(const StateView& s, const flo
 
 /// Adds one row's product with the halo state to @p diffusion: groups [@p first, @p groups) of
 /// four consecutive non-zeros in steps of S (SELL order: group g of the row at g·@p pitch; one
-/// 16-byte load of values and one 8-byte load of halo indices each, sliced_operator.hpp); the P
-/// fields of halo column j are at @p halo_state[j·Stride + @p offset].
-template <int P, int Stride, int S>
-__device__ __forceinline__ void sell_row_product(const float4* __restrict__ values, const uint2* __restrict__ columns,
-                                                 int pitch, int first, int groups, const float* halo_state,
-                                                 int offset, float (&diffusion)[P]) {
+/// 16-byte load of values and one 8-byte load of halo indices each, sliced_operator.hpp);
+/// @p fetch(j, x) loads the P fields of halo column j into x.
+template <int P, int S, class Fetch>
+__device__ __forceinline__ void sell_row_product_with(const float4* __restrict__ values, const uint2* __restrict__ columns,
+                                                      int pitch, int first, int groups, Fetch&& fetch,
+                                                      float (&diffusion)[P]) {
   auto accumulate = [&](float a, unsigned column) {
     float x[P];
-    load_fields<P>(halo_state + column * Stride + offset, x);
+    fetch(column, x);
 #pragma unroll
     for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
   };
@@ -225,6 +225,17 @@ __device__ __forceinline__ void sell_row_product(const float4* __restrict__ valu
     accumulate(a.z, c.y & 0xffffu);
     accumulate(a.w, c.y >> 16);
   }
+}
+
+/// sell_row_product_with for a staged halo: the P fields of halo column j at
+/// @p halo_state[j·Stride + @p offset].
+template <int P, int Stride, int S>
+__device__ __forceinline__ void sell_row_product(const float4* __restrict__ values, const uint2* __restrict__ columns,
+                                                 int pitch, int first, int groups, const float* halo_state,
+                                                 int offset, float (&diffusion)[P]) {
+  sell_row_product_with<P, S>(
+      values, columns, pitch, first, groups,
+      [&](unsigned column, float (&x)[P]) { load_fields<P>(halo_state + column * Stride + offset, x); }, diffusion);
 }
 
 /// One forward-Euler step of F = P·T fields of one slice: block = 32 rows × S × T threads, thread
@@ -270,6 +281,40 @@ __global__ void __launch_bounds__(kSliceRows * T * S)
   }
   if (!active || split != 0) return;
 
+  update_node_fields<P>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + lane * P, row, step, clock.dt, m,
+                        diffusion);
+}
+
+/// One forward-Euler step as sliced_euler_step with S = 1, but the halo's state read where it
+/// lies, through L1, instead of staged in shared memory. Without shared memory the blocks an SM
+/// runs are bounded by registers alone, and L1 (≈ 200 KB free of staging) holds a slice's halo:
+/// the remedy for halos too wide to stage many blocks (250 k nodes × 16 fields: up to 1 572
+/// nodes, 100 KB a block, two blocks of 4 warps per SM; docs/performance.md). Each non-zero costs
+/// one more L1 load, its halo node's index.
+template <int P, int T>
+__global__ void __launch_bounds__(kSliceRows * T)
+    gathered_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
+  const long step = *clock.step_counter + clock.local_step;
+  const float* __restrict__ u = (step & 1) ? s.u_odd : s.u_even;
+  float* __restrict__ u_next = (step & 1) ? s.u_even : s.u_odd;
+  const int slice = blockIdx.x;
+  const int field0 = blockIdx.y * P * T;
+  const std::int32_t* __restrict__ halo_nodes = op.halo_nodes + op.halo_start[slice];
+  const int r = threadIdx.x / T, lane = threadIdx.x - r * T;
+  const int row = slice * kSliceRows + r;
+  if (row >= op.nodes) return;
+  const long first = op.entry_start[slice];
+  const int groups = op.row_nonzeros[row] / 4;
+  const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + first) + r;
+  const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
+  const float* __restrict__ fields = u + field0 + lane * P;
+  float diffusion[P] = {};
+  sell_row_product_with<P, 1>(
+      values, columns, kSliceRows, 0, groups,
+      [&](unsigned column, float (&x)[P]) {
+        load_fields<P>(fields + static_cast<long>(halo_nodes[column]) * s.padded_fields, x);
+      },
+      diffusion);
   update_node_fields<P>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + lane * P, row, step, clock.dt, m,
                         diffusion);
 }
@@ -568,6 +613,15 @@ void launch_step(const StepShape& shape, const OperatorView& op, const StateView
     const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows),
                     static_cast<unsigned>(s.padded_fields / shape.fields));
     sliced_euler_step<p(), t(), split()><<<grid, kSliceRows * t() * split(), halo_bytes, stream>>>(op, s, clock, m);
+    CARDIOBO_CUDA_CHECK_LAUNCH();
+  });
+}
+
+void launch_gathered_step(int fields, const OperatorView& op, const StateView& s, const Clock& clock, const ModelConstants& m,
+                          cudaStream_t stream) {
+  with_step_kernel(StepShape{fields, 1}, [&](auto p, auto t, auto) {
+    const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows), static_cast<unsigned>(s.padded_fields / fields));
+    gathered_euler_step<p(), t()><<<grid, kSliceRows * t(), 0, stream>>>(op, s, clock, m);
     CARDIOBO_CUDA_CHECK_LAUNCH();
   });
 }
@@ -898,6 +952,13 @@ void CudaEnsembleSimulator::advance(const StateView& state, long local_step, lon
     });
     return;
   }
+  if (kernel_ == StepPath::Gather) {
+    for (long k = local_step; k < local_step + count; ++k) {
+      launch_gathered_step(fields_per_block_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt},
+                           constants_, stream_.get());
+    }
+    return;
+  }
   for (long k = local_step; k < local_step + count; ++k) {
     launch_step(StepShape{fields_per_block_, row_split_}, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
                 sliced_->host.max_halo(), stream_.get());
@@ -998,7 +1059,8 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   // Automatic takes whichever path's modelled step is shorter: resident plans for few fields of a
   // small heart, the per-step kernel otherwise (docs/simulation.md).
   dense_fields_ = kernel_ == StepPath::DenseTiles ? choose_dense_fields(fields) : 0;
-  plan_ = kernel_ == StepPath::PerStep || kernel_ == StepPath::DenseTiles ? ResidentPlan{} : choose_resident_plan(fields);
+  const bool forced_per_step = kernel_ == StepPath::PerStep || kernel_ == StepPath::DenseTiles || kernel_ == StepPath::Gather;
+  plan_ = forced_per_step ? ResidentPlan{} : choose_resident_plan(fields);
   if (kernel_ == StepPath::Automatic && plan_.cluster > 0 && plan_.step_microseconds >= per_step_microseconds(n, fields)) {
     plan_ = ResidentPlan{};
   }
@@ -1012,7 +1074,7 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   }
   fields_per_block_ = dense_fields_ > 0   ? dense_fields_
                       : plan_.cluster > 0 ? plan_.fields
-                                          : fields_per_block(fields, sliced_->host.max_halo());
+                                          : fields_per_block(fields, kernel_ == StepPath::Gather ? 0 : sliced_->host.max_halo());
   if (dense_fields_ > 0) {
     plan_description_ = "one kernel per step, dense tiles on the tensor cores (3×TF32), " + std::to_string(dense_fields_) +
                         " fields per block";
@@ -1022,7 +1084,9 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   }
   const long padded = (fields + fields_per_block_ - 1) / fields_per_block_ * fields_per_block_;
   row_split_ = 1;
-  if (dense_fields_ == 0 && plan_.cluster == 0) {
+  if (kernel_ == StepPath::Gather) {
+    plan_description_ = "one kernel per step, halo through L1, " + std::to_string(fields_per_block_) + " fields per block";
+  } else if (dense_fields_ == 0 && plan_.cluster == 0) {
     const long slices = (n + kSliceRows - 1) / kSliceRows;
     const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
     row_split_ = choose_row_split(fields_per_block_, slices * (padded / fields_per_block_),

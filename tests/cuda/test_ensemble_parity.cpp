@@ -76,6 +76,7 @@ std::string kernel_name(StepPath kernel) {
   switch (kernel) {
     case StepPath::Resident: return "Resident";
     case StepPath::DenseTiles: return "DenseTiles";
+    case StepPath::Gather: return "Gather";
     default: return "PerStep";
   }
 }
@@ -121,7 +122,7 @@ TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
 // 32 fields per block; the resident plans of these sizes are printed.
 INSTANTIATE_TEST_SUITE_P(Fields, CudaParity,
                          ::testing::Combine(::testing::Values(1L, 2L, 3L, 7L, 64L, 105L),
-                                            ::testing::Values(StepPath::PerStep, StepPath::Resident, StepPath::DenseTiles)),
+                                            ::testing::Values(StepPath::PerStep, StepPath::Resident, StepPath::DenseTiles, StepPath::Gather)),
                          [](const auto& info) {
                            return std::to_string(std::get<0>(info.param)) + "_" + kernel_name(std::get<1>(info.param));
                          });
@@ -157,7 +158,7 @@ TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
 
 INSTANTIATE_TEST_SUITE_P(Intervals, CudaSnapshotParity,
                          ::testing::Combine(::testing::Values(2.0, 1.5),
-                                            ::testing::Values(StepPath::PerStep, StepPath::Resident, StepPath::DenseTiles)),
+                                            ::testing::Values(StepPath::PerStep, StepPath::Resident, StepPath::DenseTiles, StepPath::Gather)),
                          [](const auto& info) {
                            return (std::get<0>(info.param) == 2.0 ? std::string("TwoPeriods") : std::string("OneAndAHalf")) +
                                   "_" + kernel_name(std::get<1>(info.param));
