@@ -19,4 +19,10 @@ std::string device_name(int ordinal) {
   return properties.name;
 }
 
+int compute_capability(int ordinal) {
+  cudaDeviceProp properties{};
+  CARDIOBO_CUDA_CHECK(cudaGetDeviceProperties(&properties, ordinal));
+  return 10 * properties.major + properties.minor;
+}
+
 }  // namespace cardiobo::cuda

@@ -37,6 +37,7 @@
 #include "cardiobo/sliced_operator.hpp"
 #include "cuda/cuda_check.hpp"
 #include "cuda/device_buffer.hpp"
+#include "cuda/device_query.hpp"
 #include "cuda/ensemble_cuda.hpp"
 
 namespace cardiobo::cuda {
@@ -849,8 +850,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     name_ = properties.name;
     shared_limit_ = static_cast<long>(properties.sharedMemPerBlockOptin);
     multiprocessors_ = properties.multiProcessorCount;
-    compute_capability_ = std::to_string(properties.major) + "." + std::to_string(properties.minor);
-    has_clusters_ = properties.major >= 9;
+    compute_capability_ = compute_capability(ordinal_);
   }
 
   std::string description() const override {
@@ -911,8 +911,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   std::string plan_description_ = "no run yet";
   long shared_limit_ = 0;
   int multiprocessors_ = 1;
-  std::string compute_capability_;
-  bool has_clusters_ = false;  ///< thread-block clusters (compute capability 9.0): resident plans possible
+  int compute_capability_ = 0;  ///< 10·major + minor; resident plans need thread-block clusters (90)
   CudaStream stream_;
   CublasHandle blas_;
   DeviceBuffer<unsigned char> blas_workspace_;
@@ -977,7 +976,7 @@ constexpr double kResidentFixedMicroseconds = 3.5, kResidentPerLoadMicroseconds 
 ResidentPlan CudaEnsembleSimulator::choose_resident_plan(long fields) {
   // An estimation runs the same batch size a hundred times: plan it once.
   if (const auto known = resident_plans_.find(fields); known != resident_plans_.end()) return known->second;
-  if (!has_clusters_) return resident_plans_[fields] = ResidentPlan{};
+  if (compute_capability_ < kClusterComputeCapability) return resident_plans_[fields] = ResidentPlan{};
   const long n = problem_.nodes();
   const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
   ResidentPlan best;
@@ -1064,9 +1063,9 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   if (kernel_ == StepPath::Automatic && plan_.cluster > 0 && plan_.step_microseconds >= per_step_microseconds(n, fields)) {
     plan_ = ResidentPlan{};
   }
-  if (kernel_ == StepPath::Resident && !has_clusters_) {
+  if (kernel_ == StepPath::Resident && compute_capability_ < kClusterComputeCapability) {
     throw DeviceError("cuda simulator: resident plans need thread-block clusters (compute capability 9.0); " + name_ +
-                      " has " + compute_capability_);
+                      " has " + std::to_string(compute_capability_ / 10) + "." + std::to_string(compute_capability_ % 10));
   }
   if (kernel_ == StepPath::Resident && plan_.cluster == 0) {
     throw DeviceError("cuda simulator: no resident plan fits " + std::to_string(n) + " nodes × " + std::to_string(fields) +

@@ -14,6 +14,7 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cuda/device_query.hpp"
 #include "cuda/ensemble_cuda.hpp"
 #include "test_support.hpp"
 
@@ -72,6 +73,17 @@ std::unique_ptr<EnsembleSimulator> gpu_simulator(const SimulationProblem& proble
 #endif
 }
 
+/// Resident plans need thread-block clusters: on an A100 their cases have nothing to compare.
+bool path_unavailable(StepPath kernel) {
+#if CARDIOBO_HAVE_CUDA
+  return kernel == StepPath::Resident &&
+         cuda::compute_capability(resolve_device("cuda").cuda_ordinal) < cuda::kClusterComputeCapability;
+#else
+  (void)kernel;
+  return true;
+#endif
+}
+
 std::string kernel_name(StepPath kernel) {
   switch (kernel) {
     case StepPath::Resident: return "Resident";
@@ -87,6 +99,7 @@ TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
   const ParityCase& c = parity_case();
   const auto [fields, kernel] = GetParam();
+  if (path_unavailable(kernel)) GTEST_SKIP() << "no thread-block clusters on this device";
   const MatrixRM theta = random_infarcts(c.heart, fields, 1000 + fields);
   const SimulationResult cpu_result = cpu::make_ensemble_simulator(c.problem, Precision::Float32)->run(theta);
   const auto simulator = gpu_simulator(c.problem, kernel);
@@ -139,6 +152,7 @@ TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
   const long per_sample = problem.steps_per_sample();
   const long graph_steps = per_sample % 2 == 0 ? per_sample : 2 * per_sample;
   const auto [periods, kernel] = GetParam();
+  if (path_unavailable(kernel)) GTEST_SKIP() << "no thread-block clusters on this device";
   problem.snapshot_interval = periods * graph_steps * problem.dt;
   const MatrixRM theta = random_infarcts(c.heart, 5, 77);
   const SimulationResult cpu_result = cpu::make_ensemble_simulator(problem, Precision::Float32)->run(theta);
