@@ -205,15 +205,15 @@ __device__ __forceinline__ void update_node_fields(const StateView& s, const flo
 
 /// Adds one row's product with the halo state to @p diffusion: groups [@p first, @p groups) of
 /// four consecutive non-zeros in steps of S (SELL order: group g of the row at g·@p pitch; one
-/// 16-byte load of values and one 8-byte load of halo indices each, sliced_operator.hpp); the P
-/// fields of halo column j are at @p halo_state[j·Stride + @p offset].
-template <int P, int Stride, int S>
-__device__ __forceinline__ void sell_row_product(const float4* __restrict__ values, const uint2* __restrict__ columns,
-                                                 int pitch, int first, int groups, const float* halo_state,
-                                                 int offset, float (&diffusion)[P]) {
+/// 16-byte load of values and one 8-byte load of halo indices each, sliced_operator.hpp);
+/// @p fetch(j, x) loads the P fields of halo column j into x.
+template <int P, int S, class Fetch>
+__device__ __forceinline__ void sell_row_product_with(const float4* __restrict__ values, const uint2* __restrict__ columns,
+                                                      int pitch, int first, int groups, Fetch&& fetch,
+                                                      float (&diffusion)[P]) {
   auto accumulate = [&](float a, unsigned column) {
     float x[P];
-    load_fields<P>(halo_state + column * Stride + offset, x);
+    fetch(column, x);
 #pragma unroll
     for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
   };
@@ -228,10 +228,28 @@ __device__ __forceinline__ void sell_row_product(const float4* __restrict__ valu
   }
 }
 
-/// One forward-Euler step of F = P·T fields of one slice: block = 32 rows × T threads, each
-/// thread P consecutive fields of one row.
-template <int P, int T>
-__global__ void __launch_bounds__(kSliceRows * T)
+/// sell_row_product_with for a staged halo: the P fields of halo column j at
+/// @p halo_state[j·Stride + @p offset].
+template <int P, int Stride, int S>
+__device__ __forceinline__ void sell_row_product(const float4* __restrict__ values, const uint2* __restrict__ columns,
+                                                 int pitch, int first, int groups, const float* halo_state,
+                                                 int offset, float (&diffusion)[P]) {
+  sell_row_product_with<P, S>(
+      values, columns, pitch, first, groups,
+      [&](unsigned column, float (&x)[P]) { load_fields<P>(halo_state + column * Stride + offset, x); }, diffusion);
+}
+
+/// One forward-Euler step of F = P·T fields of one slice: block = 32 rows × S × T threads, thread
+/// (row, split, lane) holding fields [lane·P, lane·P + P) and summing every S-th group of the
+/// row's non-zeros. Splitting the row shortens each thread's chain of operator loads S-fold and
+/// multiplies the warps that hide them (the step is latency-bound where the problem fills a
+/// fraction of the card's thread slots: docs/performance.md). The T lanes of a (row, split) are
+/// adjacent, so that the eight threads of a quarter-warp read one halo node's 32 consecutive
+/// floats. With the splits adjacent instead (measured in session 5: 25–45% slower than one thread
+/// per row from B = 32 on), a quarter-warp reads two nodes' fields on the same banks — our
+/// reading: the product's shared-memory wavefronts double.
+template <int P, int T, int S>
+__global__ void __launch_bounds__(kSliceRows * T * S)
     sliced_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
   extern __shared__ float halo_state[];  // halo × F
   constexpr int F = P * T;
@@ -244,18 +262,60 @@ __global__ void __launch_bounds__(kSliceRows * T)
   const int halo = op.halo_start[slice + 1] - halo0;
   stage_halo<P, T>(u, s.padded_fields, field0, op.halo_nodes + halo0, halo, halo, F, halo_state);
 
+  static_assert(T * S <= 32, "the threads of a row share a warp");
+  const int lane = threadIdx.x % T, split = threadIdx.x / T % S, r = threadIdx.x / (T * S);
+  const int row = slice * kSliceRows + r;
+  const bool active = row < op.nodes;
+  // Four consecutive non-zeros of the row per iteration: one 16-byte load of values, one 8-byte
+  // load of halo indices (sliced_operator.hpp), and each row stops at its own length.
+  const long first = op.entry_start[slice];
+  const int groups = active ? op.row_nonzeros[row] / 4 : 0;
+  const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + first) + r;
+  const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
+  float diffusion[P] = {};
+  sell_row_product<P, F, S>(values, columns, kSliceRows, split, groups, halo_state, lane * P, diffusion);
+  // Rows past the heart stay until here: every lane of a warp takes part in the shuffles.
+#pragma unroll
+  for (int width = S / 2; width > 0; width /= 2) {
+#pragma unroll
+    for (int p = 0; p < P; ++p) diffusion[p] += __shfl_xor_sync(0xffffffffu, diffusion[p], width * T);
+  }
+  if (!active || split != 0) return;
+
+  update_node_fields<P>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + lane * P, row, step, clock.dt, m,
+                        diffusion);
+}
+
+/// One forward-Euler step as sliced_euler_step with S = 1, but the halo's state read where it
+/// lies, through L1, instead of staged in shared memory. Without shared memory the blocks an SM
+/// runs are bounded by registers alone, and L1 (≈ 200 KB free of staging) holds a slice's halo:
+/// the remedy for halos too wide to stage many blocks (250 k nodes × 16 fields: up to 1 572
+/// nodes, 100 KB a block, two blocks of 4 warps per SM; docs/performance.md). Each non-zero costs
+/// one more L1 load, its halo node's index.
+template <int P, int T>
+__global__ void __launch_bounds__(kSliceRows * T)
+    gathered_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
+  const long step = *clock.step_counter + clock.local_step;
+  const float* __restrict__ u = (step & 1) ? s.u_odd : s.u_even;
+  float* __restrict__ u_next = (step & 1) ? s.u_even : s.u_odd;
+  const int slice = blockIdx.x;
+  const int field0 = blockIdx.y * P * T;
+  const std::int32_t* __restrict__ halo_nodes = op.halo_nodes + op.halo_start[slice];
   const int r = threadIdx.x / T, lane = threadIdx.x - r * T;
   const int row = slice * kSliceRows + r;
   if (row >= op.nodes) return;
-  // Four consecutive non-zeros of the row per iteration: one 16-byte load of values, one 8-byte
-  // load of halo indices (sliced_operator.hpp), and each row stops at its own length.
   const long first = op.entry_start[slice];
   const int groups = op.row_nonzeros[row] / 4;
   const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + first) + r;
   const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
+  const float* __restrict__ fields = u + field0 + lane * P;
   float diffusion[P] = {};
-  sell_row_product<P, F, 1>(values, columns, kSliceRows, 0, groups, halo_state, lane * P, diffusion);
-
+  sell_row_product_with<P, 1>(
+      values, columns, kSliceRows, 0, groups,
+      [&](unsigned column, float (&x)[P]) {
+        load_fields<P>(fields + static_cast<long>(halo_nodes[column]) * s.padded_fields, x);
+      },
+      diffusion);
   update_node_fields<P>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + lane * P, row, step, clock.dt, m,
                         diffusion);
 }
@@ -281,9 +341,14 @@ __device__ __forceinline__ void mma_tf32(float (&d)[4], const unsigned (&a)[4], 
 /// thread applies the reaction to the 4·NT node-fields its accumulators hold (rows g, g + 8,
 /// fields 2c, 2c + 1 of each n-tile). Where the per-step kernel loads a halo value once per
 /// non-zero and field, a fragment here serves 16 rows, so shared-memory traffic per step falls
-/// by the tile's density × 16 (about 7× at 1.2 k nodes).
+/// by the tile's density × 16 (about 7× at 1.2 k nodes). kDenseSplit groups of warps take every
+/// kDenseSplit-th k-step each and add their partial products through shared memory at the end:
+/// with one group the 1.2 k-node halo (≤ 448 × 72 floats at F = 64) let one block of 8 warps run
+/// per SM, too few to hide the tile loads (measured, docs/performance.md).
+constexpr int kDenseSplit = 4;
+
 template <int NT, int NG>
-__global__ void __launch_bounds__(64 * NG)
+__global__ void __launch_bounds__(64 * NG * kDenseSplit)
     dense_tile_euler_step(OperatorView op, DenseTileView tiles, StateView s, Clock clock, ModelConstants m) {
   extern __shared__ float halo_state[];  // K × (F + 8): the pad puts a fragment's four rows on distinct banks
   constexpr int F = 8 * NT * NG, kStride = F + 8, kChunks = F / 4;
@@ -298,14 +363,15 @@ __global__ void __launch_bounds__(64 * NG)
   stage_halo<4, kChunks>(u, s.padded_fields, field0, op.halo_nodes + halo0, halo, steps * 8, kStride, halo_state);
 
   const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
-  const int m_tile = warp % 2, group = warp / 2, g = lane / 4, c = lane % 4;
+  constexpr int kWarpsPerPart = 2 * NG;
+  const int m_tile = warp % 2, group = warp / 2 % NG, part = warp / kWarpsPerPart, g = lane / 4, c = lane % 4;
   // Products of the high parts and the two cross terms in separate accumulators: two independent
   // chains of tensor-core instructions per n-tile instead of one of three.
   float main_sum[NT][4] = {}, correction[NT][4] = {};
   const float4* __restrict__ a_tile = reinterpret_cast<const float4*>(tiles.values + tiles.tile_start[slice]) + m_tile * 32 + lane;
   const float* b_base = halo_state + c * kStride + group * NT * 8 + g;
 #pragma unroll 2
-  for (int j = 0; j < steps; ++j) {
+  for (int j = part; j < steps; j += kDenseSplit) {
     const float4 a = a_tile[j * 64];
     unsigned a_hi[4], a_lo[4];
     split_tf32(a.x, a_hi[0], a_lo[0]);
@@ -323,6 +389,29 @@ __global__ void __launch_bounds__(64 * NG)
       mma_tf32(correction[t], a_hi, b_lo[0], b_lo[1]);
     }
   }
+  // Parts 1… hand their sums to part 0 in the staging buffer, which nobody reads any more.
+  __syncthreads();
+  float* const partial = halo_state + (warp % kWarpsPerPart) * (NT * 4 * 32) + lane;
+  constexpr int kPartStride = kWarpsPerPart * NT * 4 * 32;
+  if (part > 0) {
+#pragma unroll
+    for (int t = 0; t < NT; ++t) {
+#pragma unroll
+      for (int i = 0; i < 4; ++i) partial[(part - 1) * kPartStride + (t * 4 + i) * 32] = main_sum[t][i] + correction[t][i];
+    }
+  }
+  __syncthreads();
+  if (part > 0) return;
+  float total[NT][4];
+#pragma unroll
+  for (int t = 0; t < NT; ++t) {
+#pragma unroll
+    for (int i = 0; i < 4; ++i) {
+      total[t][i] = main_sum[t][i] + correction[t][i];
+#pragma unroll
+      for (int q = 0; q < kDenseSplit - 1; ++q) total[t][i] += partial[q * kPartStride + (t * 4 + i) * 32];
+    }
+  }
 
 #pragma unroll
   for (int half = 0; half < 2; ++half) {
@@ -330,8 +419,7 @@ __global__ void __launch_bounds__(64 * NG)
     if (row >= op.nodes) continue;
 #pragma unroll
     for (int t = 0; t < NT; ++t) {
-      const float diffusion[2] = {main_sum[t][2 * half] + correction[t][2 * half],
-                                  main_sum[t][2 * half + 1] + correction[t][2 * half + 1]};
+      const float diffusion[2] = {total[t][2 * half], total[t][2 * half + 1]};
       update_node_fields<2>(s, u, u_next, static_cast<long>(row) * s.padded_fields + field0 + group * NT * 8 + t * 8 + 2 * c,
                             row, step, clock.dt, m, diffusion);
     }
@@ -484,28 +572,130 @@ int fields_per_block(long fields, long max_halo) {
   return best;
 }
 
-template <int P, int T>
-void launch_step(const OperatorView& op, const StateView& s, const Clock& clock, const ModelConstants& m, long halo_bytes,
-                 cudaStream_t stream) {
-  static_assert(P * T <= 32, "a block handles at most 32 fields");
-  const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows),
-                  static_cast<unsigned>(s.padded_fields / (P * T)));
-  sliced_euler_step<P, T><<<grid, kSliceRows * T, halo_bytes, stream>>>(op, s, clock, m);
-  CARDIOBO_CUDA_CHECK_LAUNCH();
+/// The per-step kernel's shape: F fields per block (P·T) and S threads per row.
+struct StepShape {
+  int fields = 1;
+  int split = 1;
+};
+
+/// Calls @p action with the (P, T, S) template arguments of @p shape.
+template <class Action>
+auto with_step_kernel(const StepShape& shape, Action&& action) {
+  auto split = [&](auto p, auto t) {
+    switch (shape.split) {
+      case 1: return action(p, t, std::integral_constant<int, 1>{});
+      case 2: return action(p, t, std::integral_constant<int, 2>{});
+      case 4: return action(p, t, std::integral_constant<int, 4>{});
+      case 8:
+        if constexpr (t() <= 4) return action(p, t, std::integral_constant<int, 8>{});
+        [[fallthrough]];
+      default:
+        throw DeviceError("cuda simulator: no kernel for " + std::to_string(shape.fields) + " fields per block and " +
+                          std::to_string(shape.split) + " threads per row");
+    }
+  };
+  switch (shape.fields) {
+    case 1: return split(std::integral_constant<int, 1>{}, std::integral_constant<int, 1>{});
+    case 2: return split(std::integral_constant<int, 2>{}, std::integral_constant<int, 1>{});
+    case 4: return split(std::integral_constant<int, 4>{}, std::integral_constant<int, 1>{});
+    case 8: return split(std::integral_constant<int, 4>{}, std::integral_constant<int, 2>{});
+    case 16: return split(std::integral_constant<int, 4>{}, std::integral_constant<int, 4>{});
+    case 32: return split(std::integral_constant<int, 4>{}, std::integral_constant<int, 8>{});
+    default: throw DeviceError("cuda simulator: no kernel for " + std::to_string(shape.fields) + " fields per block");
+  }
 }
 
-/// Lets every kernel variant use up to kMaxHaloBytes of dynamic shared memory (above the 48 KB
-/// default); once per simulator, outside any graph capture.
+constexpr int kRowSplits[] = {1, 2, 4, 8};
+
+void launch_step(const StepShape& shape, const OperatorView& op, const StateView& s, const Clock& clock,
+                 const ModelConstants& m, long max_halo, cudaStream_t stream) {
+  const long halo_bytes = max_halo * shape.fields * static_cast<long>(sizeof(float));
+  with_step_kernel(shape, [&](auto p, auto t, auto split) {
+    const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows),
+                    static_cast<unsigned>(s.padded_fields / shape.fields));
+    sliced_euler_step<p(), t(), split()><<<grid, kSliceRows * t() * split(), halo_bytes, stream>>>(op, s, clock, m);
+    CARDIOBO_CUDA_CHECK_LAUNCH();
+  });
+}
+
+void launch_gathered_step(int fields, const OperatorView& op, const StateView& s, const Clock& clock, const ModelConstants& m,
+                          cudaStream_t stream) {
+  with_step_kernel(StepShape{fields, 1}, [&](auto p, auto t, auto) {
+    const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows), static_cast<unsigned>(s.padded_fields / fields));
+    gathered_euler_step<p(), t()><<<grid, kSliceRows * t(), 0, stream>>>(op, s, clock, m);
+    CARDIOBO_CUDA_CHECK_LAUNCH();
+  });
+}
+
+/// Lets every per-step kernel variant use up to kMaxHaloBytes of dynamic shared memory (above the
+/// 48 KB default); once per simulator, outside any graph capture.
 void allow_large_halos() {
-  auto allow = [](auto kernel) {
-    CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(kMaxHaloBytes)));
-  };
-  allow(sliced_euler_step<1, 1>);
-  allow(sliced_euler_step<2, 1>);
-  allow(sliced_euler_step<4, 1>);
-  allow(sliced_euler_step<4, 2>);
-  allow(sliced_euler_step<4, 4>);
-  allow(sliced_euler_step<4, 8>);
+  for (int fields : {1, 2, 4, 8, 16, 32}) {
+    for (int split : kRowSplits) {
+      if (fields == 32 && split == 8) continue;
+      with_step_kernel(StepShape{fields, split}, [](auto p, auto t, auto sp) {
+        CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(sliced_euler_step<p(), t(), sp()>, cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                                 static_cast<int>(kMaxHaloBytes)));
+      });
+    }
+  }
+}
+
+/// How the per-step kernel of one shape fills an SM with @p halo_bytes of shared memory a block.
+struct StepOccupancy {
+  int blocks_per_multiprocessor = 0;
+  int block_warps = 0;
+
+  StepOccupancy(const StepShape& shape, long halo_bytes) {
+    with_step_kernel(shape, [&](auto p, auto t, auto sp) {
+      block_warps = t() * sp() * kSliceRows / 32;
+      CARDIOBO_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&blocks_per_multiprocessor,
+                                                                        sliced_euler_step<p(), t(), sp()>, kSliceRows * t() * sp(),
+                                                                        static_cast<size_t>(halo_bytes)));
+    });
+  }
+
+  /// Warps on each SM that has work, for a grid of @p blocks blocks.
+  double warps_per_busy_multiprocessor(long blocks, int multiprocessors) const {
+    const long resident = std::min(blocks, static_cast<long>(blocks_per_multiprocessor) * multiprocessors);
+    const long busy = std::max(1L, std::min(blocks, static_cast<long>(multiprocessors)));
+    return static_cast<double>(resident * block_warps) / static_cast<double>(busy);
+  }
+};
+
+/// The warps per SM past which the per-step kernel is no faster for more of them: on the H100 at
+/// 1.2 k nodes, splitting rows gained 1.3–1.5× from one or two warps per SM (B = 1, 5) and nothing
+/// from eight (B = 32, 64, 105: ±2%), and lost 10% from 18 (B = 256; docs/performance.md).
+constexpr double kLatencyHidingWarps = 8.0;
+
+/// Threads per row S of the per-step kernel: the fewest that bring the SMs with work to
+/// kLatencyHidingWarps warps (or the most there are), as long as each thread keeps at least four
+/// groups of non-zeros (below that the shuffles outweigh the shorter chain).
+int choose_row_split(int fields, long blocks, long halo_bytes, double groups, int multiprocessors) {
+  int best = 1;
+  for (int split : kRowSplits) {
+    if (fields == 32 && split == 8) break;
+    if (split > 1 && groups / split < 4.0) break;
+    best = split;
+    if (StepOccupancy(StepShape{fields, split}, halo_bytes).warps_per_busy_multiprocessor(blocks, multiprocessors) >=
+        kLatencyHidingWarps) {
+      break;
+    }
+  }
+  return best;
+}
+
+/// Whether Automatic reads the halo through L1 (gathered_euler_step) rather than staging it: where
+/// the staged halo's shared memory holds a full card (more blocks than run at once) to
+/// kLatencyHidingWarps warps per SM or fewer, with F ≥ 16 fields per block, so that the T ≥ 4
+/// lanes of a row share each halo-index load and read 64 contiguous bytes of a node. Measured on
+/// the H100: 1.24× at 250 k × 16 (8 warps per SM staged); 0.81× at 250 k × 4 (F = 4), 0.65–0.87×
+/// at 1.2 k, where the grid fits the card at once.
+bool prefer_gather(int fields, long blocks, long halo_bytes, int multiprocessors) {
+  if (fields < 16) return false;
+  const StepOccupancy staged(StepShape{fields, 1}, halo_bytes);
+  const bool card_full = blocks > static_cast<long>(staged.blocks_per_multiprocessor) * multiprocessors;
+  return card_full && staged.warps_per_busy_multiprocessor(blocks, multiprocessors) <= kLatencyHidingWarps;
 }
 
 /// A cluster-resident plan: C blocks of R rows per cluster, F fields per cluster.
@@ -582,25 +772,6 @@ auto with_resident_kernel(const ResidentPlan& plan, Action&& action) {
   }
 }
 
-/// Calls @p action with the (P, T) template arguments of @p fields fields per block.
-template <class Action>
-auto with_fields(int fields, Action&& action) {
-  switch (fields) {
-    case 1: return action(std::integral_constant<int, 1>{}, std::integral_constant<int, 1>{});
-    case 2: return action(std::integral_constant<int, 2>{}, std::integral_constant<int, 1>{});
-    case 4: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 1>{});
-    case 8: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 2>{});
-    case 16: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 4>{});
-    case 32: return action(std::integral_constant<int, 4>{}, std::integral_constant<int, 8>{});
-    default: throw DeviceError("cuda simulator: no kernel for " + std::to_string(fields) + " fields per block");
-  }
-}
-
-void launch_step(int fields_per_block, const OperatorView& op, const StateView& s, const Clock& clock,
-                 const ModelConstants& m, long max_halo, cudaStream_t stream) {
-  const long halo_bytes = max_halo * fields_per_block * static_cast<long>(sizeof(float));
-  with_fields(fields_per_block, [&](auto p, auto t) { launch_step<p(), t()>(op, s, clock, m, halo_bytes, stream); });
-}
 
 /// Calls @p action with the (NT, NG) template arguments of the dense-tile kernel for @p fields
 /// fields per block.
@@ -614,16 +785,17 @@ auto with_dense_fields(int fields, Action&& action) {
   }
 }
 
-/// Shared memory of a dense-tile block: the halo's state, K × (F + 8) floats for the widest halo.
+/// Shared memory of a dense-tile block: the halo's state, K × (F + 8) floats for the widest halo,
+/// or the partial sums of kDenseSplit − 1 groups of warps (F × 32 floats each) if more.
 long dense_tile_shared_bytes(int fields, long max_steps) {
-  return max_steps * 8 * (fields + 8) * static_cast<long>(sizeof(float));
+  return std::max(max_steps * 8 * (fields + 8), (kDenseSplit - 1) * fields * 32L) * static_cast<long>(sizeof(float));
 }
 
 void launch_dense_step(int fields, const OperatorView& op, const DenseTileView& tiles, const StateView& s,
                        const Clock& clock, const ModelConstants& m, long max_steps, cudaStream_t stream) {
   with_dense_fields(fields, [&](auto nt, auto ng) {
     const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows), static_cast<unsigned>(s.padded_fields / fields));
-    dense_tile_euler_step<nt(), ng()><<<grid, 64 * ng(), dense_tile_shared_bytes(fields, max_steps), stream>>>(op, tiles, s, clock, m);
+    dense_tile_euler_step<nt(), ng()><<<grid, 64 * ng() * kDenseSplit, dense_tile_shared_bytes(fields, max_steps), stream>>>(op, tiles, s, clock, m);
     CARDIOBO_CUDA_CHECK_LAUNCH();
   });
 }
@@ -770,6 +942,8 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   std::map<long, ResidentPlan> resident_plans_;                  ///< by fields, as chosen
   ResidentPlan plan_;
   int fields_per_block_ = 1;
+  int row_split_ = 1;    ///< threads per row of the per-step kernel
+  bool gather_ = false;  ///< the per-step kernel reads the halo through L1 (gathered_euler_step)
   std::string plan_description_ = "no run yet";
   long shared_limit_ = 0;
   int multiprocessors_ = 1;
@@ -813,8 +987,15 @@ void CudaEnsembleSimulator::advance(const StateView& state, long local_step, lon
     });
     return;
   }
+  if (gather_) {
+    for (long k = local_step; k < local_step + count; ++k) {
+      launch_gathered_step(fields_per_block_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt},
+                           constants_, stream_.get());
+    }
+    return;
+  }
   for (long k = local_step; k < local_step + count; ++k) {
-    launch_step(fields_per_block_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
+    launch_step(StepShape{fields_per_block_, row_split_}, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
                 sliced_->host.max_halo(), stream_.get());
   }
 }
@@ -911,9 +1092,11 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   validate_theta(theta_in, n, "simulate");
   const long fields = theta_in.cols();
   // Automatic takes whichever path's modelled step is shorter: resident plans for few fields of a
-  // small heart, the per-step kernel otherwise (docs/simulation.md).
+  // small heart, the per-step kernel otherwise, reading the halo through L1 where staging it
+  // leaves a full card latency-bound (prefer_gather; docs/simulation.md).
   dense_fields_ = kernel_ == StepPath::DenseTiles ? choose_dense_fields(fields) : 0;
-  plan_ = kernel_ == StepPath::PerStep || kernel_ == StepPath::DenseTiles ? ResidentPlan{} : choose_resident_plan(fields);
+  const bool forced_per_step = kernel_ == StepPath::PerStep || kernel_ == StepPath::DenseTiles || kernel_ == StepPath::Gather;
+  plan_ = forced_per_step ? ResidentPlan{} : choose_resident_plan(fields);
   if (kernel_ == StepPath::Automatic && plan_.cluster > 0 && plan_.step_microseconds >= per_step_microseconds(n, fields)) {
     plan_ = ResidentPlan{};
   }
@@ -925,17 +1108,34 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
     throw DeviceError("cuda simulator: no resident plan fits " + std::to_string(n) + " nodes × " + std::to_string(fields) +
                       " fields on this device");
   }
+  const long slices = (n + kSliceRows - 1) / kSliceRows;
+  const long max_halo = sliced_->host.max_halo();
+  auto step_blocks = [&](int per_block) { return slices * ((fields + per_block - 1) / per_block); };
+  auto halo_bytes = [&](int per_block) { return max_halo * per_block * static_cast<long>(sizeof(float)); };
+  const bool per_step = dense_fields_ == 0 && plan_.cluster == 0;
+  gather_ = kernel_ == StepPath::Gather;
+  if (kernel_ == StepPath::Automatic && per_step) {
+    const int staged = fields_per_block(fields, max_halo);
+    gather_ = prefer_gather(staged, step_blocks(staged), halo_bytes(staged), multiprocessors_);
+  }
   fields_per_block_ = dense_fields_ > 0   ? dense_fields_
                       : plan_.cluster > 0 ? plan_.fields
-                                          : fields_per_block(fields, sliced_->host.max_halo());
+                                          : fields_per_block(fields, gather_ ? 0 : max_halo);
+  row_split_ = 1;
   if (dense_fields_ > 0) {
     plan_description_ = "one kernel per step, dense tiles on the tensor cores (3×TF32), " + std::to_string(dense_fields_) +
                         " fields per block";
   } else if (plan_.cluster > 0) {
     plan_description_ = "resident: clusters of " + std::to_string(plan_.cluster) + " blocks × " + std::to_string(plan_.rows) +
                         " rows, " + std::to_string(plan_.fields) + " fields, " + std::to_string(plan_.split) + " threads per row";
+  } else if (gather_) {
+    plan_description_ = "one kernel per step, halo through L1, " + std::to_string(fields_per_block_) + " fields per block";
   } else {
-    plan_description_ = "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block";
+    const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
+    row_split_ = choose_row_split(fields_per_block_, step_blocks(fields_per_block_), halo_bytes(fields_per_block_), groups,
+                                  multiprocessors_);
+    plan_description_ = "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block, " +
+                        std::to_string(row_split_) + " threads per row";
   }
   const long padded = (fields + fields_per_block_ - 1) / fields_per_block_ * fields_per_block_;
   const long total = n * padded;
