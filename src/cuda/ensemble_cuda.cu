@@ -39,6 +39,7 @@
 #include "cuda/device_buffer.hpp"
 #include "cuda/device_query.hpp"
 #include "cuda/ensemble_cuda.hpp"
+#include "cuda/step_rules.hpp"
 
 namespace cardiobo::cuda {
 
@@ -605,8 +606,6 @@ auto with_step_kernel(const StepShape& shape, Action&& action) {
   }
 }
 
-constexpr int kRowSplits[] = {1, 2, 4, 8};
-
 void launch_step(const StepShape& shape, const OperatorView& op, const StateView& s, const Clock& clock,
                  const ModelConstants& m, long max_halo, cudaStream_t stream) {
   const long halo_bytes = max_halo * shape.fields * static_cast<long>(sizeof(float));
@@ -632,7 +631,7 @@ void launch_gathered_step(int fields, const OperatorView& op, const StateView& s
 void allow_large_halos() {
   for (int fields : {1, 2, 4, 8, 16, 32}) {
     for (int split : kRowSplits) {
-      if (fields == 32 && split == 8) continue;
+      if (lanes_per_row(fields) * split > 32) continue;
       with_step_kernel(StepShape{fields, split}, [](auto p, auto t, auto sp) {
         CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(sliced_euler_step<p(), t(), sp()>, cudaFuncAttributeMaxDynamicSharedMemorySize,
                                                  static_cast<int>(kMaxHaloBytes)));
@@ -641,61 +640,16 @@ void allow_large_halos() {
   }
 }
 
-/// How the per-step kernel of one shape fills an SM with @p halo_bytes of shared memory a block.
-struct StepOccupancy {
-  int blocks_per_multiprocessor = 0;
-  int block_warps = 0;
-
-  StepOccupancy(const StepShape& shape, long halo_bytes) {
-    with_step_kernel(shape, [&](auto p, auto t, auto sp) {
-      block_warps = t() * sp() * kSliceRows / 32;
-      CARDIOBO_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&blocks_per_multiprocessor,
-                                                                        sliced_euler_step<p(), t(), sp()>, kSliceRows * t() * sp(),
-                                                                        static_cast<size_t>(halo_bytes)));
-    });
-  }
-
-  /// Warps on each SM that has work, for a grid of @p blocks blocks.
-  double warps_per_busy_multiprocessor(long blocks, int multiprocessors) const {
-    const long resident = std::min(blocks, static_cast<long>(blocks_per_multiprocessor) * multiprocessors);
-    const long busy = std::max(1L, std::min(blocks, static_cast<long>(multiprocessors)));
-    return static_cast<double>(resident * block_warps) / static_cast<double>(busy);
-  }
-};
-
-/// The warps per SM past which the per-step kernel is no faster for more of them: on the H100 at
-/// 1.2 k nodes, splitting rows gained 1.3–1.5× from one or two warps per SM (B = 1, 5) and nothing
-/// from eight (B = 32, 64, 105: ±2%), and lost 10% from 18 (B = 256; docs/performance.md).
-constexpr double kLatencyHidingWarps = 8.0;
-
-/// Threads per row S of the per-step kernel: the fewest that bring the SMs with work to
-/// kLatencyHidingWarps warps (or the most there are), as long as each thread keeps at least four
-/// groups of non-zeros (below that the shuffles outweigh the shorter chain).
-int choose_row_split(int fields, long blocks, long halo_bytes, double groups, int multiprocessors) {
-  int best = 1;
-  for (int split : kRowSplits) {
-    if (fields == 32 && split == 8) break;
-    if (split > 1 && groups / split < 4.0) break;
-    best = split;
-    if (StepOccupancy(StepShape{fields, split}, halo_bytes).warps_per_busy_multiprocessor(blocks, multiprocessors) >=
-        kLatencyHidingWarps) {
-      break;
-    }
-  }
-  return best;
-}
-
-/// Whether Automatic reads the halo through L1 (gathered_euler_step) rather than staging it: where
-/// the staged halo's shared memory holds a full card (more blocks than run at once) to
-/// kLatencyHidingWarps warps per SM or fewer, with F ≥ 16 fields per block, so that the T ≥ 4
-/// lanes of a row share each halo-index load and read 64 contiguous bytes of a node. Measured on
-/// the H100: 1.24× at 250 k × 16 (8 warps per SM staged); 0.81× at 250 k × 4 (F = 4), 0.65–0.87×
-/// at 1.2 k, where the grid fits the card at once.
-bool prefer_gather(int fields, long blocks, long halo_bytes, int multiprocessors) {
-  if (fields < 16) return false;
-  const StepOccupancy staged(StepShape{fields, 1}, halo_bytes);
-  const bool card_full = blocks > static_cast<long>(staged.blocks_per_multiprocessor) * multiprocessors;
-  return card_full && staged.warps_per_busy_multiprocessor(blocks, multiprocessors) <= kLatencyHidingWarps;
+/// The occupancy of the per-step kernel of @p shape with @p halo_bytes of shared memory a block.
+StepOccupancy step_occupancy(const StepShape& shape, long halo_bytes) {
+  StepOccupancy occupancy;
+  with_step_kernel(shape, [&](auto p, auto t, auto sp) {
+    occupancy.block_warps = t() * sp() * kSliceRows / 32;
+    CARDIOBO_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&occupancy.blocks_per_multiprocessor,
+                                                                      sliced_euler_step<p(), t(), sp()>, kSliceRows * t() * sp(),
+                                                                      static_cast<size_t>(halo_bytes)));
+  });
+  return occupancy;
 }
 
 /// A cluster-resident plan: C blocks of R rows per cluster, F fields per cluster.
@@ -1116,7 +1070,7 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   gather_ = kernel_ == StepPath::Gather;
   if (kernel_ == StepPath::Automatic && per_step) {
     const int staged = fields_per_block(fields, max_halo);
-    gather_ = prefer_gather(staged, step_blocks(staged), halo_bytes(staged), multiprocessors_);
+    gather_ = prefer_gather(staged, step_blocks(staged), step_occupancy(StepShape{staged, 1}, halo_bytes(staged)), multiprocessors_);
   }
   fields_per_block_ = dense_fields_ > 0   ? dense_fields_
                       : plan_.cluster > 0 ? plan_.fields
@@ -1132,8 +1086,9 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
     plan_description_ = "one kernel per step, halo through L1, " + std::to_string(fields_per_block_) + " fields per block";
   } else {
     const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
-    row_split_ = choose_row_split(fields_per_block_, step_blocks(fields_per_block_), halo_bytes(fields_per_block_), groups,
-                                  multiprocessors_);
+    row_split_ = choose_row_split(fields_per_block_, step_blocks(fields_per_block_), groups, multiprocessors_, [&](int split) {
+      return step_occupancy(StepShape{fields_per_block_, split}, halo_bytes(fields_per_block_));
+    });
     plan_description_ = "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block, " +
                         std::to_string(row_split_) + " threads per row";
   }
