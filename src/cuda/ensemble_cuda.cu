@@ -17,8 +17,10 @@
 // Small hearts with few fields are bound by latency, not bandwidth: there a "resident" plan runs
 // a whole sampling period in one kernel on a thread-block cluster that keeps the state in shared
 // memory (resident_euler_period); a model of both paths' step times picks one (choose_resident_plan).
-// Many fields at once can instead take each slice's operator as a dense tile on the tensor cores
-// (dense_tile_euler_step, 3×TF32), reached through StepPath::DenseTiles.
+// Launches too small to fill the SMs split each row over several threads, and halos too wide to
+// stage (large hearts, many fields) are read through L1 instead (gathered_euler_step); the rules
+// are in step_rules.hpp. Many fields at once can instead take each slice's operator as a dense
+// tile on the tensor cores (dense_tile_euler_step, 3×TF32), reached through StepPath::DenseTiles.
 
 #include <algorithm>
 #include <cmath>
