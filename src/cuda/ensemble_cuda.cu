@@ -248,9 +248,9 @@ __device__ __forceinline__ void sell_row_product(const float4* __restrict__ valu
 /// multiplies the warps that hide them (the step is latency-bound where the problem fills a
 /// fraction of the card's thread slots: docs/performance.md). The T lanes of a (row, split) are
 /// adjacent, so that the eight threads of a quarter-warp read one halo node's 32 consecutive
-/// floats. With the splits adjacent instead (measured in session 5: 25–45% slower than one thread
-/// per row from B = 32 on), a quarter-warp reads two nodes' fields on the same banks — our
-/// reading: the product's shared-memory wavefronts double.
+/// floats. With the splits adjacent instead (session 5: 17–43% slower than one thread per row
+/// from B = 32 to 256; this layout: ±2% there, session 6), a quarter-warp reads two nodes' fields
+/// on the same banks — our reading: the product's shared-memory wavefronts double.
 template <int P, int T, int S>
 __global__ void __launch_bounds__(kSliceRows * T * S)
     sliced_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
