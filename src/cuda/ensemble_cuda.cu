@@ -728,7 +728,6 @@ auto with_resident_kernel(const ResidentPlan& plan, Action&& action) {
   }
 }
 
-
 /// Calls @p action with the (NT, NG) template arguments of the dense-tile kernel for @p fields
 /// fields per block.
 template <class Action>
