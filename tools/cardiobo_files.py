@@ -56,6 +56,22 @@ def open_cardiobo(path, schemas):
     return f, schema
 
 
+def dataset(f, path, name, shape=None):
+    """Reads dataset name of file f (opened from path) as an array; shape is a tuple with None for
+    'any length' (checked, not coerced). Strings come back as str."""
+    if name.lstrip("/") not in f or not isinstance(f[name], h5py.Dataset):
+        raise PlotError(path, f"missing dataset {name}")
+    node = f[name]
+    data = node.asstr()[()] if h5py.check_string_dtype(node.dtype) else node[()]
+    if shape is not None:
+        ok = np.ndim(data) == len(shape) and all(want is None or want == got
+                                                 for want, got in zip(shape, np.shape(data)))
+        if not ok:
+            want = " x ".join("n" if s is None else str(s) for s in shape)
+            raise PlotError(path, f"{name}: shape {list(np.shape(data))}, expected [{want}]")
+    return data
+
+
 def save_png(fig, output, dpi):
     """Writes OUTPUT via OUTPUT-without-.png + '.tmp.png', then renames it into place."""
     folder = os.path.dirname(os.path.abspath(output))

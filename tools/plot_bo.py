@@ -30,7 +30,7 @@ import sys
 
 try:
     import numpy as np
-    from cardiobo_files import PlotError, open_cardiobo, plt, save_png, text  # beside this script
+    from cardiobo_files import PlotError, dataset, open_cardiobo, plt, save_png, text  # beside this script
 except ImportError as error:
     print(f"plot_bo.py: {error} (run with /usr/bin/python3, which has h5py and matplotlib)",
           file=sys.stderr)
@@ -40,12 +40,6 @@ PROG = "plot_bo.py"
 ESTIMATE_SCHEMA = "cardiobo.estimate"
 VAE_SCHEMA = "cardiobo.vae"
 BOX = 4.0  # the latent box [-4, 4]^d (DESIGN.md §2.7)
-
-
-def dataset(f, path, name):
-    if name not in f:
-        raise PlotError(path, f"/{name}: missing")
-    return np.asarray(f[name][()])
 
 
 def read_estimate(path):

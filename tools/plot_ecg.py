@@ -33,7 +33,7 @@ import re
 import sys
 
 try:
-    import h5py
+    import h5py  # noqa: F401  (read by cardiobo_files; checked here for the one-line message)
     import numpy as np
     import matplotlib
 
@@ -56,7 +56,7 @@ LAYOUT_12 = [["I", "aVR", "V1", "V4"], ["II", "aVL", "V2", "V5"], ["III", "aVF",
 # Geometry defaults (configs: electrodes.anterior_rows/columns, posterior_rows/columns).
 DEFAULT_GRID = {"A": (7, 12), "P": (3, 11)}
 LIMB_NAMES = ("RA", "LA", "LL")
-from cardiobo_files import PlotError, open_cardiobo, save_png, text  # noqa: E402  (beside this script)
+from cardiobo_files import PlotError, dataset, open_cardiobo, save_png, text  # noqa: E402  (beside this script)
 
 STYLE = {
     "primary": dict(color="tab:blue", lw=1.2, zorder=3),
@@ -65,15 +65,9 @@ STYLE = {
 }
 
 
-def dataset(f, path, name):
-    if name.lstrip("/") not in f or not isinstance(f[name], h5py.Dataset):
-        raise PlotError(path, f"missing dataset {name}")
-    return f[name]
-
-
 def strings(f, path, name):
     try:
-        return [str(s) for s in dataset(f, path, name).asstr()[()]]
+        return [str(s) for s in dataset(f, path, name)]
     except TypeError:
         raise PlotError(path, f"{name} is not a string dataset")
 
@@ -92,14 +86,14 @@ class Trace:
                 last = f"0..{count - 1}" if count > 0 else "none"
                 raise PlotError(path, f"field {field} out of range "
                                       f"(the file has {count} fields: {last})")
-            self.times_ms = dataset(f, path, "/ecg/times_ms")[()].astype(float)
+            self.times_ms = dataset(f, path, "/ecg/times_ms").astype(float)
             if self.times_ms.ndim != 1 or len(self.times_ms) < 2:
                 raise PlotError(path, f"/ecg/times_ms: shape {list(self.times_ms.shape)}, "
                                       "expected at least 2 times")
             names_ds = "/ecg/leads12_names" if leads == 12 else "/ecg/electrode_names"
             values_ds = f"/fields/{field}/" + ("ecg12" if leads == 12 else "ecg")
             self.names = strings(f, path, names_ds)
-            self.values = dataset(f, path, values_ds)[()].astype(float)
+            self.values = dataset(f, path, values_ds).astype(float)
             shape = (len(self.times_ms), len(self.names))
             if self.values.shape != shape:
                 raise PlotError(path, f"{values_ds}: shape {list(self.values.shape)}, expected "
@@ -196,7 +190,7 @@ def grid_rows_from_heart(heart_path):
     f, _ = open_cardiobo(heart_path, (HEART_SCHEMA,))
     with f:
         names = strings(f, heart_path, "/electrodes/names")
-        positions = dataset(f, heart_path, "/electrodes/positions")[()]
+        positions = dataset(f, heart_path, "/electrodes/positions")
     if positions.shape != (len(names), 3):
         raise PlotError(heart_path, f"/electrodes/positions: shape {list(positions.shape)}, "
                                     f"expected [{len(names)} x 3]")

@@ -35,7 +35,7 @@ import os
 import sys
 
 try:
-    import h5py
+    import h5py  # noqa: F401  (read by cardiobo_files; checked here for the one-line message)
     import numpy as np
     import matplotlib
 
@@ -75,24 +75,10 @@ SEGMENT_NAMES = [
     "RV free wall",
 ]
 
-from cardiobo_files import PlotError, open_cardiobo, save_png, text  # noqa: E402  (beside this script)
+from cardiobo_files import PlotError, dataset, open_cardiobo, save_png, text  # noqa: E402  (beside this script)
 
 VIEWS = ("anterior", "posterior", "left", "right", "base", "apex")
 NAN_GREY = "0.72"
-
-
-def dataset(f, path, name, shape=None):
-    """Reads dataset name; shape is a tuple with None for 'any length' (checked, not coerced)."""
-    if name.lstrip("/") not in f or not isinstance(f[name], h5py.Dataset):
-        raise PlotError(path, f"missing dataset {name}")
-    data = f[name][()]
-    if shape is not None:
-        ok = data.ndim == len(shape) and all(want is None or want == got
-                                             for want, got in zip(shape, data.shape))
-        if not ok:
-            want = " x ".join("n" if s is None else str(s) for s in shape)
-            raise PlotError(path, f"{name}: shape {list(data.shape)}, expected [{want}]")
-    return data
 
 
 def check_field(f, path, field):

@@ -27,7 +27,7 @@ import os
 import sys
 
 try:
-    import h5py
+    import h5py  # noqa: F401  (read by cardiobo_files; checked here for the one-line message)
     import numpy as np
     import matplotlib
 
@@ -40,7 +40,7 @@ except ImportError as error:
     sys.exit(1)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cardiobo_files import PlotError, open_cardiobo, save_png, text  # noqa: E402
+from cardiobo_files import PlotError, dataset, open_cardiobo, save_png, text  # noqa: E402
 
 PROG = "plot_latent.py"
 CODES_SCHEMA = "cardiobo.codes"
@@ -49,12 +49,6 @@ HEART_SCHEMA = "cardiobo.heart"
 # The order of vae_layers() in include/cardiobo/vae.hpp; the first three are the encoder.
 LAYER_NAMES = ("encoder_1", "encoder_2", "encoder_head", "decoder_1", "decoder_2", "decoder_output")
 SEGMENTS = 18
-
-
-def dataset(f, path, name):
-    if name.lstrip("/") not in f or not isinstance(f[name], h5py.Dataset):
-        raise PlotError(path, f"missing dataset {name}")
-    return f[name][()]
 
 
 # ---- the VAE in NumPy ---------------------------------------------------------------------------
