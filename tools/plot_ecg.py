@@ -66,10 +66,10 @@ STYLE = {
 
 
 def strings(f, path, name):
-    try:
-        return [str(s) for s in dataset(f, path, name)]
-    except TypeError:
+    values = dataset(f, path, name)
+    if np.asarray(values).dtype.kind not in "OU":
         raise PlotError(path, f"{name} is not a string dataset")
+    return [str(s) for s in values]
 
 
 class Trace:
