@@ -210,6 +210,11 @@ __device__ __forceinline__ void update_node_fields(const StateView& s, const flo
 /// four consecutive non-zeros in steps of S (SELL order: group g of the row at g·@p pitch; one
 /// 16-byte load of values and one 8-byte load of halo indices each, sliced_operator.hpp);
 /// @p fetch(j, x) loads the P fields of halo column j into x.
+///
+/// The operator's loads are software-pipelined: the next two groups are loaded while the current
+/// two are summed. Unrolled without it, every iteration issued its loads and then waited out their
+/// L2 latency before its first multiply-add (Nsight Compute, 1.2 k × 256, session 6: 13% of all
+/// stall samples on that first use, 39% long-scoreboard in all), once per four groups.
 template <int P, int S, class Fetch>
 __device__ __forceinline__ void sell_row_product_with(const float4* __restrict__ values, const uint2* __restrict__ columns,
                                                       int pitch, int first, int groups, Fetch&& fetch,
@@ -220,14 +225,26 @@ __device__ __forceinline__ void sell_row_product_with(const float4* __restrict__
 #pragma unroll
     for (int p = 0; p < P; ++p) diffusion[p] = fmaf(a, x[p], diffusion[p]);
   };
-#pragma unroll 4
-  for (int g = first; g < groups; g += S) {
-    const float4 a = values[g * pitch];
-    const uint2 c = columns[g * pitch];
+  auto accumulate_group = [&](const float4& a, const uint2& c) {
     accumulate(a.x, c.x & 0xffffu);
     accumulate(a.y, c.x >> 16);
     accumulate(a.z, c.y & 0xffffu);
     accumulate(a.w, c.y >> 16);
+  };
+  constexpr int kPair = 2 * S;
+  float4 a0{}, a1{};
+  uint2 c0{}, c1{};
+  if (first < groups) a0 = values[first * pitch], c0 = columns[first * pitch];
+  if (first + S < groups) a1 = values[(first + S) * pitch], c1 = columns[(first + S) * pitch];
+  for (int g = first; g < groups; g += kPair) {
+    const int next = g + kPair;
+    float4 next_a0{}, next_a1{};
+    uint2 next_c0{}, next_c1{};
+    if (next < groups) next_a0 = values[next * pitch], next_c0 = columns[next * pitch];
+    if (next + S < groups) next_a1 = values[(next + S) * pitch], next_c1 = columns[(next + S) * pitch];
+    accumulate_group(a0, c0);
+    if (g + S < groups) accumulate_group(a1, c1);
+    a0 = next_a0, c0 = next_c0, a1 = next_a1, c1 = next_c1;
   }
 }
 
