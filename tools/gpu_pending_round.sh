@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Device round for branch gpu-pending (written in session 6, not yet run): the software-pipelined
-# operator loads (sell_row_product_with): parity, then against main (build-dev/bin-prev) in one run.
+# operator loads (sell_row_product_with) and the ECG record transposed on the device (store_sample):
+# parity, then against main (build-dev/bin-prev) in one run, at 20 and 100 ms simulated.
 #   build-dev/bin = this branch (cardiobo, cardiobo_cuda_tests), bin-prev = main cardiobo, bundle.
 mkdir -p /work && [ -e /work/main ] || ln -s "$PWD" /work/main
 export LD_LIBRARY_PATH=$PWD/build-dev/bundle:/usr/local/cuda/lib64:$LD_LIBRARY_PATH
@@ -14,8 +15,8 @@ run() { local label=$1 bin=$2 ms=$3; shift 3
   timeout 170 $bin bench simulate --device cuda --no-reference --cases "$@" --simulated-ms $ms 2>&1 | grep -E "^ +[0-9]+ +[0-9]+ " | sed "s/^/$label /" | tee -a $OUT/paths.txt; }
 run old $old 20 $small
 run new $new 20 $small
-run new $new 50 1200x256 1200x1024
-run old $old 50 1200x256 1200x1024
+run new $new 100 1200x256 1200x1024
+run old $old 100 1200x256 1200x1024
 echo "elapsed ${SECONDS}s"
 run new250 $new 10 250000x16
 run old250 $old 10 250000x16

@@ -566,12 +566,18 @@ __global__ void __launch_bounds__(resident_thread_limit(P))
 #endif
 }
 
-/// Copies the ECG of the sample just computed (scratch, B × L column-major) into the record.
-__global__ void store_sample(const float* scratch, float* ecg, long values, const long* step_counter, int local_step,
-                             int steps_per_sample) {
+/// Writes the ECG of the sample just computed (scratch: Yᵀ, B × L column-major, lead l of field b
+/// at l·B + b) into the record in the result's layout B × T × L (field b, sample s, lead l at
+/// (b·T + s)·L + l), so that the record comes back to the host as it is. Transposed on the host
+/// instead, each value was a scattered write (16 ns a value on the 2-core CI machine: 0.2 s for
+/// 1 024 fields × 101 samples × 120 leads).
+__global__ void store_sample(const float* scratch, float* ecg, int fields, int leads, long samples, const long* step_counter,
+                             int local_step, int steps_per_sample) {
   const long sample = (*step_counter + local_step) / steps_per_sample;
+  const long values = static_cast<long>(fields) * leads;
   for (long k = blockIdx.x * static_cast<long>(blockDim.x) + threadIdx.x; k < values; k += gridDim.x * static_cast<long>(blockDim.x)) {
-    ecg[sample * values + k] = scratch[k];
+    const long b = k / leads, l = k - b * leads;
+    ecg[(b * samples + sample) * leads + l] = scratch[l * fields + b];
   }
 }
 
@@ -892,6 +898,9 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
  private:
   /// y (B × L column-major) = (H u)ᵀ for the state buffer @p u.
   void ecg_product(const float* u, long fields, long padded_fields, float* y);
+  /// ecg_product of @p u into the record's sample at step *counter + @p local_step (store_sample).
+  void record_sample(const float* u, long fields, long padded_fields, float* scratch, float* ecg, long samples,
+                     long local_step);
 
   SimulationProblem problem_;
   int ordinal_;
@@ -939,6 +948,16 @@ void CudaEnsembleSimulator::ecg_product(const float* u, long fields, long padded
                   static_cast<int>(problem_.nodes()), &zero, y, static_cast<int>(fields)) != CUBLAS_STATUS_SUCCESS) {
     throw DeviceError("cuBLAS: cublasSgemm failed recording the ECG");
   }
+}
+
+void CudaEnsembleSimulator::record_sample(const float* u, long fields, long padded_fields, float* scratch, float* ecg,
+                                          long samples, long local_step) {
+  ecg_product(u, fields, padded_fields, scratch);
+  const long values = fields * problem_.leads();
+  store_sample<<<std::max(1L, std::min(64L, (values + 255) / 256)), 256, 0, stream_.get()>>>(
+      scratch, ecg, static_cast<int>(fields), static_cast<int>(problem_.leads()), samples, step_counter_.data(),
+      static_cast<int>(local_step), static_cast<int>(problem_.steps_per_sample()));
+  CARDIOBO_CUDA_CHECK_LAUNCH();
 }
 
 void CudaEnsembleSimulator::advance(const StateView& state, long local_step, long count) {
@@ -1144,7 +1163,8 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long sample_values = fields * result.leads;
   DeviceBuffer<float> ecg(static_cast<size_t>(std::max<long>(1, samples * sample_values)));
   DeviceBuffer<float> scratch(static_cast<size_t>(std::max<long>(1, sample_values)));
-  ecg_product(u_even.data(), fields, padded, ecg.data());
+  CARDIOBO_CUDA_CHECK(cudaMemsetAsync(step_counter_.data(), 0, sizeof(long), stream_.get()));
+  record_sample(u_even.data(), fields, padded, scratch.data(), ecg.data(), samples, 0);
 
   // A graph covers one sampling period, two when the period is odd so that every replay starts
   // from the even buffer. Snapshots are taken between replays, so they need to fall on them.
@@ -1164,17 +1184,13 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
     }
   };
   if (per_snapshot > 0) take_snapshot(0);
-  CARDIOBO_CUDA_CHECK(cudaMemsetAsync(step_counter_.data(), 0, sizeof(long), stream_.get()));
   Progress progress("simulating " + std::to_string(fields) + " field(s) on the GPU", steps, "steps");
   if (replays > 0) {
     CARDIOBO_CUDA_CHECK(cudaStreamBeginCapture(stream_.get(), cudaStreamCaptureModeThreadLocal));
     for (long local = 0; local < graph_steps; local += per_sample) {
       advance(state, local, per_sample);
-      ecg_product(((local + per_sample) & 1) ? u_odd.data() : u_even.data(), fields, padded, scratch.data());
-      store_sample<<<std::max(1L, std::min(64L, (sample_values + 255) / 256)), 256, 0, stream_.get()>>>(
-          scratch.data(), ecg.data(), sample_values, step_counter_.data(), static_cast<int>(local + per_sample),
-          static_cast<int>(per_sample));
-      CARDIOBO_CUDA_CHECK_LAUNCH();
+      record_sample(((local + per_sample) & 1) ? u_odd.data() : u_even.data(), fields, padded, scratch.data(), ecg.data(),
+                    samples, local + per_sample);
     }
     advance_counter<<<1, 1, 0, stream_.get()>>>(step_counter_.data(), static_cast<int>(graph_steps));
     CARDIOBO_CUDA_CHECK_LAUNCH();
@@ -1194,7 +1210,8 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
     if (per_snapshot > 0) next = std::min(next, (step / per_snapshot + 1) * per_snapshot);
     advance(state, step - first, next - step);
     if (next % per_sample == 0) {
-      ecg_product((next & 1) ? u_odd.data() : u_even.data(), fields, padded, ecg.data() + next / per_sample * sample_values);
+      record_sample((next & 1) ? u_odd.data() : u_even.data(), fields, padded, scratch.data(), ecg.data(), samples,
+                    next - first);
     }
     if (per_snapshot > 0 && next % per_snapshot == 0) take_snapshot(next);
     progress.advance(next - step);
@@ -1203,21 +1220,21 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
   progress.finish();
 
-  // Back to the CPU backend's layout and node order: ECG B × T × L, node-fields N × B.
-  const std::vector<float> y = ecg.download();
+  // The ECG is already in the CPU backend's layout, B × T × L (store_sample); node-fields go back
+  // to its node order, N × B.
+  result.ecg = ecg.download();
   result.ecg.resize(static_cast<size_t>(fields * samples * result.leads));
-  for (long s = 0; s < samples; ++s) {
-    for (long l = 0; l < result.leads; ++l) {
-      for (long b = 0; b < fields; ++b) {
-        const float value = y[static_cast<size_t>(s * sample_values + l * fields + b)];
-        if (!std::isfinite(value)) {
-          throw InputError("simulate: the state became non-finite by step " + std::to_string(s * per_sample) +
-                           " (t = " + std::to_string(s * per_sample * problem_.dt * p.ms_per_unit) + " ms), field " +
-                           std::to_string(b) + "; reduce the time step");
-        }
-        result.ecg[static_cast<size_t>((b * samples + s) * result.leads + l)] = value;
-      }
-    }
+  long first_bad = -1;  // the earliest non-finite sample, over all fields
+  for (size_t k = 0; k < result.ecg.size(); ++k) {
+    if (std::isfinite(result.ecg[k])) continue;
+    const long s = static_cast<long>(k) / result.leads % samples;
+    if (first_bad < 0 || s < first_bad / fields) first_bad = s * fields + static_cast<long>(k) / (result.leads * samples);
+  }
+  if (first_bad >= 0) {
+    const long s = first_bad / fields, b = first_bad % fields;
+    throw InputError("simulate: the state became non-finite by step " + std::to_string(s * per_sample) +
+                     " (t = " + std::to_string(s * per_sample * problem_.dt * p.ms_per_unit) + " ms), field " +
+                     std::to_string(b) + "; reduce the time step");
   }
   auto to_original = [&](const std::vector<float>& raw) {
     std::vector<float> out(static_cast<size_t>(n * fields));
