@@ -12,7 +12,7 @@ timeout 90 build-dev/bin/cardiobo_cuda_tests --gtest_filter='*CudaParity*:*CudaS
 grep -E "FAILED|PASSED|Failure" $OUT/cuda_tests.log | head -8
 small="1200x1 1200x5 1200x32 1200x64 1200x105 1200x256 1200x1024"
 run() { local label=$1 bin=$2 ms=$3; shift 3
-  timeout 170 $bin bench simulate --device cuda --no-reference --cases "$@" --simulated-ms $ms 2>&1 | grep -E "^ +[0-9]+ +[0-9]+ " | sed "s/^/$label /" | tee -a $OUT/paths.txt; }
+  timeout 170 $bin bench simulate --device cuda --no-reference ${KERNEL:+--step-kernel $KERNEL} --cases "$@" --simulated-ms $ms 2>&1 | grep -E "^ +[0-9]+ +[0-9]+ " | sed "s/^/$label /" | tee -a $OUT/paths.txt; }
 run old $old 20 $small
 run new $new 20 $small
 run new $new 100 1200x256 1200x1024
@@ -20,4 +20,5 @@ run old $old 100 1200x256 1200x1024
 echo "elapsed ${SECONDS}s"
 run new250 $new 10 250000x16
 run old250 $old 10 250000x16
+KERNEL=gather run new250-gather $new 10 250000x8
 echo "elapsed ${SECONDS}s"
