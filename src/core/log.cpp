@@ -17,4 +17,8 @@ void configure_logging(Verbosity verbosity, int rank) {
   spdlog::set_default_logger(logger);
 }
 
+bool debug_logging() { return spdlog::should_log(spdlog::level::debug); }
+
+void log_debug(const std::string& message) { spdlog::debug("{}", message); }
+
 }  // namespace cardiobo

@@ -44,12 +44,52 @@ class DeviceBuffer {
 
   void upload(const std::vector<T>& host) {
     if (host.size() != count_) throw DeviceError("device buffer: size mismatch on upload");
-    if (count_ > 0) CARDIOBO_CUDA_CHECK(cudaMemcpy(data_, host.data(), count_ * sizeof(T), cudaMemcpyHostToDevice));
+    if (count_ == 0) return;
+    CARDIOBO_CUDA_CHECK(cudaMemcpy(data_, host.data(), count_ * sizeof(T), cudaMemcpyHostToDevice));
+    // From pageable memory the transfer may still be under way when cudaMemcpy returns, and
+    // kernels on the non-blocking streams the simulators and the VAE use do not wait for it.
+    CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(cudaStreamLegacy));
   }
   std::vector<T> download() const {
     std::vector<T> host(count_);
     if (count_ > 0) CARDIOBO_CUDA_CHECK(cudaMemcpy(host.data(), data_, count_ * sizeof(T), cudaMemcpyDeviceToHost));
     return host;
+  }
+  T* data() { return data_; }
+  const T* data() const { return data_; }
+  std::size_t size() const { return count_; }
+
+ private:
+  T* data_ = nullptr;
+  std::size_t count_ = 0;
+};
+
+/// Makes @p buffer hold at least @p count elements, reallocating (contents lost) only to grow: the
+/// per-run arrays of a simulator that is run many times.
+template <class T>
+void grow_to(DeviceBuffer<T>& buffer, std::size_t count) {
+  if (buffer.size() < count) buffer = DeviceBuffer<T>(count);
+}
+
+/// A page-locked host array of T, freed on destruction: copies from and to it run at the link's
+/// speed and asynchronously, where pageable memory goes through the driver's staging buffer.
+template <class T>
+class PinnedBuffer {
+ public:
+  PinnedBuffer() = default;
+  ~PinnedBuffer() {
+    if (data_) cudaFreeHost(data_);
+  }
+  PinnedBuffer(const PinnedBuffer&) = delete;
+  PinnedBuffer& operator=(const PinnedBuffer&) = delete;
+  /// At least @p count elements; reallocates (contents lost) only to grow.
+  void grow_to(std::size_t count) {
+    if (count <= count_) return;
+    if (data_) cudaFreeHost(data_);
+    data_ = nullptr;
+    count_ = 0;
+    CARDIOBO_CUDA_CHECK(cudaMallocHost(reinterpret_cast<void**>(&data_), count * sizeof(T)));
+    count_ = count;
   }
   T* data() { return data_; }
   const T* data() const { return data_; }

@@ -23,8 +23,10 @@
 // tile on the tensor cores (dense_tile_euler_step, 3×TF32), reached through StepPath::DenseTiles.
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <memory>
@@ -35,6 +37,7 @@
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/error.hpp"
+#include "cardiobo/log.hpp"
 #include "cardiobo/progress.hpp"
 #include "cardiobo/sliced_operator.hpp"
 #include "cuda/cuda_check.hpp"
@@ -583,6 +586,34 @@ __global__ void store_sample(const float* scratch, float* ecg, int fields, int l
 
 __global__ void advance_counter(long* step_counter, int steps) { *step_counter += steps; }
 
+__global__ void fill_values(float* values, long count, float value) {
+  for (long k = blockIdx.x * static_cast<long>(blockDim.x) + threadIdx.x; k < count; k += gridDim.x * static_cast<long>(blockDim.x)) {
+    values[k] = value;
+  }
+}
+
+/// find_non_finite's "nothing found" (what a memset of 0xff bytes writes).
+constexpr unsigned long long kNoFailure = ~0ULL;
+
+/// A run's earliest failure, as the least key of a non-finite value (atomicMin; kNoFailure when
+/// none): first[0] over the ECG record (B × T × L), key sample · B + field; first[1] over the
+/// final state u (N × B' in slice order, real fields only), key original node · B + field.
+__global__ void find_non_finite(const float* ecg, long ecg_values, int leads, long samples, const float* u, long nodes,
+                                int padded_fields, int fields, const std::int32_t* original_node, unsigned long long* first) {
+  const long stride = gridDim.x * static_cast<long>(blockDim.x);
+  const long start = blockIdx.x * static_cast<long>(blockDim.x) + threadIdx.x;
+  for (long k = start; k < ecg_values; k += stride) {
+    if (isfinite(ecg[k])) continue;
+    const long b = k / (leads * samples), sample = k / leads % samples;
+    atomicMin(&first[0], static_cast<unsigned long long>(sample * fields + b));
+  }
+  for (long k = start; k < nodes * padded_fields; k += stride) {
+    const long row = k / padded_fields, b = k - row * padded_fields;
+    if (b >= fields || isfinite(u[k])) continue;
+    atomicMin(&first[1], static_cast<unsigned long long>(original_node[row]) * fields + b);
+  }
+}
+
 /// Fields per block F: the least estimated cost padded(B) · (1 + 2/F) — padding B to a multiple of
 /// F computes dead fields, while each non-zero's operator load (6 B, plus the loop) is shared by
 /// the F fields and costs about two 4-byte state loads from shared memory — among the F whose
@@ -778,6 +809,34 @@ void launch_dense_step(int fields, const OperatorView& op, const DenseTileView& 
   });
 }
 
+/// Wall time of a run's phases, logged at debug level (--verbose): what a run costs beyond its
+/// steps (docs/performance.md). Each mark waits for the stream, so it is active only when the
+/// message will be shown.
+class RunPhases {
+ public:
+  RunPhases(cudaStream_t stream, bool active) : stream_(stream), active_(active), last_(std::chrono::steady_clock::now()) {}
+  /// Ends the phase @p name here.
+  void mark(const std::string& name) {
+    if (!active_) return;
+    CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    const auto now = std::chrono::steady_clock::now();
+    char part[96];
+    std::snprintf(part, sizeof part, "%s%s %.2f ms", summary_.empty() ? "" : ", ", name.c_str(),
+                  std::chrono::duration<double, std::milli>(now - last_).count());
+    summary_ += part;
+    last_ = now;
+  }
+  void log(const std::string& label) const {
+    if (active_) log_debug(label + ": " + summary_);
+  }
+
+ private:
+  cudaStream_t stream_;
+  bool active_;
+  std::chrono::steady_clock::time_point last_;
+  std::string summary_;
+};
+
 /// The first step s whose time s·dt is at or after @p time, by the CPU backend's own test (the
 /// double product s·dt against the double time), so that both backends switch the stimulus on and
 /// off at the same step; INT_MAX for a stimulus that never comes.
@@ -841,6 +900,8 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     for (long k = 0; k < n; ++k) order[static_cast<size_t>(k)] = k;
     if (problem.coordinates.rows() == n) order = locality_order(problem.coordinates, kSliceRows);
     sliced_ = std::make_unique<DeviceOperator>(slice_operator(problem.diffusion, order, kSliceRows));
+    original_node_ = DeviceBuffer<std::int32_t>(std::vector<std::int32_t>(order.begin(), order.end()));
+    first_bad_.grow_to(2);
     stimulus_first_ = DeviceBuffer<int>(step_windows(problem.stimulus.onset, order, problem.dt));
     stimulus_last_ = DeviceBuffer<int>(step_windows(problem.stimulus.end, order, problem.dt));
     amplitude_ = DeviceBuffer<float>(permuted(problem.stimulus.amplitude, order));
@@ -934,8 +995,18 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   DeviceBuffer<unsigned char> blas_workspace_;
   DeviceBuffer<int> stimulus_first_, stimulus_last_;
   DeviceBuffer<float> amplitude_, transfer_;
+  DeviceBuffer<std::int32_t> original_node_;  ///< the problem's index of each node in slice order
   ModelConstants constants_{};
   DeviceBuffer<long> step_counter_{1};
+  /// A run's device arrays, kept for the next run (grow_to).
+  struct RunArrays {
+    DeviceBuffer<float> theta, u_even, u_odd, v, activation, repolarisation;
+    DeviceBuffer<float> ecg;      ///< B × T × L
+    DeviceBuffer<float> scratch;  ///< one sample's ECG, B × L column-major
+    DeviceBuffer<unsigned long long> first_bad{2};
+  } run_;
+  PinnedBuffer<float> staging_;  ///< θ on the way in; ECG, activation, repolarisation and snapshots on the way out
+  PinnedBuffer<unsigned long long> first_bad_;
 };
 
 void CudaEnsembleSimulator::ecg_product(const float* u, long fields, long padded_fields, float* y) {
@@ -1082,6 +1153,7 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long n = problem_.nodes();
   validate_theta(theta_in, n, "simulate");
   const long fields = theta_in.cols();
+  RunPhases phases(stream_.get(), debug_logging());
   // Automatic takes whichever path's modelled step is shorter: resident plans for few fields of a
   // small heart, the per-step kernel otherwise, reading the halo through L1 where staging it
   // leaves a full card latency-bound (prefer_gather; docs/simulation.md).
@@ -1132,69 +1204,88 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long padded = (fields + fields_per_block_ - 1) / fields_per_block_ * fields_per_block_;
   const long total = n * padded;
   const std::vector<long>& order = sliced_->host.order;
+  const long leads = problem_.leads();
+  const long steps = problem_.steps(), per_sample = problem_.steps_per_sample();
+  const long samples = steps / per_sample + 1;
+  const long ecg_values = fields * samples * leads;
+  // The run's arrays outlive it, so that a simulator run many times (an optimiser's batches)
+  // allocates once; host transfers go through one page-locked buffer (docs/performance.md: at
+  // 1.2 k × 1 024, fresh pageable arrays cost 29 ms a run).
+  for (DeviceBuffer<float>* buffer : {&run_.theta, &run_.u_even, &run_.u_odd, &run_.v, &run_.activation, &run_.repolarisation}) {
+    grow_to(*buffer, static_cast<size_t>(total));
+  }
+  grow_to(run_.ecg, static_cast<size_t>(std::max<long>(1, ecg_values)));
+  grow_to(run_.scratch, static_cast<size_t>(std::max<long>(1, fields * leads)));
+  staging_.grow_to(static_cast<size_t>(ecg_values + 2 * total));
   // Padding fields repeat the last real one: valid θ, computed and never read back.
-  std::vector<float> theta(static_cast<size_t>(total));
+  float* theta = staging_.data();
   for (long k = 0; k < n; ++k) {
     for (long b = 0; b < padded; ++b) {
-      theta[static_cast<size_t>(k * padded + b)] = static_cast<float>(theta_in(order[static_cast<size_t>(k)], std::min(b, fields - 1)));
+      theta[k * padded + b] = static_cast<float>(theta_in(order[static_cast<size_t>(k)], std::min(b, fields - 1)));
     }
   }
-  DeviceBuffer<float> d_theta(theta), u_even(static_cast<size_t>(total)), u_odd(static_cast<size_t>(total)),
-      v(static_cast<size_t>(total));
-  CARDIOBO_CUDA_CHECK(cudaMemsetAsync(u_even.data(), 0, total * sizeof(float), stream_.get()));
-  CARDIOBO_CUDA_CHECK(cudaMemsetAsync(v.data(), 0, total * sizeof(float), stream_.get()));
-  const std::vector<float> not_yet(static_cast<size_t>(total), std::numeric_limits<float>::quiet_NaN());
-  DeviceBuffer<float> activation(not_yet), repolarisation(not_yet);
+  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(run_.theta.data(), theta, total * sizeof(float), cudaMemcpyHostToDevice, stream_.get()));
+  CARDIOBO_CUDA_CHECK(cudaMemsetAsync(run_.u_even.data(), 0, total * sizeof(float), stream_.get()));
+  CARDIOBO_CUDA_CHECK(cudaMemsetAsync(run_.v.data(), 0, total * sizeof(float), stream_.get()));
+  const int fill_blocks = static_cast<int>(std::min(1024L, (total + 255) / 256));
+  fill_values<<<fill_blocks, 256, 0, stream_.get()>>>(run_.activation.data(), total, std::numeric_limits<float>::quiet_NaN());
+  CARDIOBO_CUDA_CHECK_LAUNCH();
+  fill_values<<<fill_blocks, 256, 0, stream_.get()>>>(run_.repolarisation.data(), total, std::numeric_limits<float>::quiet_NaN());
+  CARDIOBO_CUDA_CHECK_LAUNCH();
+  phases.mark("state upload");
   const auto& p = problem_.model;
   constants_ = ModelConstants{static_cast<float>(p.k), static_cast<float>(p.epsilon0), static_cast<float>(p.mu1),
                               static_cast<float>(p.mu2), static_cast<float>(p.epsilon_constant), p.constant_epsilon ? 1 : 0};
-  const StateView state{u_even.data(), u_odd.data(), v.data(), d_theta.data(), activation.data(), repolarisation.data(),
+  float* const u_even = run_.u_even.data();
+  float* const u_odd = run_.u_odd.data();
+  float* const scratch = run_.scratch.data();
+  float* const ecg = run_.ecg.data();
+  const StateView state{u_even, u_odd, run_.v.data(), run_.theta.data(), run_.activation.data(), run_.repolarisation.data(),
                         stimulus_first_.data(), stimulus_last_.data(), amplitude_.data(), static_cast<int>(padded)};
 
   SimulationResult result;
   result.fields = fields;
   result.nodes = n;
-  result.leads = problem_.leads();
-  const long steps = problem_.steps(), per_sample = problem_.steps_per_sample();
+  result.leads = leads;
   const long per_snapshot =
       problem_.snapshot_interval > 0.0 ? std::max(1L, std::lround(problem_.snapshot_interval / problem_.dt)) : 0;
-  const long samples = steps / per_sample + 1;
   for (long s = 0; s < samples; ++s) result.sample_times.push_back(s * per_sample * problem_.dt);
-  const long sample_values = fields * result.leads;
-  DeviceBuffer<float> ecg(static_cast<size_t>(std::max<long>(1, samples * sample_values)));
-  DeviceBuffer<float> scratch(static_cast<size_t>(std::max<long>(1, sample_values)));
   CARDIOBO_CUDA_CHECK(cudaMemsetAsync(step_counter_.data(), 0, sizeof(long), stream_.get()));
-  record_sample(u_even.data(), fields, padded, scratch.data(), ecg.data(), samples, 0);
+  record_sample(u_even, fields, padded, scratch, ecg, samples, 0);
 
   // A graph covers one sampling period, two when the period is odd so that every replay starts
   // from the even buffer. Snapshots are taken between replays, so they need to fall on them.
   const long graph_steps = per_sample % 2 == 0 ? per_sample : 2 * per_sample;
   const bool use_graph = per_snapshot == 0 || per_snapshot % graph_steps == 0;
   const long replays = use_graph ? steps / graph_steps : 0;
-  auto take_snapshot = [&](long step) {
-    result.snapshot_times.push_back(step * problem_.dt);
-    CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
-    const std::vector<float> raw = (step & 1) ? u_odd.download() : u_even.download();
-    const size_t base = result.snapshots.size();
-    result.snapshots.resize(base + static_cast<size_t>(n * fields));
+  // Node-fields go back to the problem's node order, N × B, without the padding fields.
+  auto to_original = [&](const float* raw, float* out) {
     for (long k = 0; k < n; ++k) {
-      for (long b = 0; b < fields; ++b) {
-        result.snapshots[base + static_cast<size_t>(order[static_cast<size_t>(k)] * fields + b)] = raw[static_cast<size_t>(k * padded + b)];
-      }
+      for (long b = 0; b < fields; ++b) out[order[static_cast<size_t>(k)] * fields + b] = raw[k * padded + b];
     }
   };
+  auto take_snapshot = [&](long step) {
+    result.snapshot_times.push_back(step * problem_.dt);
+    CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staging_.data(), (step & 1) ? u_odd : u_even, total * sizeof(float),
+                                        cudaMemcpyDeviceToHost, stream_.get()));
+    CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
+    const size_t base = result.snapshots.size();
+    result.snapshots.resize(base + static_cast<size_t>(n * fields));
+    to_original(staging_.data(), result.snapshots.data() + base);
+  };
   if (per_snapshot > 0) take_snapshot(0);
+  phases.mark("first sample");
   Progress progress("simulating " + std::to_string(fields) + " field(s) on the GPU", steps, "steps");
   if (replays > 0) {
     CARDIOBO_CUDA_CHECK(cudaStreamBeginCapture(stream_.get(), cudaStreamCaptureModeThreadLocal));
     for (long local = 0; local < graph_steps; local += per_sample) {
       advance(state, local, per_sample);
-      record_sample(((local + per_sample) & 1) ? u_odd.data() : u_even.data(), fields, padded, scratch.data(), ecg.data(),
-                    samples, local + per_sample);
+      record_sample(((local + per_sample) & 1) ? u_odd : u_even, fields, padded, scratch, ecg, samples, local + per_sample);
     }
     advance_counter<<<1, 1, 0, stream_.get()>>>(step_counter_.data(), static_cast<int>(graph_steps));
     CARDIOBO_CUDA_CHECK_LAUNCH();
     const CudaGraphExec graph = CudaGraphExec::end_capture(stream_.get());
+    phases.mark("graph capture");
     for (long replay = 0; replay < replays; ++replay) {
       graph.launch(stream_.get());
       const long done = (replay + 1) * graph_steps;
@@ -1210,48 +1301,59 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
     if (per_snapshot > 0) next = std::min(next, (step / per_snapshot + 1) * per_snapshot);
     advance(state, step - first, next - step);
     if (next % per_sample == 0) {
-      record_sample((next & 1) ? u_odd.data() : u_even.data(), fields, padded, scratch.data(), ecg.data(), samples,
-                    next - first);
+      record_sample((next & 1) ? u_odd : u_even, fields, padded, scratch, ecg, samples, next - first);
     }
     if (per_snapshot > 0 && next % per_snapshot == 0) take_snapshot(next);
     progress.advance(next - step);
     step = next;
   }
   CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
+  phases.mark(std::to_string(steps) + " steps");
   progress.finish();
 
-  // The ECG is already in the CPU backend's layout, B × T × L (store_sample); node-fields go back
-  // to its node order, N × B.
-  result.ecg = ecg.download();
-  result.ecg.resize(static_cast<size_t>(fields * samples * result.leads));
-  long first_bad = -1;  // the earliest non-finite sample, over all fields
-  for (size_t k = 0; k < result.ecg.size(); ++k) {
-    if (std::isfinite(result.ecg[k])) continue;
-    const long s = static_cast<long>(k) / result.leads % samples;
-    if (first_bad < 0 || s < first_bad / fields) first_bad = s * fields + static_cast<long>(k) / (result.leads * samples);
-  }
-  if (first_bad >= 0) {
-    const long s = first_bad / fields, b = first_bad % fields;
+  // A blow-up is found on the device, so that a run copies back only what it returns: the earliest
+  // non-finite ECG sample (and its first field), then — for what no sample saw — the final state's
+  // first non-finite node-field in the problem's order.
+  CARDIOBO_CUDA_CHECK(cudaMemsetAsync(run_.first_bad.data(), 0xff, 2 * sizeof(unsigned long long), stream_.get()));
+  const float* final_u = (steps & 1) ? u_odd : u_even;
+  find_non_finite<<<fill_blocks, 256, 0, stream_.get()>>>(ecg, ecg_values, static_cast<int>(leads), samples, final_u, n,
+                                                          static_cast<int>(padded), static_cast<int>(fields),
+                                                          original_node_.data(), run_.first_bad.data());
+  CARDIOBO_CUDA_CHECK_LAUNCH();
+  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(first_bad_.data(), run_.first_bad.data(), 2 * sizeof(unsigned long long),
+                                      cudaMemcpyDeviceToHost, stream_.get()));
+  CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
+  const unsigned long long* first_bad = first_bad_.data();
+  if (first_bad[0] != kNoFailure) {
+    const long s = static_cast<long>(first_bad[0]) / fields, b = static_cast<long>(first_bad[0]) % fields;
     throw InputError("simulate: the state became non-finite by step " + std::to_string(s * per_sample) +
                      " (t = " + std::to_string(s * per_sample * problem_.dt * p.ms_per_unit) + " ms), field " +
                      std::to_string(b) + "; reduce the time step");
   }
-  auto to_original = [&](const std::vector<float>& raw) {
-    std::vector<float> out(static_cast<size_t>(n * fields));
-    for (long k = 0; k < n; ++k) {
-      for (long b = 0; b < fields; ++b) out[static_cast<size_t>(order[static_cast<size_t>(k)] * fields + b)] = raw[static_cast<size_t>(k * padded + b)];
-    }
-    return out;
-  };
-  const std::vector<float> final_state = to_original((steps & 1) ? u_odd.download() : u_even.download());
-  for (long k = 0; k < n * fields; ++k) {
-    if (!std::isfinite(final_state[static_cast<size_t>(k)])) {
-      throw InputError("simulate: the state became non-finite at node " + std::to_string(k / fields) + ", field " +
-                       std::to_string(k % fields) + "; reduce the time step");
-    }
+  if (first_bad[1] != kNoFailure) {
+    const long k = static_cast<long>(first_bad[1]);
+    throw InputError("simulate: the state became non-finite at node " + std::to_string(k / fields) + ", field " +
+                     std::to_string(k % fields) + "; reduce the time step");
   }
-  result.activation = to_original(activation.download());
-  result.repolarisation = to_original(repolarisation.download());
+  phases.mark("finiteness check");
+
+  // The ECG is already in the CPU backend's layout, B × T × L (store_sample).
+  float* const staged_ecg = staging_.data();
+  float* const staged_activation = staged_ecg + ecg_values;
+  float* const staged_repolarisation = staged_activation + total;
+  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staged_ecg, ecg, ecg_values * sizeof(float), cudaMemcpyDeviceToHost, stream_.get()));
+  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staged_activation, run_.activation.data(), total * sizeof(float), cudaMemcpyDeviceToHost,
+                                      stream_.get()));
+  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staged_repolarisation, run_.repolarisation.data(), total * sizeof(float),
+                                      cudaMemcpyDeviceToHost, stream_.get()));
+  CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
+  result.ecg.assign(staged_ecg, staged_ecg + ecg_values);
+  result.activation.resize(static_cast<size_t>(n * fields));
+  result.repolarisation.resize(static_cast<size_t>(n * fields));
+  to_original(staged_activation, result.activation.data());
+  to_original(staged_repolarisation, result.repolarisation.data());
+  phases.mark("read-back");
+  phases.log("cuda simulate " + std::to_string(n) + " nodes × " + std::to_string(fields) + " fields (" + plan_description_ + ")");
   return result;
 }
 

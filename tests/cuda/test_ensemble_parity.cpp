@@ -178,5 +178,99 @@ INSTANTIATE_TEST_SUITE_P(Intervals, CudaSnapshotParity,
                                   "_" + kernel_name(std::get<1>(info.param));
                          });
 
+// The simulator keeps its device arrays from one run to the next: a run after one of more fields
+// must not see what that one left behind.
+TEST(CudaReuse, ARunDoesNotDependOnTheRunsBeforeIt) {
+  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
+  const ParityCase& c = parity_case();
+  SimulationProblem shorter = c.problem;
+  shorter.duration = 60.0 / shorter.model.ms_per_unit;
+  const MatrixRM theta = random_infarcts(c.heart, 7, 31);
+  const SimulationResult fresh = gpu_simulator(shorter, StepPath::Automatic)->run(theta);
+  const auto simulator = gpu_simulator(shorter, StepPath::Automatic);
+  simulator->run(random_infarcts(c.heart, 64, 32));
+  const SimulationResult after = simulator->run(theta);
+  EXPECT_EQ(fresh.ecg, after.ecg);
+  ASSERT_EQ(fresh.activation.size(), after.activation.size());
+  for (size_t k = 0; k < fresh.activation.size(); ++k) {
+    const bool same = (std::isnan(fresh.activation[k]) && std::isnan(after.activation[k])) || fresh.activation[k] == after.activation[k];
+    ASSERT_TRUE(same) << "node-field " << k << ": " << fresh.activation[k] << " fresh, " << after.activation[k] << " after";
+  }
+}
+
+/// A chain of @p nodes nodes, explicit Euler unstable at dt = 0.05 (2/ρ = 2/(4·30) ≈ 0.017), its
+/// first three nodes stimulated, after @p quiet uncoupled nodes that are never stimulated and so
+/// stay at rest; positions reversed, so that the GPU's locality order is not the identity.
+SimulationProblem unstable_problem(long quiet, long nodes, long leads) {
+  SimulationProblem problem;
+  const long n = quiet + nodes;
+  const double c = 30.0;
+  std::vector<Eigen::Triplet<double, std::int32_t>> triplets;
+  for (long i = 0; i < quiet; ++i) triplets.emplace_back(i, i, 0.0);
+  for (long i = quiet; i < n; ++i) {
+    double diagonal = 0.0;
+    if (i > quiet) triplets.emplace_back(i, i - 1, c), diagonal -= c;
+    if (i + 1 < n) triplets.emplace_back(i, i + 1, c), diagonal -= c;
+    triplets.emplace_back(i, i, diagonal);
+  }
+  problem.diffusion.resize(n, n);
+  problem.diffusion.setFromTriplets(triplets.begin(), triplets.end());
+  std::mt19937_64 rng(4242);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  problem.transfer.resize(leads, n);
+  for (long k = 0; k < problem.transfer.size(); ++k) problem.transfer.data()[k] = normal(rng);
+  problem.coordinates.resize(n, 3);
+  for (long i = 0; i < n; ++i) problem.coordinates.row(i) << -static_cast<double>(i), 0.0, 0.0;
+  problem.stimulus.onset.assign(static_cast<size_t>(n), INFINITY);
+  problem.stimulus.end.assign(static_cast<size_t>(n), INFINITY);
+  problem.stimulus.amplitude.assign(static_cast<size_t>(n), 0.0);
+  for (long i = quiet; i < quiet + 3; ++i) {
+    problem.stimulus.onset[static_cast<size_t>(i)] = 0.0;
+    problem.stimulus.end[static_cast<size_t>(i)] = 0.3;
+    problem.stimulus.amplitude[static_cast<size_t>(i)] = 2.0;
+  }
+  problem.dt = 0.05;
+  problem.duration = 6.0;
+  problem.sample_interval = 0.1;
+  return problem;
+}
+
+std::string error_of(EnsembleSimulator& simulator, const MatrixRM& theta) {
+  try {
+    simulator.run(theta);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+long number_after(const std::string& text, const std::string& key) {
+  const size_t at = text.find(key);
+  return at == std::string::npos ? -1 : std::stol(text.substr(at + key.size()));
+}
+
+// The blow-up is found on the device; the CPU backend, which checks the state at every sample,
+// names the step it is first seen. The ECG sees it at the same sample (every lead weighs every node).
+TEST(CudaBlowUp, IsReportedAtTheSampleTheCpuBackendReports) {
+  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
+  const SimulationProblem problem = unstable_problem(0, 20, 3);
+  const MatrixRM theta = MatrixRM::Constant(20, 3, 0.15);
+  const std::string cpu = error_of(*cpu::make_ensemble_simulator(problem, Precision::Float32), theta);
+  const std::string gpu = error_of(*gpu_simulator(problem, StepPath::Automatic), theta);
+  ASSERT_NE(number_after(cpu, "non-finite at step "), -1) << cpu;
+  ASSERT_NE(number_after(gpu, "non-finite by step "), -1) << gpu;
+  EXPECT_EQ(number_after(gpu, "non-finite by step "), number_after(cpu, "non-finite at step ")) << cpu << "\n" << gpu;
+  EXPECT_NE(gpu.find("field 0;"), std::string::npos) << gpu;
+}
+
+// Without leads no ECG sample sees the blow-up: the final state does. The first non-finite
+// node-field in the problem's order is the first node of the unstable chain, past the quiet ones.
+TEST(CudaBlowUp, WithoutAnEcgIsFoundInTheFinalState) {
+  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
+  const SimulationProblem problem = unstable_problem(10, 10, 0);
+  const std::string gpu = error_of(*gpu_simulator(problem, StepPath::Automatic), MatrixRM::Constant(20, 2, 0.15));
+  EXPECT_NE(gpu.find("non-finite at node 10, field 0;"), std::string::npos) << gpu;
+}
+
 }  // namespace
 }  // namespace cardiobo
