@@ -644,7 +644,7 @@ auto with_step_kernel(const StepShape& shape, Action&& action) {
       case 2: return action(p, t, std::integral_constant<int, 2>{});
       case 4: return action(p, t, std::integral_constant<int, 4>{});
       case 8:
-        if constexpr (t() <= 4) return action(p, t, std::integral_constant<int, 8>{});
+        if constexpr (t() * 8 <= 32) return action(p, t, std::integral_constant<int, 8>{});  // a row's threads share a warp
         [[fallthrough]];
       default:
         throw DeviceError("cuda simulator: no kernel for " + std::to_string(shape.fields) + " fields per block and " +

@@ -16,6 +16,7 @@
 #include "cardiobo/geometry.hpp"
 #include "cuda/device_query.hpp"
 #include "cuda/ensemble_cuda.hpp"
+#include "chain_problem.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
@@ -198,39 +199,15 @@ TEST(CudaReuse, ARunDoesNotDependOnTheRunsBeforeIt) {
   }
 }
 
-/// A chain of @p nodes nodes, explicit Euler unstable at dt = 0.05 (2/ρ = 2/(4·30) ≈ 0.017), its
-/// first three nodes stimulated, after @p quiet uncoupled nodes that are never stimulated and so
-/// stay at rest; positions reversed, so that the GPU's locality order is not the identity.
+/// test::chain_problem with D = 30 (h = 1), explicit Euler unstable at dt = 0.05 (2/ρ = 2/(4·30)
+/// ≈ 0.017), after @p quiet nodes at rest; positions reversed, so that the GPU's locality order
+/// is not the identity.
 SimulationProblem unstable_problem(long quiet, long nodes, long leads) {
-  SimulationProblem problem;
+  SimulationProblem problem = test::chain_problem(nodes, 30.0, 1.0, quiet, leads);
   const long n = quiet + nodes;
-  const double c = 30.0;
-  std::vector<Eigen::Triplet<double, std::int32_t>> triplets;
-  for (long i = 0; i < quiet; ++i) triplets.emplace_back(i, i, 0.0);
-  for (long i = quiet; i < n; ++i) {
-    double diagonal = 0.0;
-    if (i > quiet) triplets.emplace_back(i, i - 1, c), diagonal -= c;
-    if (i + 1 < n) triplets.emplace_back(i, i + 1, c), diagonal -= c;
-    triplets.emplace_back(i, i, diagonal);
-  }
-  problem.diffusion.resize(n, n);
-  problem.diffusion.setFromTriplets(triplets.begin(), triplets.end());
-  std::mt19937_64 rng(4242);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  problem.transfer.resize(leads, n);
-  for (long k = 0; k < problem.transfer.size(); ++k) problem.transfer.data()[k] = normal(rng);
   problem.coordinates.resize(n, 3);
   for (long i = 0; i < n; ++i) problem.coordinates.row(i) << -static_cast<double>(i), 0.0, 0.0;
-  problem.stimulus.onset.assign(static_cast<size_t>(n), INFINITY);
-  problem.stimulus.end.assign(static_cast<size_t>(n), INFINITY);
-  problem.stimulus.amplitude.assign(static_cast<size_t>(n), 0.0);
-  for (long i = quiet; i < quiet + 3; ++i) {
-    problem.stimulus.onset[static_cast<size_t>(i)] = 0.0;
-    problem.stimulus.end[static_cast<size_t>(i)] = 0.3;
-    problem.stimulus.amplitude[static_cast<size_t>(i)] = 2.0;
-  }
   problem.dt = 0.05;
-  problem.duration = 6.0;
   problem.sample_interval = 0.1;
   return problem;
 }

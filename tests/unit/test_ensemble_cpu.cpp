@@ -8,40 +8,12 @@
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/error.hpp"
+#include "chain_problem.hpp"
 
 namespace cardiobo {
 namespace {
 
-/// A = D (L with L the Laplacian of a chain of n nodes, spacing h): du/dt = D ∂²u/∂x² in 1-D.
-SimulationProblem chain_problem(long n, double diffusion, double h) {
-  SimulationProblem problem;
-  std::vector<Eigen::Triplet<double, std::int32_t>> triplets;
-  const double c = diffusion / (h * h);
-  for (long i = 0; i < n; ++i) {
-    double diagonal = 0.0;
-    if (i > 0) triplets.emplace_back(i, i - 1, c), diagonal -= c;
-    if (i + 1 < n) triplets.emplace_back(i, i + 1, c), diagonal -= c;
-    triplets.emplace_back(i, i, diagonal);
-  }
-  problem.diffusion.resize(n, n);
-  problem.diffusion.setFromTriplets(triplets.begin(), triplets.end());
-  std::mt19937_64 rng(4242);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  problem.transfer.resize(3, n);
-  for (long k = 0; k < problem.transfer.size(); ++k) problem.transfer.data()[k] = normal(rng);
-  problem.stimulus.onset.assign(static_cast<size_t>(n), INFINITY);
-  problem.stimulus.end.assign(static_cast<size_t>(n), INFINITY);
-  problem.stimulus.amplitude.assign(static_cast<size_t>(n), 0.0);
-  for (long i = 0; i < 3; ++i) {
-    problem.stimulus.onset[static_cast<size_t>(i)] = 0.0;
-    problem.stimulus.end[static_cast<size_t>(i)] = 0.3;
-    problem.stimulus.amplitude[static_cast<size_t>(i)] = 2.0;
-  }
-  problem.dt = 0.0025;
-  problem.duration = 6.0;
-  problem.sample_interval = 0.0775;
-  return problem;
-}
+using test::chain_problem;
 
 MatrixRM random_theta(long n, long fields, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
