@@ -6,6 +6,7 @@
 #include <cuda_runtime.h>
 
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -76,27 +77,25 @@ void grow_to(DeviceBuffer<T>& buffer, std::size_t count) {
 template <class T>
 class PinnedBuffer {
  public:
-  PinnedBuffer() = default;
-  ~PinnedBuffer() {
-    if (data_) cudaFreeHost(data_);
-  }
-  PinnedBuffer(const PinnedBuffer&) = delete;
-  PinnedBuffer& operator=(const PinnedBuffer&) = delete;
   /// At least @p count elements; reallocates (contents lost) only to grow.
   void grow_to(std::size_t count) {
     if (count <= count_) return;
-    if (data_) cudaFreeHost(data_);
-    data_ = nullptr;
+    host_.reset();
     count_ = 0;
-    CARDIOBO_CUDA_CHECK(cudaMallocHost(reinterpret_cast<void**>(&data_), count * sizeof(T)));
+    T* allocated = nullptr;
+    CARDIOBO_CUDA_CHECK(cudaMallocHost(reinterpret_cast<void**>(&allocated), count * sizeof(T)));
+    host_.reset(allocated);
     count_ = count;
   }
-  T* data() { return data_; }
-  const T* data() const { return data_; }
+  T* data() { return host_.get(); }
+  const T* data() const { return host_.get(); }
   std::size_t size() const { return count_; }
 
  private:
-  T* data_ = nullptr;
+  struct FreeHost {
+    void operator()(T* p) const { cudaFreeHost(p); }
+  };
+  std::unique_ptr<T, FreeHost> host_;
   std::size_t count_ = 0;
 };
 
