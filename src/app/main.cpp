@@ -5,6 +5,10 @@
 #include <iostream>
 #include <map>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include "app/app.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/device.hpp"
@@ -49,6 +53,14 @@ std::string config_folder(const CommonOptions& options) {
 
 int main(int argc, char** argv) {
   using namespace cardiobo;
+#if defined(__GLIBC__)
+  // Large blocks stay in the heap once freed, so that the results of a simulator run again and
+  // again (an optimiser's batches, the benchmarks) reuse pages already mapped: glibc would map
+  // each block above 32 MB afresh and fault every page in again (a 50 MB ECG record: 140 ms
+  // fresh, 2.2 ms reused on the 2-core CI machine; docs/performance.md).
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
   MpiSession mpi(&argc, &argv);
   const Communicator world = Communicator::world();
 
