@@ -53,6 +53,8 @@ namespace {
 constexpr int kSliceRows = 32;
 /// Shared memory a block may use for its halo: two blocks per SM still fit in H100's 228 KB.
 constexpr long kMaxHaloBytes = 100 * 1024;
+/// Bytes of the sliced operator per stored entry: a float value and a 16-bit halo index.
+constexpr long kSliceEntryBytes = sizeof(float) + sizeof(std::uint16_t);
 
 struct ModelConstants {
   float k, epsilon0, mu1, mu2, epsilon_constant;
@@ -214,11 +216,15 @@ __device__ __forceinline__ void update_node_fields(const StateView& s, const flo
 /// 16-byte load of values and one 8-byte load of halo indices each, sliced_operator.hpp);
 /// @p fetch(j, x) loads the P fields of halo column j into x.
 ///
-/// The operator's loads are software-pipelined: the next two groups are loaded while the current
-/// two are summed. Unrolled without it, every iteration issued its loads and then waited out their
-/// L2 latency before its first multiply-add (Nsight Compute, 1.2 k × 256, session 6: 13% of all
-/// stall samples on that first use, 39% long-scoreboard in all), once per four groups.
-template <int P, int S, class Fetch>
+/// An operator held in L2 is loaded software-pipelined: the next two groups are loaded while the
+/// current two are summed. Unrolled without it, every iteration issued its loads and then waited
+/// out their L2 latency before its first multiply-add (Nsight Compute, 1.2 k × 256, session 6: 13%
+/// of all stall samples on that first use, 39% long-scoreboard in all), once per four groups.
+/// An operator that @p Streamed from DRAM each step (larger than L2) is loaded by the unrolled
+/// loop, which issues four groups' loads before their sums: DRAM's latency takes more bytes in
+/// flight than two groups ahead hold (the pipelined loop made 250 k × 4 and × 8 10–14% slower on
+/// the H200, docs/performance.md).
+template <int P, int S, bool Streamed, class Fetch>
 __device__ __forceinline__ void sell_row_product_with(const float4* __restrict__ values, const uint2* __restrict__ columns,
                                                       int pitch, int first, int groups, Fetch&& fetch,
                                                       float (&diffusion)[P]) {
@@ -234,30 +240,35 @@ __device__ __forceinline__ void sell_row_product_with(const float4* __restrict__
     accumulate(a.z, c.y & 0xffffu);
     accumulate(a.w, c.y >> 16);
   };
-  constexpr int kPair = 2 * S;
-  float4 a0{}, a1{};
-  uint2 c0{}, c1{};
-  if (first < groups) a0 = values[first * pitch], c0 = columns[first * pitch];
-  if (first + S < groups) a1 = values[(first + S) * pitch], c1 = columns[(first + S) * pitch];
-  for (int g = first; g < groups; g += kPair) {
-    const int next = g + kPair;
-    float4 next_a0{}, next_a1{};
-    uint2 next_c0{}, next_c1{};
-    if (next < groups) next_a0 = values[next * pitch], next_c0 = columns[next * pitch];
-    if (next + S < groups) next_a1 = values[(next + S) * pitch], next_c1 = columns[(next + S) * pitch];
-    accumulate_group(a0, c0);
-    if (g + S < groups) accumulate_group(a1, c1);
-    a0 = next_a0, c0 = next_c0, a1 = next_a1, c1 = next_c1;
+  if constexpr (Streamed) {
+#pragma unroll 4
+    for (int g = first; g < groups; g += S) accumulate_group(values[g * pitch], columns[g * pitch]);
+  } else {
+    constexpr int kPair = 2 * S;
+    float4 a0{}, a1{};
+    uint2 c0{}, c1{};
+    if (first < groups) a0 = values[first * pitch], c0 = columns[first * pitch];
+    if (first + S < groups) a1 = values[(first + S) * pitch], c1 = columns[(first + S) * pitch];
+    for (int g = first; g < groups; g += kPair) {
+      const int next = g + kPair;
+      float4 next_a0{}, next_a1{};
+      uint2 next_c0{}, next_c1{};
+      if (next < groups) next_a0 = values[next * pitch], next_c0 = columns[next * pitch];
+      if (next + S < groups) next_a1 = values[(next + S) * pitch], next_c1 = columns[(next + S) * pitch];
+      accumulate_group(a0, c0);
+      if (g + S < groups) accumulate_group(a1, c1);
+      a0 = next_a0, c0 = next_c0, a1 = next_a1, c1 = next_c1;
+    }
   }
 }
 
 /// sell_row_product_with for a staged halo: the P fields of halo column j at
 /// @p halo_state[j·Stride + @p offset].
-template <int P, int Stride, int S>
+template <int P, int Stride, int S, bool Streamed>
 __device__ __forceinline__ void sell_row_product(const float4* __restrict__ values, const uint2* __restrict__ columns,
                                                  int pitch, int first, int groups, const float* halo_state,
                                                  int offset, float (&diffusion)[P]) {
-  sell_row_product_with<P, S>(
+  sell_row_product_with<P, S, Streamed>(
       values, columns, pitch, first, groups,
       [&](unsigned column, float (&x)[P]) { load_fields<P>(halo_state + column * Stride + offset, x); }, diffusion);
 }
@@ -271,7 +282,7 @@ __device__ __forceinline__ void sell_row_product(const float4* __restrict__ valu
 /// floats. With the splits adjacent instead (session 5: 17–43% slower than one thread per row
 /// from B = 32 to 256; this layout: ±2% there, session 6), a quarter-warp reads two nodes' fields
 /// on the same banks — our reading: the product's shared-memory wavefronts double.
-template <int P, int T, int S>
+template <int P, int T, int S, bool Streamed>
 __global__ void __launch_bounds__(kSliceRows * T * S)
     sliced_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
   extern __shared__ float halo_state[];  // halo × F
@@ -296,7 +307,7 @@ __global__ void __launch_bounds__(kSliceRows * T * S)
   const float4* __restrict__ values = reinterpret_cast<const float4*>(op.values + first) + r;
   const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
   float diffusion[P] = {};
-  sell_row_product<P, F, S>(values, columns, kSliceRows, split, groups, halo_state, lane * P, diffusion);
+  sell_row_product<P, F, S, Streamed>(values, columns, kSliceRows, split, groups, halo_state, lane * P, diffusion);
   // Rows past the heart stay until here: every lane of a warp takes part in the shuffles.
 #pragma unroll
   for (int width = S / 2; width > 0; width /= 2) {
@@ -315,7 +326,7 @@ __global__ void __launch_bounds__(kSliceRows * T * S)
 /// the remedy for halos too wide to stage many blocks (250 k nodes × 16 fields: up to 1 572
 /// nodes, 100 KB a block, two blocks of 4 warps per SM; docs/performance.md). Each non-zero costs
 /// one more L1 load, its halo node's index.
-template <int P, int T>
+template <int P, int T, bool Streamed>
 __global__ void __launch_bounds__(kSliceRows * T)
     gathered_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
   const long step = *clock.step_counter + clock.local_step;
@@ -333,7 +344,7 @@ __global__ void __launch_bounds__(kSliceRows * T)
   const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
   const float* __restrict__ fields = u + field0 + lane * P;
   float diffusion[P] = {};
-  sell_row_product_with<P, 1>(
+  sell_row_product_with<P, 1, Streamed>(
       values, columns, kSliceRows, 0, groups,
       [&](unsigned column, float (&x)[P]) {
         load_fields<P>(fields + static_cast<long>(halo_nodes[column]) * s.padded_fields, x);
@@ -540,7 +551,7 @@ __global__ void __launch_bounds__(resident_thread_limit(P))
     __syncthreads();
 
     float diffusion[P] = {};
-    sell_row_product<P, P, S>(values, columns, rows, split, groups, halo_state, 0, diffusion);
+    sell_row_product<P, P, S, false>(values, columns, rows, split, groups, halo_state, 0, diffusion);
     // The S partial sums of a row sit in S consecutive lanes; every lane ends with the total.
 #pragma unroll
     for (int width = S / 2; width > 0; width /= 2) {
@@ -592,6 +603,33 @@ __global__ void fill_values(float* values, long count, float value) {
   }
 }
 
+// The problem's node order and the simulator's slice order meet on the device: permuted on the
+// host, every node-field was a scattered access (about 17 ms a run of 250 k nodes × 4 fields on
+// the H200's host, docs/performance.md), where the device does it at its own bandwidth and the
+// host only copies contiguous arrays.
+
+/// sliced (N × B' in slice order) from original (N × B in the problem's order); padding fields
+/// repeat the last real one.
+__global__ void to_slice_order(const float* original, float* sliced, const std::int32_t* original_node, long nodes,
+                               int fields, int padded_fields) {
+  for (long k = blockIdx.x * static_cast<long>(blockDim.x) + threadIdx.x; k < nodes * padded_fields;
+       k += gridDim.x * static_cast<long>(blockDim.x)) {
+    const long row = k / padded_fields, b = k - row * padded_fields;
+    sliced[k] = original[static_cast<long>(original_node[row]) * fields + min(b, static_cast<long>(fields - 1))];
+  }
+}
+
+/// original (N × B in the problem's order) from sliced (N × B' in slice order), without the
+/// padding fields.
+__global__ void to_problem_order(const float* sliced, float* original, const std::int32_t* original_node, long nodes,
+                                 int fields, int padded_fields) {
+  for (long k = blockIdx.x * static_cast<long>(blockDim.x) + threadIdx.x; k < nodes * fields;
+       k += gridDim.x * static_cast<long>(blockDim.x)) {
+    const long row = k / fields, b = k - row * fields;
+    original[static_cast<long>(original_node[row]) * fields + b] = sliced[row * padded_fields + b];
+  }
+}
+
 /// find_non_finite's "nothing found" (what a memset of 0xff bytes writes).
 constexpr unsigned long long kNoFailure = ~0ULL;
 
@@ -629,22 +667,27 @@ int fields_per_block(long fields, long max_halo) {
   return best;
 }
 
-/// The per-step kernel's shape: F fields per block (P·T) and S threads per row.
+/// The per-step kernel's shape: F fields per block (P·T), S threads per row, and whether the
+/// operator streams from DRAM (sell_row_product_with).
 struct StepShape {
   int fields = 1;
   int split = 1;
+  bool streamed = false;
 };
 
-/// Calls @p action with the (P, T, S) template arguments of @p shape.
+/// Calls @p action with the (P, T, S, Streamed) template arguments of @p shape.
 template <class Action>
 auto with_step_kernel(const StepShape& shape, Action&& action) {
+  auto streamed = [&](auto p, auto t, auto split) {
+    return shape.streamed ? action(p, t, split, std::true_type{}) : action(p, t, split, std::false_type{});
+  };
   auto split = [&](auto p, auto t) {
     switch (shape.split) {
-      case 1: return action(p, t, std::integral_constant<int, 1>{});
-      case 2: return action(p, t, std::integral_constant<int, 2>{});
-      case 4: return action(p, t, std::integral_constant<int, 4>{});
+      case 1: return streamed(p, t, std::integral_constant<int, 1>{});
+      case 2: return streamed(p, t, std::integral_constant<int, 2>{});
+      case 4: return streamed(p, t, std::integral_constant<int, 4>{});
       case 8:
-        if constexpr (t() * 8 <= 32) return action(p, t, std::integral_constant<int, 8>{});  // a row's threads share a warp
+        if constexpr (t() * 8 <= 32) return streamed(p, t, std::integral_constant<int, 8>{});  // a row's threads share a warp
         [[fallthrough]];
       default:
         throw DeviceError("cuda simulator: no kernel for " + std::to_string(shape.fields) + " fields per block and " +
@@ -665,19 +708,19 @@ auto with_step_kernel(const StepShape& shape, Action&& action) {
 void launch_step(const StepShape& shape, const OperatorView& op, const StateView& s, const Clock& clock,
                  const ModelConstants& m, long max_halo, cudaStream_t stream) {
   const long halo_bytes = max_halo * shape.fields * static_cast<long>(sizeof(float));
-  with_step_kernel(shape, [&](auto p, auto t, auto split) {
+  with_step_kernel(shape, [&](auto p, auto t, auto split, auto streamed) {
     const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows),
                     static_cast<unsigned>(s.padded_fields / shape.fields));
-    sliced_euler_step<p(), t(), split()><<<grid, kSliceRows * t() * split(), halo_bytes, stream>>>(op, s, clock, m);
+    sliced_euler_step<p(), t(), split(), streamed()><<<grid, kSliceRows * t() * split(), halo_bytes, stream>>>(op, s, clock, m);
     CARDIOBO_CUDA_CHECK_LAUNCH();
   });
 }
 
-void launch_gathered_step(int fields, const OperatorView& op, const StateView& s, const Clock& clock, const ModelConstants& m,
-                          cudaStream_t stream) {
-  with_step_kernel(StepShape{fields, 1}, [&](auto p, auto t, auto) {
+void launch_gathered_step(int fields, bool streamed, const OperatorView& op, const StateView& s, const Clock& clock,
+                          const ModelConstants& m, cudaStream_t stream) {
+  with_step_kernel(StepShape{fields, 1, streamed}, [&](auto p, auto t, auto, auto streams) {
     const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows), static_cast<unsigned>(s.padded_fields / fields));
-    gathered_euler_step<p(), t()><<<grid, kSliceRows * t(), 0, stream>>>(op, s, clock, m);
+    gathered_euler_step<p(), t(), streams()><<<grid, kSliceRows * t(), 0, stream>>>(op, s, clock, m);
     CARDIOBO_CUDA_CHECK_LAUNCH();
   });
 }
@@ -688,10 +731,12 @@ void allow_large_halos() {
   for (int fields : {1, 2, 4, 8, 16, 32}) {
     for (int split : kRowSplits) {
       if (lanes_per_row(fields) * split > 32) continue;
-      with_step_kernel(StepShape{fields, split}, [](auto p, auto t, auto sp) {
-        CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(sliced_euler_step<p(), t(), sp()>, cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                                 static_cast<int>(kMaxHaloBytes)));
-      });
+      for (bool streamed : {false, true}) {
+        with_step_kernel(StepShape{fields, split, streamed}, [](auto p, auto t, auto sp, auto st) {
+          CARDIOBO_CUDA_CHECK(cudaFuncSetAttribute(sliced_euler_step<p(), t(), sp(), st()>,
+                                                   cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(kMaxHaloBytes)));
+        });
+      }
     }
   }
 }
@@ -699,10 +744,10 @@ void allow_large_halos() {
 /// The occupancy of the per-step kernel of @p shape with @p halo_bytes of shared memory a block.
 StepOccupancy step_occupancy(const StepShape& shape, long halo_bytes) {
   StepOccupancy occupancy;
-  with_step_kernel(shape, [&](auto p, auto t, auto sp) {
+  with_step_kernel(shape, [&](auto p, auto t, auto sp, auto st) {
     occupancy.block_warps = t() * sp() * kSliceRows / 32;
     CARDIOBO_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&occupancy.blocks_per_multiprocessor,
-                                                                      sliced_euler_step<p(), t(), sp()>, kSliceRows * t() * sp(),
+                                                                      sliced_euler_step<p(), t(), sp(), st()>, kSliceRows * t() * sp(),
                                                                       static_cast<size_t>(halo_bytes)));
   });
   return occupancy;
@@ -924,6 +969,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     name_ = properties.name;
     shared_limit_ = static_cast<long>(properties.sharedMemPerBlockOptin);
     multiprocessors_ = properties.multiProcessorCount;
+    operator_streamed_ = sliced_->host.padded_entries() * kSliceEntryBytes > static_cast<long>(properties.l2CacheSize);
     compute_capability_ = compute_capability(ordinal_);
   }
 
@@ -986,6 +1032,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   int fields_per_block_ = 1;
   int row_split_ = 1;    ///< threads per row of the per-step kernel
   bool gather_ = false;  ///< the per-step kernel reads the halo through L1 (gathered_euler_step)
+  bool operator_streamed_ = false;  ///< the sliced operator exceeds L2, so each step reads it from DRAM
   std::string plan_description_ = "no run yet";
   long shared_limit_ = 0;
   int multiprocessors_ = 1;
@@ -1001,6 +1048,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
   /// A run's device arrays, kept for the next run (grow_to).
   struct RunArrays {
     DeviceBuffer<float> theta, u_even, u_odd, v, activation, repolarisation;
+    DeviceBuffer<float> problem_order;  ///< node-fields on their way in or out, N × B in the problem's order
     DeviceBuffer<float> ecg;      ///< B × T × L
     DeviceBuffer<float> scratch;  ///< one sample's ECG, B × L column-major
     DeviceBuffer<unsigned long long> first_bad{2};
@@ -1051,13 +1099,13 @@ void CudaEnsembleSimulator::advance(const StateView& state, long local_step, lon
   }
   if (gather_) {
     for (long k = local_step; k < local_step + count; ++k) {
-      launch_gathered_step(fields_per_block_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt},
+      launch_gathered_step(fields_per_block_, operator_streamed_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt},
                            constants_, stream_.get());
     }
     return;
   }
   for (long k = local_step; k < local_step + count; ++k) {
-    launch_step(StepShape{fields_per_block_, row_split_}, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
+    launch_step(StepShape{fields_per_block_, row_split_, operator_streamed_}, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
                 sliced_->host.max_halo(), stream_.get());
   }
 }
@@ -1179,7 +1227,7 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   gather_ = kernel_ == StepPath::Gather;
   if (kernel_ == StepPath::Automatic && per_step) {
     const int staged = fields_per_block(fields, max_halo);
-    gather_ = prefer_gather(staged, step_blocks(staged), step_occupancy(StepShape{staged, 1}, halo_bytes(staged)), multiprocessors_);
+    gather_ = prefer_gather(staged, step_blocks(staged), step_occupancy(StepShape{staged, 1, operator_streamed_}, halo_bytes(staged)), multiprocessors_);
   }
   fields_per_block_ = dense_fields_ > 0   ? dense_fields_
                       : plan_.cluster > 0 ? plan_.fields
@@ -1193,17 +1241,18 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
                         " rows, " + std::to_string(plan_.fields) + " fields, " + std::to_string(plan_.split) + " threads per row";
   } else if (gather_) {
     plan_description_ = "one kernel per step, halo through L1, " + std::to_string(fields_per_block_) + " fields per block";
+    if (operator_streamed_) plan_description_ += ", operator streamed";
   } else {
     const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
     row_split_ = choose_row_split(fields_per_block_, step_blocks(fields_per_block_), groups, multiprocessors_, [&](int split) {
-      return step_occupancy(StepShape{fields_per_block_, split}, halo_bytes(fields_per_block_));
+      return step_occupancy(StepShape{fields_per_block_, split, operator_streamed_}, halo_bytes(fields_per_block_));
     });
     plan_description_ = "one kernel per step, " + std::to_string(fields_per_block_) + " fields per block, " +
                         std::to_string(row_split_) + " threads per row";
+    if (operator_streamed_) plan_description_ += ", operator streamed";
   }
   const long padded = (fields + fields_per_block_ - 1) / fields_per_block_ * fields_per_block_;
   const long total = n * padded;
-  const std::vector<long>& order = sliced_->host.order;
   const long leads = problem_.leads();
   const long steps = problem_.steps(), per_sample = problem_.steps_per_sample();
   const long samples = steps / per_sample + 1;
@@ -1216,18 +1265,20 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   }
   grow_to(run_.ecg, static_cast<size_t>(std::max<long>(1, ecg_values)));
   grow_to(run_.scratch, static_cast<size_t>(std::max<long>(1, fields * leads)));
-  staging_.grow_to(static_cast<size_t>(ecg_values + 2 * total));
+  const long node_fields = n * fields;
+  grow_to(run_.problem_order, static_cast<size_t>(2 * node_fields));
+  staging_.grow_to(static_cast<size_t>(ecg_values + 2 * node_fields));
   // Padding fields repeat the last real one: valid θ, computed and never read back.
   float* theta = staging_.data();
-  for (long k = 0; k < n; ++k) {
-    for (long b = 0; b < padded; ++b) {
-      theta[k * padded + b] = static_cast<float>(theta_in(order[static_cast<size_t>(k)], std::min(b, fields - 1)));
-    }
-  }
-  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(run_.theta.data(), theta, total * sizeof(float), cudaMemcpyHostToDevice, stream_.get()));
+  std::copy(theta_in.data(), theta_in.data() + node_fields, theta);
+  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(run_.problem_order.data(), theta, node_fields * sizeof(float), cudaMemcpyHostToDevice,
+                                      stream_.get()));
+  const int fill_blocks = static_cast<int>(std::min(1024L, (total + 255) / 256));
+  to_slice_order<<<fill_blocks, 256, 0, stream_.get()>>>(run_.problem_order.data(), run_.theta.data(), original_node_.data(), n,
+                                                         static_cast<int>(fields), static_cast<int>(padded));
+  CARDIOBO_CUDA_CHECK_LAUNCH();
   CARDIOBO_CUDA_CHECK(cudaMemsetAsync(run_.u_even.data(), 0, total * sizeof(float), stream_.get()));
   CARDIOBO_CUDA_CHECK(cudaMemsetAsync(run_.v.data(), 0, total * sizeof(float), stream_.get()));
-  const int fill_blocks = static_cast<int>(std::min(1024L, (total + 255) / 256));
   fill_values<<<fill_blocks, 256, 0, stream_.get()>>>(run_.activation.data(), total, std::numeric_limits<float>::quiet_NaN());
   CARDIOBO_CUDA_CHECK_LAUNCH();
   fill_values<<<fill_blocks, 256, 0, stream_.get()>>>(run_.repolarisation.data(), total, std::numeric_limits<float>::quiet_NaN());
@@ -1258,20 +1309,19 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long graph_steps = per_sample % 2 == 0 ? per_sample : 2 * per_sample;
   const bool use_graph = per_snapshot == 0 || per_snapshot % graph_steps == 0;
   const long replays = use_graph ? steps / graph_steps : 0;
-  // Node-fields go back to the problem's node order, N × B, without the padding fields.
-  auto to_original = [&](const float* raw, float* out) {
-    for (long k = 0; k < n; ++k) {
-      for (long b = 0; b < fields; ++b) out[order[static_cast<size_t>(k)] * fields + b] = raw[k * padded + b];
-    }
+  // Node-fields go back in the problem's node order, N × B, without the padding fields.
+  auto to_problem_order_at = [&](const float* sliced, float* original) {
+    to_problem_order<<<fill_blocks, 256, 0, stream_.get()>>>(sliced, original, original_node_.data(), n, static_cast<int>(fields),
+                                                             static_cast<int>(padded));
+    CARDIOBO_CUDA_CHECK_LAUNCH();
   };
   auto take_snapshot = [&](long step) {
     result.snapshot_times.push_back(step * problem_.dt);
-    CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staging_.data(), (step & 1) ? u_odd : u_even, total * sizeof(float),
+    to_problem_order_at((step & 1) ? u_odd : u_even, run_.problem_order.data());
+    CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staging_.data(), run_.problem_order.data(), node_fields * sizeof(float),
                                         cudaMemcpyDeviceToHost, stream_.get()));
     CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
-    const size_t base = result.snapshots.size();
-    result.snapshots.resize(base + static_cast<size_t>(n * fields));
-    to_original(staging_.data(), result.snapshots.data() + base);
+    result.snapshots.insert(result.snapshots.end(), staging_.data(), staging_.data() + node_fields);
   };
   if (per_snapshot > 0) take_snapshot(0);
   phases.mark("first sample");
@@ -1340,18 +1390,16 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   // The ECG is already in the CPU backend's layout, B × T × L (store_sample).
   float* const staged_ecg = staging_.data();
   float* const staged_activation = staged_ecg + ecg_values;
-  float* const staged_repolarisation = staged_activation + total;
+  float* const staged_repolarisation = staged_activation + node_fields;
+  to_problem_order_at(run_.activation.data(), run_.problem_order.data());
+  to_problem_order_at(run_.repolarisation.data(), run_.problem_order.data() + node_fields);
   CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staged_ecg, ecg, ecg_values * sizeof(float), cudaMemcpyDeviceToHost, stream_.get()));
-  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staged_activation, run_.activation.data(), total * sizeof(float), cudaMemcpyDeviceToHost,
-                                      stream_.get()));
-  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staged_repolarisation, run_.repolarisation.data(), total * sizeof(float),
+  CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(staged_activation, run_.problem_order.data(), 2 * node_fields * sizeof(float),
                                       cudaMemcpyDeviceToHost, stream_.get()));
   CARDIOBO_CUDA_CHECK(cudaStreamSynchronize(stream_.get()));
   result.ecg.assign(staged_ecg, staged_ecg + ecg_values);
-  result.activation.resize(static_cast<size_t>(n * fields));
-  result.repolarisation.resize(static_cast<size_t>(n * fields));
-  to_original(staged_activation, result.activation.data());
-  to_original(staged_repolarisation, result.repolarisation.data());
+  result.activation.assign(staged_activation, staged_activation + node_fields);
+  result.repolarisation.assign(staged_repolarisation, staged_repolarisation + node_fields);
   phases.mark("read-back");
   phases.log("cuda simulate " + std::to_string(n) + " nodes × " + std::to_string(fields) + " fields (" + plan_description_ + ")");
   return result;

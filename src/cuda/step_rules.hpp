@@ -56,12 +56,12 @@ int choose_row_split(int fields, long blocks, double groups, int multiprocessors
 
 /// Whether a run reads the halo through L1 (gathered_euler_step) rather than staging it: where the
 /// staged kernel (@p staged, one thread per row) fills the card at kLatencyHidingWarps warps per SM
-/// or fewer — its shared memory is what holds it there — and F ≥ 16, so that the T ≥ 4 lanes of a
-/// row share each halo-index load and read 64 contiguous bytes of a node. Measured on the H100:
-/// 1.24× at 250 k × 16 (8 warps per SM staged); 0.81× at 250 k × 4 (F = 4), 0.65–0.87× at 1.2 k,
-/// where the grid runs at once.
+/// or fewer — its shared memory is what holds it there — and F ≥ 8, so that the T ≥ 2 lanes of a
+/// row share each halo-index load and read at least a 32-byte sector of a node. Measured: 1.24×
+/// at 250 k × 16 (8 warps per SM staged, H100) and 1.20× at 250 k × 8 (H200); 0.81× at 250 k × 4
+/// (F = 4, H100), 0.65–0.87× at 1.2 k, where the grid runs at once.
 inline bool prefer_gather(int fields, long blocks, const StepOccupancy& staged, int multiprocessors) {
-  return fields >= 16 && staged.fills_card(blocks, multiprocessors) &&
+  return fields >= 8 && staged.fills_card(blocks, multiprocessors) &&
          staged.warps_per_busy_multiprocessor(blocks, multiprocessors) <= kLatencyHidingWarps;
 }
 

@@ -63,14 +63,16 @@ TEST(RowSplit, NeverLeavesAThreadFewerThanFourGroups) {
 }
 
 TEST(Gather, ReadsTheHaloThroughL1WhereStagingHoldsAFullCardToEightWarps) {
-  // 250 k nodes, widest halo 1 572: 16 fields stage 100 KB, two blocks of 4 warps an SM (1.24×).
+  // 250 k nodes, widest halo 1 572: 16 fields stage 100 KB, two blocks of 4 warps an SM (1.24×);
+  // 8 fields stage 50 KB, four blocks of 2 warps (1.20×).
   EXPECT_TRUE((Launch{250151, 16, 16, 1572}.gather()));
   EXPECT_TRUE((Launch{250151, 32, 16, 1572}.gather()));
+  EXPECT_TRUE((Launch{250151, 8, 8, 1572}.gather()));
 }
 
 TEST(Gather, StagesTheHaloElsewhere) {
   EXPECT_FALSE((Launch{250151, 4, 4, 1572}.gather()));  // F = 4: 0.81×
-  EXPECT_FALSE((Launch{250151, 8, 8, 1572}.gather()));  // F < 16
+  EXPECT_FALSE((Launch{1197, 8, 8, kSmallHeartHalo}.gather()));  // F = 8 on a grid that runs at once
   for (long fields : {32L, 64L, 256L, 1024L}) {         // 0.65–0.87×: the grid runs at once or at 24 warps
     EXPECT_FALSE((Launch{1197, fields, 32, kSmallHeartHalo}.gather())) << fields << " fields";
   }
