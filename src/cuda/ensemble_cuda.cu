@@ -220,10 +220,11 @@ __device__ __forceinline__ void update_node_fields(const StateView& s, const flo
 /// current two are summed. Unrolled without it, every iteration issued its loads and then waited
 /// out their L2 latency before its first multiply-add (Nsight Compute, 1.2 k × 256, session 6: 13%
 /// of all stall samples on that first use, 39% long-scoreboard in all), once per four groups.
-/// An operator that @p Streamed from DRAM each step (larger than L2) is loaded by the unrolled
-/// loop, which issues four groups' loads before their sums: DRAM's latency takes more bytes in
-/// flight than two groups ahead hold (the pipelined loop made 250 k × 4 and × 8 10–14% slower on
-/// the H200, docs/performance.md).
+/// Where the staged kernel's operator is @p Streamed from DRAM each step (larger than L2), the
+/// unrolled loop, which issues four groups' loads before their sums, is faster: DRAM's latency
+/// takes more bytes in flight than two groups ahead hold (H200, 250 k × 4: 92.8 against 107.1 ms
+/// for 320 steps, docs/performance.md). The L1 gather is the other way round (its steps 4.7% and
+/// 7.5% slower unrolled at 250 k × 8 and × 16, same card), so it stays pipelined.
 template <int P, int S, bool Streamed, class Fetch>
 __device__ __forceinline__ void sell_row_product_with(const float4* __restrict__ values, const uint2* __restrict__ columns,
                                                       int pitch, int first, int groups, Fetch&& fetch,
@@ -326,7 +327,7 @@ __global__ void __launch_bounds__(kSliceRows * T * S)
 /// the remedy for halos too wide to stage many blocks (250 k nodes × 16 fields: up to 1 572
 /// nodes, 100 KB a block, two blocks of 4 warps per SM; docs/performance.md). Each non-zero costs
 /// one more L1 load, its halo node's index.
-template <int P, int T, bool Streamed>
+template <int P, int T>
 __global__ void __launch_bounds__(kSliceRows * T)
     gathered_euler_step(OperatorView op, StateView s, Clock clock, ModelConstants m) {
   const long step = *clock.step_counter + clock.local_step;
@@ -344,7 +345,7 @@ __global__ void __launch_bounds__(kSliceRows * T)
   const uint2* __restrict__ columns = reinterpret_cast<const uint2*>(op.local_columns + first) + r;
   const float* __restrict__ fields = u + field0 + lane * P;
   float diffusion[P] = {};
-  sell_row_product_with<P, 1, Streamed>(
+  sell_row_product_with<P, 1, false>(
       values, columns, kSliceRows, 0, groups,
       [&](unsigned column, float (&x)[P]) {
         load_fields<P>(fields + static_cast<long>(halo_nodes[column]) * s.padded_fields, x);
@@ -716,11 +717,11 @@ void launch_step(const StepShape& shape, const OperatorView& op, const StateView
   });
 }
 
-void launch_gathered_step(int fields, bool streamed, const OperatorView& op, const StateView& s, const Clock& clock,
-                          const ModelConstants& m, cudaStream_t stream) {
-  with_step_kernel(StepShape{fields, 1, streamed}, [&](auto p, auto t, auto, auto streams) {
+void launch_gathered_step(int fields, const OperatorView& op, const StateView& s, const Clock& clock, const ModelConstants& m,
+                          cudaStream_t stream) {
+  with_step_kernel(StepShape{fields, 1}, [&](auto p, auto t, auto, auto) {
     const dim3 grid(static_cast<unsigned>((op.nodes + kSliceRows - 1) / kSliceRows), static_cast<unsigned>(s.padded_fields / fields));
-    gathered_euler_step<p(), t(), streams()><<<grid, kSliceRows * t(), 0, stream>>>(op, s, clock, m);
+    gathered_euler_step<p(), t()><<<grid, kSliceRows * t(), 0, stream>>>(op, s, clock, m);
     CARDIOBO_CUDA_CHECK_LAUNCH();
   });
 }
@@ -1099,7 +1100,7 @@ void CudaEnsembleSimulator::advance(const StateView& state, long local_step, lon
   }
   if (gather_) {
     for (long k = local_step; k < local_step + count; ++k) {
-      launch_gathered_step(fields_per_block_, operator_streamed_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt},
+      launch_gathered_step(fields_per_block_, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt},
                            constants_, stream_.get());
     }
     return;
@@ -1241,7 +1242,6 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
                         " rows, " + std::to_string(plan_.fields) + " fields, " + std::to_string(plan_.split) + " threads per row";
   } else if (gather_) {
     plan_description_ = "one kernel per step, halo through L1, " + std::to_string(fields_per_block_) + " fields per block";
-    if (operator_streamed_) plan_description_ += ", operator streamed";
   } else {
     const double groups = static_cast<double>(sliced_->host.padded_entries()) / static_cast<double>(n) / kSliceEntryGroup;
     row_split_ = choose_row_split(fields_per_block_, step_blocks(fields_per_block_), groups, multiprocessors_, [&](int split) {
