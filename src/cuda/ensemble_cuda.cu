@@ -1106,8 +1106,8 @@ void CudaEnsembleSimulator::advance(const StateView& state, long local_step, lon
     return;
   }
   for (long k = local_step; k < local_step + count; ++k) {
-    launch_step(StepShape{fields_per_block_, row_split_, operator_streamed_}, sliced_->view(), state, Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_,
-                sliced_->host.max_halo(), stream_.get());
+    launch_step(StepShape{fields_per_block_, row_split_, operator_streamed_}, sliced_->view(), state,
+                Clock{step_counter_.data(), static_cast<int>(k), dt}, constants_, sliced_->host.max_halo(), stream_.get());
   }
 }
 
@@ -1228,7 +1228,8 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   gather_ = kernel_ == StepPath::Gather;
   if (kernel_ == StepPath::Automatic && per_step) {
     const int staged = fields_per_block(fields, max_halo);
-    gather_ = prefer_gather(staged, step_blocks(staged), step_occupancy(StepShape{staged, 1, operator_streamed_}, halo_bytes(staged)), multiprocessors_);
+    const StepOccupancy staged_occupancy = step_occupancy(StepShape{staged, 1, operator_streamed_}, halo_bytes(staged));
+    gather_ = prefer_gather(staged, step_blocks(staged), staged_occupancy, multiprocessors_);
   }
   fields_per_block_ = dense_fields_ > 0   ? dense_fields_
                       : plan_.cluster > 0 ? plan_.fields
@@ -1268,7 +1269,7 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   const long node_fields = n * fields;
   grow_to(run_.problem_order, static_cast<size_t>(2 * node_fields));
   staging_.grow_to(static_cast<size_t>(ecg_values + 2 * node_fields));
-  // Padding fields repeat the last real one: valid θ, computed and never read back.
+  // θ goes up in the problem's order and into slice order on the device (to_slice_order).
   float* theta = staging_.data();
   std::copy(theta_in.data(), theta_in.data() + node_fields, theta);
   CARDIOBO_CUDA_CHECK(cudaMemcpyAsync(run_.problem_order.data(), theta, node_fields * sizeof(float), cudaMemcpyHostToDevice,
