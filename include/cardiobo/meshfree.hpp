@@ -78,15 +78,17 @@ struct MeshfreeOperators {
   SparseMatrixRM stiffness;        ///< K_ij = Σ_q w_q ∇φ_iᵀ D ∇φ_j: N×N, symmetric, PSD, K·1 = 0
   Eigen::VectorXd lumped_mass;     ///< M_i = Σ_q w_q ψ_i(x_q), ψ the Shepard functions of the weight (mm³)
   Quadrature quadrature;           ///< the points used (Q of them)
-  SparseMatrixRM gradient;         ///< 3Q×N: rows 3q..3q+2 give ∇u(x_q) = Σ_j ∇φ_j(x_q) u_j
+  SparseMatrixRM gradient;         ///< 3Q×N: rows 3q..3q+2 give ∇u(x_q) = Σ_j ∇φ_j(x_q) u_j (0×0 when not asked for)
   Points quadrature_fibres;        ///< Q×3 principal eigenvector of the interpolated fibre tensor
   double support_radius_mm = 0.0;
 };
 
-/// @brief Assembles K, M and the gradient operator over @p quadrature (OpenMP over points;
-///        deterministic: the result does not depend on the thread count).
+/// @brief Assembles K, M and — if @p with_gradient — the gradient operator over @p quadrature
+///        (OpenMP over points; deterministic: the result does not depend on the thread count).
+///        Only the ECG's source term needs the gradient operator, the largest of the three
+///        (3Q rows of a point's support each: 1.8 GB at 50 k nodes).
 MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, const Conductivity& conductivity,
-                                    const MlsBasis& basis, const Quadrature& quadrature);
+                                    const MlsBasis& basis, const Quadrature& quadrature, bool with_gradient = true);
 
 /// @brief The simulated operator A = −M⁻¹K (row i of K divided by −M_i).
 SparseMatrixRM diffusion_operator(const MeshfreeOperators& operators);

@@ -3,6 +3,7 @@
 #include "cardiobo/forward_model.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
 
@@ -44,6 +45,14 @@ double spectral_radius(const SparseMatrixRM& stiffness, const Eigen::VectorXd& l
 PreparedHeart prepare_diffusion(const Points& nodes, const Points& fibres, double spacing_mm,
                                 const std::function<bool(const Eigen::Vector3d&)>& inside, const ForwardConfig& config,
                                 MeshfreeOperators* operators_out) {
+  // The phases' times go to the debug log (--verbose): at 250 k nodes this takes minutes.
+  auto mark = std::chrono::steady_clock::now();
+  auto lap = [&mark] {
+    const auto now = std::chrono::steady_clock::now();
+    const double seconds = std::chrono::duration<double>(now - mark).count();
+    mark = now;
+    return seconds;
+  };
   PreparedHeart prepared;
   prepared.conductivity = config.conductivity;
   prepared.ms_per_unit = config.model.ms_per_unit;
@@ -52,14 +61,20 @@ PreparedHeart prepare_diffusion(const Points& nodes, const Points& fibres, doubl
   const Quadrature quadrature = background_quadrature(nodes, config.meshfree.cell_factor * spacing_mm,
                                                       config.meshfree.quadrature_points, inside);
   prepared.quadrature_points = static_cast<long>(quadrature.weights.size());
+  const double basis_s = lap();
   // Diffusion in model time: D[mm²/unit] = D[mm²/ms] · ms per unit.
   const Conductivity diffusion{config.conductivity.diffusion_longitudinal_mm2_per_ms * config.model.ms_per_unit,
                                config.conductivity.diffusion_transverse_mm2_per_ms * config.model.ms_per_unit};
-  MeshfreeOperators operators = assemble_meshfree(nodes, fibres, diffusion, basis, quadrature);
+  MeshfreeOperators operators = assemble_meshfree(nodes, fibres, diffusion, basis, quadrature, operators_out != nullptr);
+  const double assembly_s = lap();
   prepared.stiffness = operators.stiffness;
   prepared.lumped_mass = operators.lumped_mass;
   prepared.diffusion = diffusion_operator(operators);
+  const double diffusion_s = lap();
   prepared.spectral_radius = spectral_radius(prepared.stiffness, prepared.lumped_mass, config.seed);
+  spdlog::debug("meshfree: {} nodes, {} quadrature points; basis and quadrature {:.2f} s, assembly {:.2f} s, "
+                "diffusion operator {:.2f} s, spectral radius {:.2f} s",
+                nodes.rows(), prepared.quadrature_points, basis_s, assembly_s, diffusion_s, lap());
   if (operators_out) *operators_out = std::move(operators);
   return prepared;
 }

@@ -16,6 +16,7 @@
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/kdtree.hpp"
+#include "cardiobo/progress.hpp"
 
 namespace cardiobo {
 
@@ -92,11 +93,27 @@ void gauss_legendre(int n, std::vector<double>& xi, std::vector<double>& wt) {
 /// so that w_q ∇φ_iᵀ D ∇φ_j = h_i · h_j.
 struct PointData {
   std::vector<std::int32_t> nodes;
-  std::vector<double> values;
-  std::vector<double> gradients;  ///< 3 per support
+  std::vector<double> gradients;  ///< 3 per support (only for the gradient operator)
   std::vector<double> scaled;     ///< h_j, 3 per support
   std::vector<double> shepard;    ///< W_j / Σ_k W_k, the positive partition of unity of the weights
 };
+
+/// A compressed row-major @p rows × @p cols matrix whose row r holds the entries
+/// [@p row_start[r], row_start[r + 1]), written by @p fill(r, columns, values) in ascending column
+/// order; rows are filled in parallel, straight into the matrix's own arrays.
+template <class Fill>
+SparseMatrixRM compressed_rows(long rows, long cols, const std::vector<std::size_t>& row_start, Fill&& fill) {
+  SparseMatrixRM matrix(rows, cols);
+  matrix.resizeNonZeros(static_cast<Eigen::Index>(row_start.back()));
+  std::int32_t* outer = matrix.outerIndexPtr();
+  for (long r = 0; r <= rows; ++r) outer[r] = static_cast<std::int32_t>(row_start[static_cast<std::size_t>(r)]);
+#pragma omp parallel for schedule(static)
+  for (long r = 0; r < rows; ++r) {
+    const std::size_t at = row_start[static_cast<std::size_t>(r)];
+    fill(r, matrix.innerIndexPtr() + at, matrix.valuePtr() + at);
+  }
+  return matrix;
+}
 
 }  // namespace
 
@@ -307,7 +324,7 @@ std::function<bool(const Eigen::Vector3d&)> node_cloud_domain(const Points& node
 // ---- assembly -------------------------------------------------------------------------------
 
 MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, const Conductivity& conductivity,
-                                    const MlsBasis& basis, const Quadrature& quadrature) {
+                                    const MlsBasis& basis, const Quadrature& quadrature, bool with_gradient) {
   const long n_nodes = nodes.rows();
   const long n_points = quadrature.points.rows();
   if (fibres.rows() != n_nodes) {
@@ -356,6 +373,7 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
   std::vector<PointData> data(static_cast<std::size_t>(n_points));
   long first_failure = n_points;
   std::exception_ptr failure;
+  Progress shape_progress("meshfree shape functions", n_points, "quadrature points");
 #pragma omp parallel for schedule(dynamic, 32)
   for (long q = 0; q < n_points; ++q) {
     long failed_at;
@@ -391,7 +409,6 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
       const Eigen::Matrix3d factor = root.asDiagonal() * eig.eigenvectors().transpose();  // (w_q D)^{1/2}
       PointData& pd = data[static_cast<std::size_t>(q)];
       pd.nodes = std::move(sf.nodes);
-      pd.values = std::move(sf.values);
       pd.shepard.resize(n);
       double weight_sum = 0.0;
       for (std::size_t j = 0; j < n; ++j) {
@@ -400,15 +417,16 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
         weight_sum += pd.shepard[j];
       }
       for (double& value : pd.shepard) value /= weight_sum;
-      pd.gradients.resize(3 * n);
+      if (with_gradient) pd.gradients.resize(3 * n);
       pd.scaled.resize(3 * n);
       for (std::size_t j = 0; j < n; ++j) {
         const Eigen::Vector3d h = factor * sf.gradients[j];
         for (int k = 0; k < 3; ++k) {
-          pd.gradients[3 * j + k] = sf.gradients[j](k);
+          if (with_gradient) pd.gradients[3 * j + k] = sf.gradients[j](k);
           pd.scaled[3 * j + k] = h(k);
         }
       }
+      shape_progress.advance();
     } catch (...) {
 #pragma omp critical(cardiobo_meshfree_failure)
       if (q < first_failure) {
@@ -419,6 +437,7 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
     }
   }
   if (failure) std::rethrow_exception(failure);
+  shape_progress.finish();
 
   // Which (point, local support) pairs touch each node, in ascending point order: rows are then
   // summed over q in one fixed order, whatever the thread count.
@@ -451,6 +470,7 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
   std::vector<std::vector<std::int32_t>> row_columns(static_cast<std::size_t>(n_nodes));
   std::vector<std::vector<double>> row_values(static_cast<std::size_t>(n_nodes));
   ops.lumped_mass = Eigen::VectorXd::Zero(n_nodes);
+  Progress row_progress("meshfree stiffness", n_nodes, "rows");
 #pragma omp parallel
   {
     std::vector<double> accumulator(static_cast<std::size_t>(n_nodes), 0.0);
@@ -486,58 +506,48 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
       }
       row_columns[static_cast<std::size_t>(i)] = columns;
       ops.lumped_mass(i) = mass;
+      row_progress.advance();
     }
   }
+  row_progress.finish();
 
-  // CSR arrays, concatenated in row order.
-  auto build = [](long rows, long cols, std::vector<std::int32_t>& outer, std::vector<std::int32_t>& inner,
-                  std::vector<double>& values) {
-    return SparseMatrixRM(Eigen::Map<SparseMatrixRM>(rows, cols, static_cast<long>(values.size()), outer.data(),
-                                                     inner.data(), values.data()));
-  };
+  // CSR arrays written in place, row by row in parallel: concatenated serially and then copied
+  // into the matrix, they took 60% of the assembly at 50 k nodes (9.8 of 16.7 s, most of it
+  // first-touch page faults of the gradient operator's 3 × 335 k rows).
   auto check_range = [](std::size_t nnz, const char* what) {
     if (nnz > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
       throw InputError(fmt::format("meshfree: {} has {} non-zeros, beyond the 32-bit sparse index range", what, nnz));
     }
   };
   {
-    std::size_t nnz = 0;
-    for (const auto& c : row_columns) nnz += c.size();
-    check_range(nnz, "the stiffness matrix");
-    std::vector<std::int32_t> outer(static_cast<std::size_t>(n_nodes) + 1, 0), inner;
-    std::vector<double> values;
-    inner.reserve(nnz);
-    values.reserve(nnz);
+    std::vector<std::size_t> row_start(static_cast<std::size_t>(n_nodes) + 1, 0);
     for (long i = 0; i < n_nodes; ++i) {
+      row_start[static_cast<std::size_t>(i) + 1] = row_start[static_cast<std::size_t>(i)] + row_columns[static_cast<std::size_t>(i)].size();
+    }
+    check_range(row_start.back(), "the stiffness matrix");
+    ops.stiffness = compressed_rows(n_nodes, n_nodes, row_start, [&](long i, std::int32_t* columns, double* values) {
       const auto& c = row_columns[static_cast<std::size_t>(i)];
       const auto& v = row_values[static_cast<std::size_t>(i)];
-      inner.insert(inner.end(), c.begin(), c.end());
-      values.insert(values.end(), v.begin(), v.end());
-      outer[static_cast<std::size_t>(i) + 1] = static_cast<std::int32_t>(inner.size());
-    }
-    ops.stiffness = build(n_nodes, n_nodes, outer, inner, values);
+      std::copy(c.begin(), c.end(), columns);
+      std::copy(v.begin(), v.end(), values);
+    });
   }
-  {
+  if (with_gradient) {
     // Rows 3q + k hold ∂_kφ_j(x_q) for the supports j of x_q (already in ascending node order).
-    std::size_t nnz = 0;
-    for (const auto& pd : data) nnz += 3 * pd.nodes.size();
-    check_range(nnz, "the gradient operator");
-    std::vector<std::int32_t> outer(3 * static_cast<std::size_t>(n_points) + 1, 0), inner;
-    std::vector<double> values;
-    inner.reserve(nnz);
-    values.reserve(nnz);
+    std::vector<std::size_t> row_start(3 * static_cast<std::size_t>(n_points) + 1, 0);
     for (long q = 0; q < n_points; ++q) {
-      const auto& pd = data[static_cast<std::size_t>(q)];
-      for (int k = 0; k < 3; ++k) {
-        for (std::size_t b = 0; b < pd.nodes.size(); ++b) {
-          inner.push_back(pd.nodes[b]);
-          values.push_back(pd.gradients[3 * b + static_cast<std::size_t>(k)]);
-        }
-        outer[3 * static_cast<std::size_t>(q) + static_cast<std::size_t>(k) + 1] =
-            static_cast<std::int32_t>(inner.size());
-      }
+      const std::size_t support = data[static_cast<std::size_t>(q)].nodes.size();
+      for (std::size_t k = 0; k < 3; ++k) row_start[3 * static_cast<std::size_t>(q) + k + 1] = row_start[3 * static_cast<std::size_t>(q) + k] + support;
     }
-    ops.gradient = build(3 * n_points, n_nodes, outer, inner, values);
+    check_range(row_start.back(), "the gradient operator");
+    ops.gradient = compressed_rows(3 * n_points, n_nodes, row_start, [&](long row, std::int32_t* columns, double* values) {
+      const PointData& pd = data[static_cast<std::size_t>(row / 3)];
+      const auto k = static_cast<std::size_t>(row % 3);
+      for (std::size_t b = 0; b < pd.nodes.size(); ++b) {
+        columns[b] = pd.nodes[b];
+        values[b] = pd.gradients[3 * b + k];
+      }
+    });
   }
   return ops;
 }

@@ -254,15 +254,22 @@ struct Assembled {
 };
 
 Assembled assemble_box(std::uint64_t seed, int nx, int ny, int nz, double factor, const Conductivity& sigma,
-                       const Points* fixed_fibres = nullptr, int per_axis = 2) {
+                       const Points* fixed_fibres = nullptr, int per_axis = 2, bool with_gradient = true) {
   std::mt19937_64 rng(seed);
   Assembled a;
   a.cloud = make_cloud(nx, ny, nz, 1.0, 0.2, rng);
   a.fibres = fixed_fibres ? *fixed_fibres : random_fibres(a.cloud.nodes.rows(), rng);
   const MlsBasis basis(a.cloud.nodes, factor * a.cloud.h);
   const Quadrature q = background_quadrature(a.cloud.nodes, a.cloud.h, per_axis, a.cloud.predicate());
-  a.ops = assemble_meshfree(a.cloud.nodes, a.fibres, sigma, basis, q);
+  a.ops = assemble_meshfree(a.cloud.nodes, a.fibres, sigma, basis, q, with_gradient);
   return a;
+}
+
+bool bitwise_equal(const SparseMatrixRM& x, const SparseMatrixRM& y) {
+  if (x.rows() != y.rows() || x.cols() != y.cols() || x.nonZeros() != y.nonZeros()) return false;
+  return std::equal(x.outerIndexPtr(), x.outerIndexPtr() + x.outerSize() + 1, y.outerIndexPtr()) &&
+         std::equal(x.innerIndexPtr(), x.innerIndexPtr() + x.nonZeros(), y.innerIndexPtr()) &&
+         std::equal(x.valuePtr(), x.valuePtr() + x.nonZeros(), y.valuePtr());
 }
 
 // References: K = Σ_q w_q Bᵀ D B with D symmetric positive definite is symmetric and PSD; K·1 = 0
@@ -436,16 +443,24 @@ TEST(MeshfreeAssembly, DeterministicAcrossThreadCounts) {
   omp_set_num_threads(2);
   const Assembled two = assemble_box(seed, 8, 6, 5, 2.5, Conductivity{1.0, 0.25});
   omp_set_num_threads(saved);
-  auto same = [](const SparseMatrixRM& x, const SparseMatrixRM& y) {
-    if (x.rows() != y.rows() || x.cols() != y.cols() || x.nonZeros() != y.nonZeros()) return false;
-    return std::equal(x.outerIndexPtr(), x.outerIndexPtr() + x.outerSize() + 1, y.outerIndexPtr()) &&
-           std::equal(x.innerIndexPtr(), x.innerIndexPtr() + x.nonZeros(), y.innerIndexPtr()) &&
-           std::equal(x.valuePtr(), x.valuePtr() + x.nonZeros(), y.valuePtr());
-  };
-  EXPECT_TRUE(same(one.ops.stiffness, two.ops.stiffness));
-  EXPECT_TRUE(same(one.ops.gradient, two.ops.gradient));
+  EXPECT_TRUE(bitwise_equal(one.ops.stiffness, two.ops.stiffness));
+  EXPECT_TRUE(bitwise_equal(one.ops.gradient, two.ops.gradient));
   EXPECT_TRUE((one.ops.lumped_mass.array() == two.ops.lumped_mass.array()).all());
   EXPECT_TRUE((one.ops.quadrature_fibres.array() == two.ops.quadrature_fibres.array()).all());
+}
+
+// Reference: the assembly with the gradient operator. Skipping it (what the simulation alone
+// asks for) must leave K, M and the fibres bitwise as they were, and no gradient operator.
+TEST(MeshfreeAssembly, WithoutTheGradientOperatorTheRestIsUnchanged) {
+  const std::uint64_t seed = announce_seed(271828);
+  const Assembled with = assemble_box(seed, 8, 6, 5, 2.5, Conductivity{1.0, 0.25});
+  const Assembled without = assemble_box(seed, 8, 6, 5, 2.5, Conductivity{1.0, 0.25}, nullptr, 2, false);
+  ASSERT_GT(with.ops.gradient.nonZeros(), 0);
+  EXPECT_EQ(without.ops.gradient.rows(), 0);
+  EXPECT_EQ(without.ops.gradient.nonZeros(), 0);
+  EXPECT_TRUE(bitwise_equal(with.ops.stiffness, without.ops.stiffness));
+  EXPECT_TRUE((with.ops.lumped_mass.array() == without.ops.lumped_mass.array()).all());
+  EXPECT_TRUE((with.ops.quadrature_fibres.array() == without.ops.quadrature_fibres.array()).all());
 }
 
 // Reference: the definition A = −M⁻¹K, row by row; and A·1 = 0 from K·1 = 0. Also reports the
