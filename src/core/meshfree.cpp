@@ -521,9 +521,7 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
   };
   {
     std::vector<std::size_t> row_start(static_cast<std::size_t>(n_nodes) + 1, 0);
-    for (long i = 0; i < n_nodes; ++i) {
-      row_start[static_cast<std::size_t>(i) + 1] = row_start[static_cast<std::size_t>(i)] + row_columns[static_cast<std::size_t>(i)].size();
-    }
+    for (std::size_t i = 0; i < row_columns.size(); ++i) row_start[i + 1] = row_start[i] + row_columns[i].size();
     check_range(row_start.back(), "the stiffness matrix");
     ops.stiffness = compressed_rows(n_nodes, n_nodes, row_start, [&](long i, std::int32_t* columns, double* values) {
       const auto& c = row_columns[static_cast<std::size_t>(i)];
@@ -535,9 +533,8 @@ MeshfreeOperators assemble_meshfree(const Points& nodes, const Points& fibres, c
   if (with_gradient) {
     // Rows 3q + k hold ∂_kφ_j(x_q) for the supports j of x_q (already in ascending node order).
     std::vector<std::size_t> row_start(3 * static_cast<std::size_t>(n_points) + 1, 0);
-    for (long q = 0; q < n_points; ++q) {
-      const std::size_t support = data[static_cast<std::size_t>(q)].nodes.size();
-      for (std::size_t k = 0; k < 3; ++k) row_start[3 * static_cast<std::size_t>(q) + k + 1] = row_start[3 * static_cast<std::size_t>(q) + k] + support;
+    for (std::size_t row = 0; row + 1 < row_start.size(); ++row) {
+      row_start[row + 1] = row_start[row] + data[row / 3].nodes.size();
     }
     check_range(row_start.back(), "the gradient operator");
     ops.gradient = compressed_rows(3 * n_points, n_nodes, row_start, [&](long row, std::int32_t* columns, double* values) {
