@@ -983,7 +983,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
     const double flops = 2.0 * per_row + kReactionFlopsPerNodeStep;
     // The operator (4-byte value + 2-byte halo index per non-zero) is read once per launch and
     // shared by the fields; per node-field: u, v read and written, θ, activation, repolarisation read.
-    const double per_launch = per_row * 6.0 / static_cast<double>(fields) + 7.0 * sizeof(float);
+    const double per_launch = per_row * kSliceEntryBytes / static_cast<double>(fields) + 7.0 * sizeof(float);
     if (dense_fields_ > 0) {
       // The tile (4 bytes per entry of 32 × K per slice) once per step for all fields.
       const double tile_per_row = 4.0 * static_cast<double>(dense_tiles_->host.values.size()) / static_cast<double>(problem_.nodes());
