@@ -114,14 +114,17 @@ if(CARDIOBO_HAVE_MPI)
   target_link_libraries(cardiobo_lib PUBLIC MPI::MPI_CXX)
   target_compile_definitions(cardiobo_lib PUBLIC CARDIOBO_HAVE_MPI=1)
 endif()
+# The backend seam (include/cardiobo/backend_seam.hpp): the CUDA entry points come from the kernels
+# when CUDA is built, else from one stub unit that throws the "built without CUDA" DeviceError.
 if(CARDIOBO_HAVE_CUDA)
-  file(GLOB CARDIOBO_CUDA_SOURCES CONFIGURE_DEPENDS src/cuda/*.cu src/cuda/*.cpp)
+  file(GLOB CARDIOBO_CUDA_SOURCES CONFIGURE_DEPENDS src/cuda/*.cu)
   target_sources(cardiobo_lib PRIVATE ${CARDIOBO_CUDA_SOURCES})
-  target_link_libraries(cardiobo_lib PRIVATE CUDA::cudart CUDA::cublas CUDA::cusparse)
-  target_compile_definitions(cardiobo_lib PUBLIC CARDIOBO_HAVE_CUDA=1)
+  target_link_libraries(cardiobo_lib PRIVATE CUDA::cudart CUDA::cublas)
   set_target_properties(cardiobo_lib PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
   # Eigen's constexpr helpers are host functions; the .cu files only pass Eigen types through.
   target_compile_options(cardiobo_lib PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr>)
+else()
+  target_sources(cardiobo_lib PRIVATE src/cuda/not_built.cpp)
 endif()
 
 # ---- the executable ---------------------------------------------------------------------------

@@ -24,6 +24,26 @@ cardiobo_test_binary(unit)
 cardiobo_test_binary(regression)
 cardiobo_test_binary(cuda)
 
+# Backend tests are written once and instantiated per backend (tests/backend): the CPU instances
+# run with the unit tests, the CUDA ones carry the cuda label and skip without a device.
+add_executable(cardiobo_backend_tests ${CMAKE_CURRENT_SOURCE_DIR}/backend/test_ensemble_backends.cpp
+                                      ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+target_include_directories(cardiobo_backend_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(cardiobo_backend_tests PRIVATE cardiobo_lib GTest::gtest_main HDF5::HDF5 OpenMP::OpenMP_CXX)
+target_compile_definitions(cardiobo_backend_tests PRIVATE
+  CARDIOBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CARDIOBO_EXECUTABLE="$<TARGET_FILE:cardiobo>")
+gtest_discover_tests(cardiobo_backend_tests TEST_FILTER "*/cpu_*" PROPERTIES LABELS unit
+                     ENVIRONMENT OMP_NUM_THREADS=1 DISCOVERY_MODE PRE_TEST)
+gtest_discover_tests(cardiobo_backend_tests TEST_FILTER "*/cuda_*" PROPERTIES LABELS cuda
+                     ENVIRONMENT OMP_NUM_THREADS=1 DISCOVERY_MODE PRE_TEST)
+
+# The layering rule on the sources (STYLE.md "Layout shows the architecture"): core free of io,
+# of the CUDA build flag and of the backends' private headers.
+foreach(check io cuda backends)
+  add_test(NAME layering.${check} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_layering.sh ${CMAKE_SOURCE_DIR} ${check})
+  set_tests_properties(layering.${check} PROPERTIES LABELS unit)
+endforeach()
+
 # MPI tests run as whole programs under mpirun -n 2 (label mpi), when MPI is built.
 if(CARDIOBO_HAVE_MPI)
   add_executable(cardiobo_mpi_tests ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_comm.cpp)

@@ -11,7 +11,7 @@ ei-post1, the Post-K mixture for ei-postK, N(0, I) otherwise, from the VAE file'
 numbered in evaluation order, the best one starred. Right: the GP posterior mean of f from the
 stored points and the last iteration's hyperparameters (/trace/hyperparameters: log s^2,
 log l_1..l_d, log sigma_n^2 of the standardised objective), computed here in NumPy with the
-Matérn-5/2 kernel of DESIGN.md §2.7 (k = s^2 (1 + sqrt5 r + 5r^2/3) exp(-sqrt5 r),
+Matérn-5/2 kernel of docs/bayes-opt.md (k = s^2 (1 + sqrt5 r + 5r^2/3) exp(-sqrt5 r),
 r^2 = sum (z_d - z'_d)^2 / l_d^2), the objective standardised by its mean and sample standard
 deviation as src/core/gp.cpp does.
 
@@ -39,7 +39,7 @@ except ImportError as error:
 PROG = "plot_bo.py"
 ESTIMATE_SCHEMA = "cardiobo.estimate"
 VAE_SCHEMA = "cardiobo.vae"
-BOX = 4.0  # the latent box [-4, 4]^d (DESIGN.md §2.7)
+BOX = 4.0  # the latent box [-4, 4]^d (docs/estimate.md)
 
 
 def read_estimate(path):

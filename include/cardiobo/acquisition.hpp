@@ -1,6 +1,6 @@
 #pragma once
 /// @file acquisition.hpp
-/// @brief Expected improvement for maximising f (DESIGN.md §2.7; Jones, Schonlau & Welch 1998,
+/// @brief Expected improvement for maximising f (docs/bayes-opt.md; Jones, Schonlau & Welch 1998,
 ///        "Efficient global optimization of expensive black-box functions"; the paper's eq. for
 ///        EI(z) against f⁺ + ε(z)): the plain `ei` and the prior-informed `ei-iso`, `ei-post1`,
 ///        `ei-postK`, evaluated as log-EI in a form that stays finite where EI underflows (Ament et
@@ -48,7 +48,7 @@ double log_expected_improvement(double mean, double sd, double target);
 /// @brief How the acquisition is defined and maximised.
 struct AcquisitionOptions {
   AcquisitionKind kind = AcquisitionKind::Ei;
-  /// `ei`: ε = ξ·|f⁺|, the authors' τ = f⁺(1 − ξ) for f⁺ < 0 (DESIGN.md §2.7), ξ = 1e-4.
+  /// `ei`: ε = ξ·|f⁺|, the authors' τ = f⁺(1 − ξ) for f⁺ < 0 (docs/bayes-opt.md), ξ = 1e-4.
   double xi = 1e-4;
   /// The mixture of ε(z) for `ei-post1` and `ei-postK` (required there; `ei-iso` uses N(0, I)).
   std::shared_ptr<const GaussianMixtureDensity> prior;

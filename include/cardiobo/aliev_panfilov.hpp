@@ -1,13 +1,16 @@
 #pragma once
 /// @file aliev_panfilov.hpp
 /// @brief The Aliev–Panfilov two-variable model (Aliev & Panfilov 1996, Chaos Solitons Fractals
-///        7:293; DESIGN.md §2.3) in its dimensionless form:
+///        7:293; docs/simulation.md) in its dimensionless form:
 ///          du/dt = ∇·(D∇u) − k u (u − θ)(u − 1) − u v + I_stim
 ///          dv/dt = ε(u, v) (−v − k u (u − θ − 1)),   ε(u, v) = ε0 + μ1 v / (u + μ2)
-///        with t_ms = 12.9 t and V_mV = 100 u − 80 at the interface.
+///        with t_ms = 12.9 t and V_mV = 100 u − 80 at the interface. The reaction's arithmetic,
+///        shared with the CUDA kernels, is in aliev_panfilov_math.hpp.
 
 #include <cmath>
 #include <vector>
+
+#include "cardiobo/aliev_panfilov_math.hpp"
 
 namespace cardiobo {
 
@@ -25,15 +28,18 @@ struct AlievPanfilovParameters {
   double ms_per_unit = 12.9;
 };
 
+/// @brief The constants of @p p in the scalar T of a computation (aliev_panfilov_math.hpp).
+template <class T>
+inline aliev_panfilov_math::ReactionConstants<T> reaction_constants(const AlievPanfilovParameters& p) {
+  return {static_cast<T>(p.k),   static_cast<T>(p.epsilon0),         static_cast<T>(p.mu1),
+          static_cast<T>(p.mu2), static_cast<T>(p.epsilon_constant), p.constant_epsilon ? 1 : 0};
+}
+
 /// @brief Reaction terms of one cell: (du/dt, dv/dt) without diffusion, for excitability θ and an
-///        applied current. Templated so the float ensemble and double references share one formula.
+///        applied current (aliev_panfilov_math::reaction_rates, which every backend uses).
 template <class T>
 inline void aliev_panfilov_rates(T u, T v, T theta, T current, const AlievPanfilovParameters& p, T& du, T& dv) {
-  const T k = static_cast<T>(p.k);
-  du = -k * u * (u - theta) * (u - T(1)) - u * v + current;
-  const T epsilon = p.constant_epsilon ? static_cast<T>(p.epsilon_constant)
-                                       : static_cast<T>(p.epsilon0) + static_cast<T>(p.mu1) * v / (u + static_cast<T>(p.mu2));
-  dv = epsilon * (-v - k * u * (u - theta - T(1)));
+  aliev_panfilov_math::reaction_rates(u, v, theta, current, reaction_constants<T>(p), du, dv);
 }
 
 /// @brief Time integration of the cells.

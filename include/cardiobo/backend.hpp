@@ -1,6 +1,6 @@
 #pragma once
 /// @file backend.hpp
-/// @brief What the compute backends provide, stated once (DESIGN.md §3): the ensemble simulator
+/// @brief What the compute backends provide, stated once: the ensemble simulator
 ///        advances B excitability fields of the Aliev–Panfilov model together and records ECG and
 ///        activation. src/cpu says how on the CPU; src/cuda says how on a GPU.
 
@@ -71,8 +71,7 @@ class EnsembleSimulator {
  public:
   virtual ~EnsembleSimulator() = default;
   /// @brief One run; InputError when θ has the wrong row count, values outside [0, 1] or NaN;
-  ///        NumericalError-style InputError naming the step and node when the state becomes
-  ///        non-finite.
+  ///        NumericalError naming the step and node when the state becomes non-finite.
   virtual SimulationResult run(const MatrixRM& theta) = 0;
   /// @brief "cpu (float32)", "cuda:0 (float32)", ...
   virtual std::string description() const = 0;
@@ -100,18 +99,36 @@ enum class StepPath { Automatic, PerStep, Resident, DenseTiles, Gather };
 ///        otherwise.
 StepPath parse_step_path(const std::string& text, const std::string& flag);
 
-/// @brief The simulator of @p device (DeviceError for a backend not compiled in, and for a
-///        @p path other than Automatic on the CPU).
+/// @brief What a backend's device can do, asked before a factory is called so that one policy
+///        (backend.cpp) decides between running there, falling back to the CPU under
+///        `--device auto`, and a DeviceError.
+struct BackendCapabilities {
+  std::vector<Precision> simulator_precisions;  ///< the ensemble simulator's state arithmetic
+  std::vector<Precision> vae_precisions;        ///< the VAE engine's arithmetic
+  std::vector<StepPath> step_paths;             ///< the paths a caller may name (Automatic always)
+  bool measures_peaks = false;                  ///< measure_device_peaks gives a roofline
+};
+
+/// @brief The capabilities of @p device's backend (backend_seam.hpp), e.g. for a command that
+///        checks its options before any work.
+BackendCapabilities capabilities_of(const Device& device);
+
+/// @brief "auto", "per-step", "resident", "dense-tiles" or "gather".
+std::string step_path_name(StepPath path);
+
+/// @brief The simulator on @p device's backend (the seam: backend_seam.hpp). When that backend
+///        cannot serve @p precision or @p path, a device chosen by `--device auto` falls back to
+///        the CPU (logged); otherwise it is a DeviceError naming what the device lacks. The same
+///        policy holds for make_vae_engine and measure_device_peaks.
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,
                                                            Precision precision = Precision::Float32,
                                                            StepPath path = StepPath::Automatic);
 
+/// @brief Float64 where @p device's simulator offers it, else float32: for work that prefers
+///        accuracy to speed but must run wherever the user put it (the calibration slabs).
+Precision best_simulator_precision(const Device& device);
+
 /// @brief Checks θ (N×B): size, finiteness, range [0, 1]; InputError naming @p source otherwise.
 void validate_theta(const MatrixRM& theta, long nodes, const std::string& source);
-
-namespace cpu {
-/// @brief The CPU (OpenMP) ensemble simulator.
-std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision);
-}  // namespace cpu
 
 }  // namespace cardiobo

@@ -1,6 +1,6 @@
 #pragma once
 /// @file bayes_opt.hpp
-/// @brief The Bayesian-optimisation loop of DESIGN.md §2.7, independent of hearts: maximise a
+/// @brief The Bayesian-optimisation loop (docs/bayes-opt.md), independent of hearts: maximise a
 ///        black-box f over a box with a GP (gp.hpp) and expected improvement (acquisition.hpp),
 ///        q proposals per iteration chosen greedily with the Kriging believer (Ginsbourger, Le Riche
 ///        & Carraro 2010, "Kriging is well-suited to parallelize optimization"). Every random choice
@@ -28,7 +28,7 @@ using BatchObjective = std::function<Eigen::VectorXd(const MatrixRM& points)>;
 /// @brief The settings of one BO run.
 struct BayesOptOptions {
   SearchBox box = SearchBox::cube(2, -4.0, 4.0);
-  long initial_points = 5;            ///< n0 (DESIGN.md §2.7: 5 for d = 2, 10 for d = 5)
+  long initial_points = 5;            ///< n0 (docs/estimate.md: 5 for d = 2, 10 for d = 5)
   InitialDesignSampler initial_sampler;  ///< empty: a randomised Halton design uniform in the box
   long budget = 105;                  ///< evaluations in all, the initial design included
   long batch_size = 1;                ///< q; 1 reproduces the paper

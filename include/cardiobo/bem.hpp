@@ -1,7 +1,7 @@
 #pragma once
 /// @file bem.hpp
 /// @brief Boundary-element model of a homogeneous volume conductor bounded by a closed triangle
-///        surface (DESIGN.md §2.4): the surface potential φ from the infinite-medium potential φ∞,
+///        surface (docs/simulation.md): the surface potential φ from the infinite-medium potential φ∞,
 ///        φ(x) = 2 φ∞(x) − (1/2π) ∫_S φ dΩ_x, by vertex collocation with linear interpolation of φ
 ///        over the triangles (de Munck 1992 solid-angle weights) and deflation of the constant
 ///        null space (Lynn & Timlake 1968).

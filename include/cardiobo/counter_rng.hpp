@@ -11,13 +11,8 @@
 
 #include <cstdint>
 
-#ifndef CARDIOBO_HOST_DEVICE
-#ifdef __CUDACC__
-#define CARDIOBO_HOST_DEVICE __host__ __device__
-#else
-#define CARDIOBO_HOST_DEVICE
-#endif
-#endif
+#include "cardiobo/host_device.hpp"
+
 
 namespace cardiobo {
 

@@ -1,9 +1,10 @@
 #pragma once
 /// @file dataset.hpp
-/// @brief Training data for the VAE (DESIGN.md §2.5): infarct masks made by random region growing
+/// @brief Training data for the VAE (docs/dataset.md): infarct masks made by random region growing
 ///        on the k = 5 nearest-neighbour graph of the heart nodes, in two families ("random" and
 ///        "compact"), with per-sample metadata; generated over OpenMP threads and MPI ranks, and
-///        the dataset file (cardiobo.dataset) that holds them. Choices: docs/dataset.md.
+///        the masks as floats for the VAE. Choices: docs/dataset.md. The dataset file
+///        (cardiobo.dataset) that holds them: io/dataset_file.hpp.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -18,10 +19,7 @@
 
 namespace cardiobo {
 
-constexpr const char* kDatasetSchema = "cardiobo.dataset";
-constexpr std::int64_t kDatasetSchemaVersion = 1;
-
-/// @brief Neighbours per node of the growth graph (DESIGN.md §2.5, as in the paper).
+/// @brief Neighbours per node of the growth graph (docs/dataset.md, as in the paper).
 constexpr int kGrowthNeighbours = 5;
 
 /// @brief How a region grows. Stored as uint8 (0, 1) in the dataset file.
@@ -125,25 +123,13 @@ InfarctDataset generate_dataset(const Heart& heart, const NeighbourGraph& graph,
 
 /// @brief How masks_as_float maps a mask value m ∈ {0, 1}.
 enum class MaskScale {
-  Theta,  ///< θ = 0.15 + 0.35·m (healthy 0.15, infarct 0.5; DESIGN.md §2.3)
-  Unit,   ///< x = (θ − 0.15)/0.35 = m, the VAE's Bernoulli target (DESIGN.md §2.6)
+  Theta,  ///< θ = 0.15 + 0.35·m (healthy 0.15, infarct 0.5, the paper's levels)
+  Unit,   ///< x = (θ − 0.15)/0.35 = m, the VAE's Bernoulli target (docs/vae.md)
 };
 
 /// @brief Rows [first, first + count) of the masks as floats (count < 0: to the end).
 Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> masks_as_float(const InfarctDataset& dataset,
                                                                                     MaskScale scale, long first = 0,
                                                                                     long count = -1);
-
-/// @brief Writes the dataset file atomically (layout: docs/file-formats.md): /masks gzip-chunked,
-///        /samples metadata, /meta with the heart's identity and @p heart_name, and the options
-///        as the config YAML (with @p heart_file).
-void write_dataset(const std::string& path, const InfarctDataset& dataset, const std::string& heart_file,
-                   const std::string& heart_name);
-
-/// @brief Reads a dataset file made for the heart @p expected. FileError naming the file and the
-///        field for another heart, another schema, a missing or mis-shaped dataset, no samples, or
-///        inconsistent contents (mask values other than 0/1, a size fraction that is not the
-///        mask's count, indices or labels out of range).
-InfarctDataset read_dataset(const std::string& path, const HeartIdentity& expected);
 
 }  // namespace cardiobo

@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "cardiobo/error.hpp"
+
 namespace cardiobo {
 
 /// @brief A compute backend.
@@ -20,10 +22,18 @@ struct Device {
 /// @brief Number of CUDA devices visible (0 in a build without CUDA or without a driver).
 int cuda_device_count();
 
+/// @brief The CPU, as resolve_device("cpu") gives it: for tests and for work that names the CPU.
+Device cpu_device();
+
 /// @brief Resolves "auto" (CUDA when built in and a device is present, else CPU), "cpu" or
 ///        "cuda" (DeviceError "built without CUDA" / "no CUDA device"); a rank uses device
-///        rank % count. Anything else is a DeviceError naming the flag.
+///        rank % count. Anything else is a DeviceError naming the flag. The CLI calls it once per
+///        run, before the subcommand starts, and logs the result.
 Device resolve_device(const std::string& request, int rank = 0);
+
+/// @brief The one error of `--device cuda` in a build without CUDA (src/cuda/not_built.cpp
+///        throws it from every CUDA entry point when CUDA is off).
+DeviceError cuda_not_built_error();
 
 /// @brief "cpu" or "cuda".
 std::string to_string(DeviceKind kind);

@@ -32,6 +32,13 @@ class InputError : public Error {
   using Error::Error;
 };
 
+/// @brief A computation's numbers broke down: the simulated state became non-finite (a time step
+///        beyond the stability limit, a too stiff reaction), named by step, node and field.
+class NumericalError : public Error {
+ public:
+  using Error::Error;
+};
+
 /// @brief A requested device or backend is not available in this build or on this machine.
 class DeviceError : public Error {
  public:

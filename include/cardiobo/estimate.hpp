@@ -1,14 +1,15 @@
 #pragma once
 /// @file estimate.hpp
-/// @brief BO-VAE estimation (DESIGN.md §2.7, the paper's §3): the objective
+/// @brief BO-VAE estimation (docs/estimate.md; the paper's §3): the objective
 ///        f(z) = −‖Y_meas − Y(θ(z))‖²_F with θ(z) the VAE decoder mean mapped back to θ, evaluated
 ///        for a batch of latent points as one ensemble run; the BO settings built from the VAE's
 ///        priors; the batch spread over MPI ranks; and the metrics against a known θ
-///        (DESIGN.md §2.9). docs/estimate.md describes the command that uses it.
+///        (RMSE and Dice, the paper's §4). docs/estimate.md describes the command that uses it.
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,13 +17,15 @@
 #include "cardiobo/backend.hpp"
 #include "cardiobo/bayes_opt.hpp"
 #include "cardiobo/comm.hpp"
+#include "cardiobo/hash.hpp"
+#include "cardiobo/heart_identity.hpp"
+#include "cardiobo/latent_prior.hpp"
 #include "cardiobo/measurement.hpp"
 #include "cardiobo/vae.hpp"
-#include "cardiobo/vae_file.hpp"
 
 namespace cardiobo {
 
-/// @brief The latent search box of DESIGN.md §2.7: [−4, 4]^d, ±4 standard deviations of the VAE's
+/// @brief The latent search box (docs/estimate.md): [−4, 4]^d, ±4 standard deviations of the VAE's
 ///        N(0, I) prior.
 constexpr double kLatentBoxHalfWidth = 4.0;
 
@@ -36,7 +39,7 @@ struct EstimateOptions {
 };
 
 /// @brief n0 by latent dimension: 5 for d ≤ 2, else 10 (the seed authors' 5/10 for d = 2/3;
-///        DESIGN.md §2.7 and the issue ask 10 for d = 5 as well).
+///        the issue asks 10 for d = 5 as well).
 long default_initial_points(long dimension);
 
 /// @brief The BayesOptOptions of an estimation in d = @p dimension: the box [−4, 4]^d, the initial
@@ -52,7 +55,7 @@ BayesOptOptions make_estimate_bayes_opt_options(const EstimateOptions& options, 
 void check_measurement_sampling(const Measurement& measurement, const std::string& path, long leads,
                                 const std::vector<double>& sample_times_ms);
 
-/// @brief A summary of one θ field: the infarct fraction by Otsu (DESIGN.md §2.9: nodes ≥ the
+/// @brief A summary of one θ field: the infarct fraction by Otsu (docs/estimate.md: nodes ≥ the
 ///        field's own Otsu threshold) and the mean θ.
 struct ThetaSummary {
   double infarct_fraction = 0.0;
@@ -73,7 +76,7 @@ struct ObjectiveTimes {
   double simulation_s = 0.0;  ///< the ensemble run plus the misfit
 };
 
-/// @brief f(z) = −‖Y_meas − Y(θ(z))‖²_F (DESIGN.md §2.7) on one process: decodes the rows of z with
+/// @brief f(z) = −‖Y_meas − Y(θ(z))‖²_F (docs/estimate.md) on one process: decodes the rows of z with
 ///        the VAE engine, maps x̂ to θ by the VAE's normalisation (θ clamped into [0, 1], the range
 ///        the simulator accepts), simulates all of them as one ensemble run and returns one value
 ///        per row. Keeps references to the engine and simulator, which must outlive it.
@@ -90,6 +93,9 @@ class LatentObjective {
   ///        float32 GEMMs round differently for another number of rows, and θ(z) must not depend on
   ///        how the batch was split over ranks.
   std::vector<LatentEvaluation> evaluate(const MatrixRM& z, long first, long count);
+  /// @brief θ of every row of the last batch evaluate() was given (N × rows; every rank decodes
+  ///        the whole batch), as simulated.
+  const MatrixRM& last_batch_theta() const { return last_batch_theta_; }
   /// @brief −‖Y_meas − Y‖²_F of field @p field of @p result, accumulated in double.
   double misfit(const SimulationResult& result, long field) const;
 
@@ -103,6 +109,7 @@ class LatentObjective {
   EnsembleSimulator& simulator_;
   MatrixRM measured_;
   ObjectiveTimes times_;
+  MatrixRM last_batch_theta_;
 };
 
 /// @brief Rows [first, first + count) of a batch of @p rows that rank @p rank of @p ranks evaluates:
@@ -112,8 +119,8 @@ struct BatchShare {
 };
 BatchShare batch_share(long rows, int ranks, int rank);
 
-/// @brief Evaluates a batch across the ranks of @p comm (DESIGN.md §2.7: "evaluated in parallel by
-///        the ensemble simulator and by MPI ranks"). Rank 0 calls evaluate(), which broadcasts the
+/// @brief Evaluates a batch across the ranks of @p comm (docs/estimate.md, "MPI": evaluated in parallel by
+///        the ensemble simulator and by MPI ranks). Rank 0 calls evaluate(), which broadcasts the
 ///        points, evaluates its own share with @p local and gathers the others'; every other rank
 ///        calls serve(), which answers batches until rank 0 calls stop(). In one process evaluate()
 ///        calls @p local on the whole batch. A rank whose share throws prints its error and the
@@ -135,7 +142,7 @@ class DistributedObjective {
   bool stopped_ = false;
 };
 
-/// @brief The figures of DESIGN.md §2.9 for an estimate against a known θ.
+/// @brief The metrics (RMSE and Dice; docs/estimate.md) of an estimate against a known θ.
 struct EstimateMetrics {
   double rmse = 0.0;          ///< √(mean over nodes of (θ̂ − θ)²)
   double dice = 0.0;          ///< truth ≥ 0.18 against estimate ≥ its Otsu threshold
@@ -144,15 +151,99 @@ struct EstimateMetrics {
   double estimate_threshold = 0.0;  ///< the estimate's Otsu threshold
 };
 
-/// @brief The truth threshold of DESIGN.md §2.9: any value between the two tissue levels separates
+/// @brief The truth threshold (docs/estimate.md): any value between the two tissue levels separates
 ///        them; 0.18 is the one the paper's authors used.
 constexpr double kTruthInfarctThreshold = 0.18;
 
 /// @brief Throws InputError when the lengths differ or are 0.
 EstimateMetrics compare_with_truth(const Eigen::VectorXd& estimate, const Eigen::VectorXd& truth);
 
-/// @brief FNV-1a 64 of raw bytes (the hash of heart_identity.hpp), for the input identities a
-///        checkpoint records.
-std::uint64_t fnv1a64(const void* data, std::size_t bytes);
+/// @brief What an estimation ran on: a resumed run must see the same inputs.
+struct EstimateInputs {
+  std::string heart_file, vae_file, ecg_file, truth_file;  ///< as given (provenance; paths may move)
+  HeartIdentity heart;
+  std::uint64_t vae_checksum = 0;          ///< FNV-1a 64 of the float32 decoder/encoder parameters
+  std::uint64_t measurement_checksum = 0;  ///< FNV-1a 64 of the T × L float64 ECG
+  std::string forward_config_yaml;         ///< the resolved forward-model config
+  long latent_dimension = 0;
+};
+
+/// @brief Wall time by stage, in seconds (accumulated over resumed runs).
+struct EstimateTimes {
+  double simulation_s = 0.0;  ///< ensemble runs and misfits, as seen from rank 0
+  double decode_s = 0.0;      ///< VAE decoding on rank 0
+  double propose_s = 0.0;     ///< GP fits and acquisition maximisation (propose)
+  double io_s = 0.0;          ///< checkpoints and the result file
+  double total_s = 0.0;
+};
+
+/// @brief A checkpoint: the BO state, the per-evaluation θ summaries, the θ simulated for the best
+///        point so far and the times so far.
+struct EstimateCheckpoint {
+  EstimateOptions options;  ///< the budget is the one of the run that wrote it
+  EstimateInputs inputs;
+  BayesOptState state;
+  std::vector<ThetaSummary> summaries;  ///< one per evaluation
+  Eigen::VectorXd best_theta;           ///< N, the θ whose ECG gave state's best value
+  EstimateTimes times;
+};
+
+/// @brief Everything in a result file.
+struct EstimateResult {
+  EstimateOptions options;
+  long initial_points = 0;  ///< n0 actually used
+  EstimateInputs inputs;
+  BayesOptState state;
+  std::vector<ThetaSummary> summaries;
+  Eigen::VectorXd best_z;
+  double best_value = 0.0;
+  Eigen::VectorXd best_theta;             ///< N, the θ simulated for best_z (not decoded again)
+  std::optional<Eigen::VectorXd> truth;   ///< N, when known
+  std::optional<EstimateMetrics> metrics;  ///< when the truth is known
+  EstimateTimes times;
+  int ranks = 1;
+  std::string simulator, decoder;  ///< the backends' descriptions
+};
+
+
+// ---- the estimation driver ----------------------------------------------------------------------
+
+/// @brief One batch as the driver sees it: f and the θ summary per row, and the θ fields that were
+///        simulated (N × rows), so that the best point's θ is kept rather than decoded again (the
+///        decoder's float32 GEMMs round differently for another number of rows).
+struct EvaluatedBatch {
+  std::vector<LatentEvaluation> evaluations;
+  MatrixRM theta;
+  double decode_s = 0.0;  ///< of the batch's wall time, the part spent decoding
+};
+
+/// @brief Evaluates the rows of a batch of latent points (rank 0's side of a DistributedObjective,
+///        or one process).
+using BatchEvaluator = std::function<EvaluatedBatch(const MatrixRM& points)>;
+
+/// @brief The BatchEvaluator of @p distributed, with θ and the decode time from @p local (the
+///        objective of this rank, which decodes every batch whole); both must outlive it.
+BatchEvaluator distributed_evaluator(DistributedObjective& distributed, LatentObjective& local);
+
+/// @brief Receives the state after every iteration (the CLI writes it to <output>.checkpoint.h5).
+using CheckpointSink = std::function<void(const EstimateCheckpoint&)>;
+
+/// @brief What an estimation is asked to do: the options, the BO settings built from them
+///        (make_estimate_bayes_opt_options), the identities of its inputs, and θ to compare with.
+struct EstimationPlan {
+  EstimateOptions options;
+  BayesOptOptions bo;
+  EstimateInputs inputs;
+  std::optional<Eigen::VectorXd> truth;
+};
+
+/// @brief BO-VAE to the budget (the paper's §3): propose a batch, evaluate it, observe, checkpoint,
+///        until plan.options.budget evaluations; a progress line with rate and ETA. Starts from
+///        @p resume when given (its state, summaries, best θ and times). Returns the result with
+///        the θ simulated for the best point and, when plan.truth is set, the metrics;
+///        result.ranks, simulator and decoder are the caller's to fill. Times: simulation,
+///        decoding, proposal and the checkpoints' I/O, total_s including the resumed runs'.
+EstimateResult run_estimation(const EstimationPlan& plan, const BatchEvaluator& evaluate,
+                              const std::optional<EstimateCheckpoint>& resume, const CheckpointSink& checkpoint);
 
 }  // namespace cardiobo

@@ -3,18 +3,19 @@
 /// @brief The typed configuration of the forward model (`cardiobo prepare`, `simulate`, `bench`):
 ///        meshfree discretisation, conductivities, Aliev–Panfilov constants, time stepping and the
 ///        stimulus protocol (configs/simulation.yaml; docs/simulation.md). Times in ms at the
-///        interface, converted to the model's dimensionless time with ms_per_unit.
+///        interface, converted to the model's dimensionless time with ms_per_unit. Read from YAML
+///        by io/forward_config.hpp.
 
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "cardiobo/aliev_panfilov.hpp"
-#include "cardiobo/config_reader.hpp"
 
 namespace cardiobo {
 
-/// @brief Element-free Galerkin settings (DESIGN.md §2.2).
+/// @brief Element-free Galerkin settings (docs/simulation.md).
 struct MeshfreeConfig {
   double support_factor = 2.5;        ///< r_s = α h
   int quadrature_points = 2;          ///< Gauss points per axis per background cell
@@ -77,12 +78,5 @@ struct ForwardConfig {
 ///        anterior and inferior paraseptal endocardium (7, 10) at 5 ms, RV endocardium near its
 ///        centre at 10 ms.
 std::vector<StimulusSite> default_stimulus_sites();
-
-/// @brief Reads the forward-model sections of a config; ConfigError "file:line: key: problem".
-///        Keys of other stages (a geometry config's heart, torso, ...) are rejected as unknown.
-ForwardConfig read_forward_config(ConfigNode root);
-
-/// @brief The resolved config as YAML.
-std::string to_yaml(const ForwardConfig& config);
 
 }  // namespace cardiobo

@@ -1,8 +1,9 @@
 #pragma once
 /// @file forward_model.hpp
-/// @brief The model evaluation M(θ) of the paper put together (DESIGN.md §2.2–2.4): the meshfree
+/// @brief The model evaluation M(θ) of the paper put together (docs/simulation.md): the meshfree
 ///        diffusion operator and the BEM heart-to-torso ECG transfer of a heart file, the stimulus
-///        protocol, the stable time step, and the problem the ensemble simulator runs.
+///        protocol, the stable time step, and the problem the ensemble simulator runs. The
+///        prepared operators in the heart file: io/prepared_file.hpp.
 
 #include <functional>
 #include <string>
@@ -42,8 +43,9 @@ PreparedHeart prepare_diffusion(const Points& nodes, const Points& fibres, doubl
                                 const std::function<bool(const Eigen::Vector3d&)>& inside, const ForwardConfig& config,
                                 MeshfreeOperators* operators_out = nullptr);
 
-/// @brief Assembles the operators and the ECG transfer matrix of @p geometry.
-PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& config);
+/// @brief Assembles the operators and the ECG transfer matrix of @p geometry; the calibration
+///        slabs, when config.conductivity.calibrate is set, run on @p device.
+PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& config, const Device& device);
 
 /// @brief The stimulus schedule of @p config on @p heart (dimensionless times); InputError naming
 ///        the site when a site selects no node.
@@ -56,11 +58,5 @@ double choose_time_step(const PreparedHeart& prepared, const ForwardConfig& conf
 
 /// @brief The ensemble problem for @p heart with its prepared operators.
 SimulationProblem make_problem(const Heart& heart, const PreparedHeart& prepared, const ForwardConfig& config);
-
-/// @brief Adds /operators and /ecg to the heart file at @p path (rewritten atomically).
-void write_prepared(const std::string& path, const PreparedHeart& prepared, const std::string& config_yaml);
-
-/// @brief Reads them back; FileError "<path>: /operators: missing; run `cardiobo prepare <path>`".
-PreparedHeart read_prepared(const std::string& path);
 
 }  // namespace cardiobo

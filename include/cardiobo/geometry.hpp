@@ -1,17 +1,20 @@
 #pragma once
 /// @file geometry.hpp
-/// @brief Patient heart–torso geometry (DESIGN.md §2.1): the biventricular node cloud with
+/// @brief Patient heart–torso geometry (docs/geometry.md): the biventricular node cloud with
 ///        fibres, transmural depth, regions and AHA-17 + RV segments; the torso surface; the
-///        120 electrodes and the 12-lead derivation. Generated from a config or imported.
+///        120 electrodes and the 12-lead derivation. Generated from a config or built from
+///        imported meshes (read by io/geometry_imports.hpp). The heart file: io/geometry_file.hpp.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "cardiobo/geometry_config.hpp"
 #include "cardiobo/surface.hpp"
+#include "cardiobo/tet_mesh.hpp"
 #include "cardiobo/types.hpp"
 
 namespace cardiobo {
@@ -129,15 +132,17 @@ std::vector<std::uint8_t> assign_segments(const Points& heart_frame_nodes, const
 ///        deterministic for a seed.
 Heart generate_heart(const HeartConfig& config, std::uint64_t seed);
 
-/// @brief Builds the node cloud from an openCARP tetrahedral mesh (see docs/geometry.md for the
-///        rules used for frame, depth and fibres when they are not given).
-Heart import_heart(const ImportConfig& config, const FibreRule& rule);
+/// @brief Builds the node cloud from a tetrahedral mesh read from the openCARP files that
+///        @p config.heart_mesh names, in @p config.heart_units, with regions by @p config's element
+///        tags (see docs/geometry.md for the rules used for frame, depth and fibres when they are
+///        not given). InputError naming the .elem file for a mesh without tetrahedra or an
+///        unknown tag.
+Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const FibreRule& rule);
 
 /// @brief The heart as an openCARP mesh in µm: its tetrahedra tagged 1 LV, 2 RV, 3 septum by the
 ///        majority region of their nodes, fibres the normalised sign-aligned mean of their nodes'.
-///        FileError when the heart has no tetrahedra.
-struct OpenCarpMesh;
-OpenCarpMesh to_opencarp(const Heart& heart);
+///        InputError when the heart has no tetrahedra.
+TetMesh to_opencarp(const Heart& heart);
 
 /// @brief A closed, outward superellipsoidal torso (icosphere mapped radially).
 TriangleMesh generate_torso(const TorsoConfig& config);
@@ -157,21 +162,19 @@ Electrodes attach_electrodes(const TriangleMesh& torso, const std::vector<std::s
 TwelveLead derive_twelve_lead(const TriangleMesh& torso, const Electrodes& electrodes,
                               const Eigen::Vector3d& heart_centre, const ElectrodeConfig& config);
 
-/// @brief Everything `cardiobo geometry` does: generate or import each part and check that the
-///        heart lies inside the torso.
-Geometry build_geometry(const GeometryConfig& config);
+/// @brief The meshes and tables that a config's import section names, as read from their files
+///        (read_geometry_imports, io/geometry_imports.hpp); empty where the part is generated.
+struct GeometryImports {
+  std::optional<TetMesh> heart_mesh;         ///< import.heart_mesh
+  std::optional<TriangleMesh> torso;         ///< import.torso_surface
+  std::optional<ElectrodeTable> electrodes;  ///< import.electrodes_csv
+};
 
-/// @brief Schema name and version of heart files.
-constexpr const char* kHeartSchema = "cardiobo.heart";
-constexpr std::int64_t kHeartSchemaVersion = 1;
-
-/// @brief Writes a heart file (HDF5, atomically) and its XDMF beside it ("<stem>.xdmf").
-void write_geometry(const std::string& path, const Geometry& geometry, const std::string& config_yaml,
-                    std::uint64_t seed);
-
-/// @brief Reads a heart file, checking the schema, every dataset's shape, finiteness of the
-///        coordinates, fibres and depths, and the range of every label and index.
-Geometry read_geometry(const std::string& path);
+/// @brief Everything `cardiobo geometry` does: generate each part, or build it from @p imports
+///        where the config's import section names a file, and check that the parts fit together
+///        (a closed, outward torso holding the heart; at least 9 electrodes). Error when the
+///        config names a file whose contents @p imports lacks.
+Geometry build_geometry(const GeometryConfig& config, const GeometryImports& imports = {});
 
 /// @brief Lines describing a geometry (node count, spacing, regions, segments, torso, electrodes).
 std::vector<std::string> describe(const Geometry& geometry);

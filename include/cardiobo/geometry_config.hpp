@@ -3,13 +3,12 @@
 /// @brief The typed configuration of `cardiobo geometry` (configs/hearts/*.yaml), with the
 ///        defaults of patient1. Lengths in mm, angles in degrees, torso frame RAS
 ///        (x to the patient's right, y anterior, z superior), origin at the torso centre.
+///        Read from YAML by io/geometry_config.hpp.
 
 #include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include "cardiobo/config_reader.hpp"
 
 namespace cardiobo {
 
@@ -101,12 +100,5 @@ struct GeometryConfig {
   ElectrodeConfig electrodes;
   ImportConfig import;
 };
-
-/// @brief Reads and checks a geometry config; relative import paths are resolved against the
-///        config file's folder. ConfigError "file:line: key: problem" on any defect.
-GeometryConfig read_geometry_config(ConfigNode root, const std::string& base_folder);
-
-/// @brief The fully resolved config as YAML (stored in every output file).
-std::string to_yaml(const GeometryConfig& config);
 
 }  // namespace cardiobo

@@ -1,7 +1,7 @@
 #pragma once
 /// @file gp.hpp
 /// @brief Gaussian-process regression for the Bayesian optimisation in the latent space
-///        (DESIGN.md §2.7; Rasmussen & Williams, "Gaussian Processes for Machine Learning", 2006,
+///        (docs/bayes-opt.md; Rasmussen & Williams, "Gaussian Processes for Machine Learning", 2006,
 ///        ch. 2 and §5.4): zero mean on standardised outputs, anisotropic Matérn 5/2 plus noise,
 ///        hyperparameters by multi-start L-BFGS-B on the log marginal likelihood with analytic
 ///        gradients, Cholesky with jitter escalation, predictions with z-gradients, and the
@@ -16,7 +16,7 @@
 
 namespace cardiobo {
 
-/// @brief An axis-aligned box [lower, upper] ⊂ R^d (the search space; DESIGN.md §2.7: [−4, 4]^d).
+/// @brief An axis-aligned box [lower, upper] ⊂ R^d (the search space; [−4, 4]^d in docs/estimate.md).
 struct SearchBox {
   Eigen::VectorXd lower;
   Eigen::VectorXd upper;

@@ -1,7 +1,7 @@
 #pragma once
 /// @file latent_prior.hpp
 /// @brief Priors on the VAE's latent space, built from the encoder's outputs over the training set
-///        (DESIGN.md §2.6, the paper's "Probabilistic modeling of the latent code"): the isotropic
+///        (docs/latent-priors.md; the paper's "Probabilistic modeling of the latent code"): the isotropic
 ///        N(0, I), Post-1 (one moment-matched Gaussian) and Post-K (K Gaussians by Bregman k-means),
 ///        and the Mahalanobis penalty that the prior-informed EI of §2.7 adds to f⁺.
 ///        The formulas and choices are explained in docs/latent-priors.md.
@@ -41,7 +41,7 @@ class GaussianMixtureDensity {
   /// @brief log Σ_k w_k N(z; μ_k, Σ_k), by log-sum-exp so that it stays finite far from the means.
   double log_density(const Eigen::VectorXd& z) const;
   /// @brief Σ_k w_k (z − μ_k)ᵀ Σ_k⁻¹ (z − μ_k): the sum in ε(z) = −f⁺ · prior_penalty(z) (paper §3.2,
-  ///        "Acquisition function informed by VAE-encoded knowledge"; DESIGN.md §2.7).
+  ///        "Acquisition function informed by VAE-encoded knowledge"; docs/latent-priors.md).
   double prior_penalty(const Eigen::VectorXd& z) const;
   /// @brief ∇_z prior_penalty = 2 Σ_k w_k Σ_k⁻¹ (z − μ_k), for the acquisition's local refinement.
   Eigen::VectorXd prior_penalty_gradient(const Eigen::VectorXd& z) const;
@@ -100,6 +100,18 @@ LatentPriorFit post1_prior(const MatrixRM& means, const MatrixRM& log_variances)
 ///        Throws InputError as post1_prior does, and for K < 1 or max_iterations < 1.
 PostKFit postk_prior(const MatrixRM& means, const MatrixRM& log_variances, long components = 10,
                      std::uint64_t seed = 0, long max_iterations = 100);
+
+/// @brief The three latent priors (docs/latent-priors.md) fitted to the encoder's outputs over the
+///        training split, and how the Post-K fit went: what a VAE file stores (vae_file.hpp) and
+///        what an estimation searches with (estimate.hpp).
+struct VaePriors {
+  GaussianMixture isotropic, post1, postk;
+  std::vector<double> postk_objective;       ///< mean KL to the assigned centroid, per iteration
+  std::vector<std::int32_t> postk_assignments;  ///< cluster of each training-split sample
+  long postk_iterations = 0;
+  bool postk_converged = false;
+  std::uint64_t postk_seed = 0;
+};
 
 /// @brief A GaussianMixture as flat arrays for HDF5 datasets: weights (K), means (K × d),
 ///        covariances (K × d × d), all row-major (C order: component, row, column).

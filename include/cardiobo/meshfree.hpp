@@ -1,6 +1,6 @@
 #pragma once
 /// @file meshfree.hpp
-/// @brief Element-free Galerkin operators on a node cloud (DESIGN.md §2.2): moving-least-squares
+/// @brief Element-free Galerkin operators on a node cloud (docs/simulation.md): moving-least-squares
 ///        shape functions with a linear basis and a compact cubic-spline weight, background-cell
 ///        Gauss quadrature, the anisotropic stiffness K, the lumped mass M, and per-quadrature-point
 ///        gradient operators for the ECG source.
@@ -66,7 +66,7 @@ Quadrature background_quadrature(const Points& nodes, double cell_mm, int points
 ///        @p radius_mm about the nodes (a Voronoi-like volume of about h³ per node for radius ≈ 0.62 h).
 std::function<bool(const Eigen::Vector3d&)> node_cloud_domain(const Points& nodes, double radius_mm);
 
-/// @brief Anisotropic diffusion D(x) = d_t I + (d_l − d_t) f fᵀ (DESIGN.md §2.2); at a quadrature
+/// @brief Anisotropic diffusion D(x) = d_t I + (d_l − d_t) f fᵀ (docs/simulation.md); at a quadrature
 ///        point the fibre tensor f fᵀ is the MLS interpolant of the nodal tensors (sign-free).
 struct Conductivity {
   double longitudinal = 1.0;  ///< d_l along the fibre

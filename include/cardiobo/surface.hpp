@@ -2,10 +2,12 @@
 /// @file surface.hpp
 /// @brief Closed triangle surfaces (the torso): checks, volume, inside/outside, closest point,
 ///        ray casting. Backend-neutral geometry used by the geometry builder and its tests.
+///        Surfaces and electrode tables in files: io/surface_io.hpp.
 
 #include <Eigen/Core>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "cardiobo/types.hpp"
 
@@ -69,28 +71,10 @@ SurfacePoint closest_point(const TriangleMesh& mesh, const Eigen::Vector3d& p);
 std::optional<SurfacePoint> intersect_ray(const TriangleMesh& mesh, const Eigen::Vector3d& origin,
                                           const Eigen::Vector3d& direction);
 
-/// @brief Reads a triangle surface, the format chosen by the extension: .obj (v/f lines; polygons
-///        fan-triangulated), .ply (ascii or binary_little_endian; vertex x y z, face vertex_indices),
-///        .vtk (legacy ASCII POLYDATA with POINTS and POLYGONS). Validates it (validate_surface).
-///        FileError naming the file and the field for anything malformed.
-TriangleMesh read_surface(const std::string& path);
-
-/// @brief Writes @p mesh in the format of @p path's extension (.obj, .ply ascii, .vtk legacy ASCII),
-///        atomically.
-void write_surface(const std::string& path, const TriangleMesh& mesh);
-
-/// @brief Electrode positions read from CSV.
+/// @brief Named electrode positions, as an electrode table lists them (io/surface_io.hpp).
 struct ElectrodeTable {
   std::vector<std::string> names;  ///< one per row; "E001"… when the file has no name column
   Points positions;                ///< L×3, mm
 };
-
-/// @brief Reads electrodes from CSV: a header row naming columns `name,x,y,z` (name optional, any
-///        order, case-insensitive), or no header and 3 (x,y,z) or 4 (name,x,y,z) columns.
-///        FileError "<file>:<line>: <column>: problem" for malformed rows or non-finite values.
-ElectrodeTable read_electrodes_csv(const std::string& path);
-
-/// @brief Writes electrodes as CSV with the header `name,x,y,z`, atomically.
-void write_electrodes_csv(const std::string& path, const ElectrodeTable& table);
 
 }  // namespace cardiobo

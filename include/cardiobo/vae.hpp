@@ -1,6 +1,6 @@
 #pragma once
 /// @file vae.hpp
-/// @brief The variational auto-encoder of the paper (DESIGN.md §2.6; Kingma & Welling 2014):
+/// @brief The variational auto-encoder of the paper (docs/vae.md; Kingma & Welling 2014):
 ///        architecture, flat parameter layout, −ELBO, the backend interface `VaeEngine` (CPU in
 ///        src/cpu/vae_cpu.cpp; CUDA behind the same interface) and the training loop. The
 ///        element-wise formulas live in vae_math.hpp, the reparameterisation noise in
@@ -71,7 +71,7 @@ std::vector<VaeLayer> vae_layers(const VaeArchitecture& architecture);
 std::vector<float> initial_vae_parameters(const VaeArchitecture& architecture, std::uint64_t seed);
 
 /// @brief θ ↔ x = (θ − θ_healthy)/(θ_infarct − θ_healthy), mapping the two tissue levels to 0 and
-///        1 (DESIGN.md §2.5: 0.15 and 0.5), the range a Bernoulli likelihood needs.
+///        1 (0.15 and 0.5, the paper's levels), the range a Bernoulli likelihood needs.
 struct VaeNormalisation {
   double theta_healthy = 0.15, theta_infarct = 0.5;
   double to_x(double theta) const { return (theta - theta_healthy) / (theta_infarct - theta_healthy); }
@@ -97,7 +97,7 @@ struct BatchLoss {
   double total() const { return reconstruction + kl; }
 };
 
-/// @brief Adam's settings (Kingma & Ba 2015; DESIGN.md §2.6: learning rate 1e-3).
+/// @brief Adam's settings (Kingma & Ba 2015; docs/vae.md: learning rate 1e-3).
 struct AdamOptions {
   double learning_rate = 1e-3, beta1 = 0.9, beta2 = 0.999, epsilon = 1e-8;
 };
@@ -168,22 +168,15 @@ class VaeEngine {
   virtual FloatMatrixRM decode(const FloatMatrixRM& z) = 0;
 };
 
-/// @brief The engine of @p device: the CUDA engine (float32 only; src/cuda/vae_cuda.cu) on a
-///        CUDA device, else the CPU engine. `--device cuda` in a build without CUDA or in float64
-///        is a DeviceError; under `--device auto` the CPU engine is used instead.
+/// @brief The engine on @p device's backend: the CUDA engine (float32 only) on a CUDA device, else
+///        the CPU (Eigen) engine, float32 or float64. What the backend lacks follows the policy of
+///        make_ensemble_simulator (backend.hpp): the CPU under `--device auto`, else a DeviceError.
 std::unique_ptr<VaeEngine> make_vae_engine(const Device& device, const VaeArchitecture& architecture,
                                            Precision precision = Precision::Float32, const AdamOptions& adam = {});
 
-namespace cpu {
-/// @brief The CPU (Eigen) engine: row-major batch × features matrices, GEMMs by Eigen (OpenMP
-///        threads), float32 or float64 throughout.
-std::unique_ptr<VaeEngine> make_vae_engine(const VaeArchitecture& architecture, Precision precision,
-                                           const AdamOptions& adam);
-}  // namespace cpu
-
 // ---- training -----------------------------------------------------------------------------------
 
-/// @brief Training settings (DESIGN.md §2.6: batch 128; the seed authors trained 85 epochs).
+/// @brief Training settings (docs/vae.md: batch 128; the seed authors trained 85 epochs).
 struct TrainOptions {
   long epochs = 85;
   long batch = 128;
@@ -234,7 +227,7 @@ using EpochCallback = std::function<void(const VaeState&)>;
 ///        or a resumed state was trained on a different number of rows.
 void train_vae(VaeEngine& engine, VaeState& state, const EpochCallback& on_epoch = {});
 
-// ---- reconstruction quality (DESIGN.md §2.9) ----------------------------------------------------
+// ---- reconstruction quality (docs/vae.md) -------------------------------------------------------
 
 /// @brief Otsu's threshold (Otsu 1979), exact on the sorted values rather than on a histogram:
 ///        the midpoint between the two neighbours that split the values into the two classes of

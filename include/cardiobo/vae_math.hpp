@@ -1,6 +1,6 @@
 #pragma once
 /// @file vae_math.hpp
-/// @brief The VAE's element-wise maths, written once for every backend (DESIGN.md §2.6): hidden
+/// @brief The VAE's element-wise maths, written once for every backend (docs/vae.md): hidden
 ///        activations and their slopes, the per-element reconstruction and KL terms of −ELBO and
 ///        their derivatives, and the Adam update. Header-only, no Eigen, __host__ __device__
 ///        under nvcc, so the CUDA backend fuses exactly these formulas into its kernels.

@@ -8,7 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/config_reader.hpp"
+#include "cardiobo/device.hpp"
+#include "cardiobo/io/config_reader.hpp"
 
 namespace cardiobo::app {
 
@@ -18,6 +19,10 @@ struct CommonOptions {
   std::vector<std::string> set_options;  ///< --set key.path=value, in order
   std::string device = "auto";           ///< --device
 };
+
+/// Adds --device to @p command, storing into @p request. main() resolves the request of the
+/// subcommand that runs, once, before it starts (resolve_device), logs it and hands it to the runner.
+void add_device_option(CLI::App& command, std::string& request);
 
 /// Adds --config, --set and --device to @p command, storing into @p options; @p config_help
 /// says what --config defaults to.
@@ -37,7 +42,8 @@ ConfigNode load_config(const CommonOptions& options, const std::vector<ConfigOve
 /// Folder that relative paths inside the config are resolved against.
 std::string config_folder(const CommonOptions& options);
 
-using Runner = std::function<int()>;
+/// Runs the selected subcommand on the device main() resolved (the CPU for one without --device).
+using Runner = std::function<int(const Device& device)>;
 
 /// Subcommand registrations; each returns the function that runs it when selected.
 Runner register_geometry(CLI::App& app);

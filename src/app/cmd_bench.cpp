@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -12,7 +13,9 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/forward_config.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 
 namespace cardiobo::app {
 
@@ -62,12 +65,12 @@ double reference_seconds(const SimulationProblem& problem, const MatrixRM& theta
   return seconds_since(start);
 }
 
-int run_bench_simulate(const BenchOptions& options) {
+int run_bench_simulate(const BenchOptions& options, const Device& device) {
   const StepPath path = parse_step_path(options.step_kernel, "--step-kernel");
-  const Device device = resolve_device(options.common.device);
-  if (path != StepPath::Automatic && device.kind != DeviceKind::Cuda) {
-    throw DeviceError("--step-kernel " + options.step_kernel + ": kernels are chosen on --device cuda only (this run: " +
-                      to_string(device.kind) + ")");
+  const std::vector<StepPath> offered = capabilities_of(device).step_paths;
+  if (std::find(offered.begin(), offered.end(), path) == offered.end()) {
+    throw DeviceError("--step-kernel " + options.step_kernel + ": not offered by " + device.description +
+                      (device.kind == DeviceKind::Cpu ? " (kernels are chosen on --device cuda only)" : ""));
   }
   const ForwardConfig config =
       read_forward_config(load_config(options.common, overrides_of(options.common), DefaultConfig::Simulation));
@@ -175,7 +178,7 @@ Runner register_bench(CLI::App& app) {
   simulate->add_option("--export", options->export_folder,
                        "Write each case's problem (case_NxB.h5) and cardiobo's figures (cardiobo_results.tsv) here, "
                        "for tools/reference/ap_torch.py");
-  return add_bench_train(*bench, [options] { return run_bench_simulate(*options); });
+  return add_bench_train(*bench, [options](const Device& device) { return run_bench_simulate(*options, device); });
 }
 
 }  // namespace cardiobo::app

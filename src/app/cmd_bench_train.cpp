@@ -1,4 +1,4 @@
-// cardiobo bench train: VAE training throughput (DESIGN.md §2.6) at the paper's scale — N ≈ 1.2 k
+// cardiobo bench train: VAE training throughput (docs/vae.md) at the paper's scale — N ≈ 1.2 k
 // nodes, ~120 k masks, batch 128, 85 epochs, d = 2 — measured over a few epochs after a warm-up,
 // with the projected time of a whole training run. tools/reference/vae_torch.py times the same
 // network in PyTorch from the --export folder.
@@ -57,10 +57,9 @@ double multiply_adds_per_sample(const VaeArchitecture& a) {
   return 3.0 * forward - static_cast<double>(a.inputs) * a.hidden;
 }
 
-int run_bench_train(const BenchTrainOptions& options) {
+int run_bench_train(const BenchTrainOptions& options, const Device& device) {
   if (options.measure_epochs < 1) throw InputError("bench train: --measure-epochs must be ≥ 1");
   if (options.samples < 2) throw InputError("bench train: --samples must be ≥ 2");
-  const Device device = resolve_device(options.device);
   VaeArchitecture architecture;
   architecture.inputs = options.nodes;
   architecture.hidden = options.hidden;
@@ -157,7 +156,7 @@ Runner add_bench_train(CLI::App& bench, Runner others) {
   auto options = std::make_shared<BenchTrainOptions>();
   CLI::App* train = bench.add_subcommand(
       "train", "VAE training: samples per second and the projected time of a whole run (paper scale by default)");
-  train->add_option("--device", options->device, "Compute device: auto, cpu or cuda")->capture_default_str();
+  add_device_option(*train, options->device);
   train->add_option("--nodes", options->nodes, "N, the heart's node count")->capture_default_str();
   train->add_option("--samples", options->samples, "Masks in the data set (10% held out for validation)")->capture_default_str();
   train->add_option("--epochs", options->epochs, "Epochs of the projected run")->capture_default_str();
@@ -170,7 +169,9 @@ Runner add_bench_train(CLI::App& bench, Runner others) {
   train->add_option("--seed", options->seed, "Seed of the masks, the initialisation and the epoch order")->capture_default_str();
   train->add_option("--export", options->export_folder,
                     "Write cardiobo's figures (cardiobo_train.tsv) here, for tools/reference/vae_torch.py");
-  return [options, train, others = std::move(others)] { return train->parsed() ? run_bench_train(*options) : others(); };
+  return [options, train, others = std::move(others)](const Device& device) {
+    return train->parsed() ? run_bench_train(*options, device) : others(device);
+  };
 }
 
 }  // namespace cardiobo::app

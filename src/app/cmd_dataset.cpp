@@ -1,4 +1,4 @@
-// cardiobo dataset: random-region-growing infarct masks for VAE training (DESIGN.md §2.5) into a
+// cardiobo dataset: random-region-growing infarct masks for VAE training (docs/dataset.md) into a
 // dataset file.
 
 #include <omp.h>
@@ -8,10 +8,12 @@
 #include <filesystem>
 
 #include "app/app.hpp"
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/dataset.hpp"
 #include "cardiobo/error.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/dataset_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
 
 namespace cardiobo::app {
 
@@ -86,7 +88,7 @@ Runner register_dataset(CLI::App& app) {
       "Each infarct grows from a random seed node on the 5-nearest-neighbour graph of the heart nodes to a\n"
       "size drawn uniformly between --min-size and --max-size (docs/dataset.md). The output is the same for\n"
       "any number of OpenMP threads (OMP_NUM_THREADS) and MPI ranks (mpirun -n R).");
-  return [options] { return run_dataset(*options); };
+  return [options](const Device&) { return run_dataset(*options); };
 }
 
 }  // namespace cardiobo::app

@@ -12,15 +12,18 @@
 #include <sstream>
 
 #include "app/app.hpp"
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/backend.hpp"
 #include "cardiobo/dataset.hpp"
 #include "cardiobo/device.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/heart_identity.hpp"
-#include "cardiobo/simulation_file.hpp"
-#include "cardiobo/vae_file.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/dataset_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/simulation_file.hpp"
+#include "cardiobo/io/vae_file.hpp"
 
 namespace cardiobo::app {
 
@@ -99,13 +102,13 @@ std::vector<std::pair<std::vector<double>, std::string>> read_points(const Decod
 }
 
 /// The engine of the VAE read from a file, with its trained parameters.
-std::unique_ptr<VaeEngine> trained_engine(const VaeFile& vae, const std::string& device) {
-  auto engine = make_vae_engine(resolve_device(device), vae.state.architecture, Precision::Float32, vae.adam);
+std::unique_ptr<VaeEngine> trained_engine(const VaeFile& vae, const Device& device) {
+  auto engine = make_vae_engine(device, vae.state.architecture, Precision::Float32, vae.adam);
   engine->set_parameters(vae.state.parameters);
   return engine;
 }
 
-int run_encode(const EncodeCommandOptions& options) {
+int run_encode(const EncodeCommandOptions& options, const Device& device) {
   if (options.dataset_file.empty() == options.theta_file.empty()) {
     throw InputError("encode: give either a dataset file or --theta FILE");
   }
@@ -114,7 +117,7 @@ int run_encode(const EncodeCommandOptions& options) {
   { const AtomicOutput probe(options.output); }
   const VaeFile vae = read_vae_file(options.vae_file);
   const VaeNormalisation& normalisation = vae.state.normalisation;
-  auto engine = trained_engine(vae, options.device);
+  auto engine = trained_engine(vae, device);
 
   LatentCodes codes;
   codes.heart = vae.heart;
@@ -130,7 +133,7 @@ int run_encode(const EncodeCommandOptions& options) {
     codes.family = dataset.family;
     codes.seed_node = dataset.seed_node;
     codes.centre_mm = dataset.centre_mm;
-    // A mask stands for θ ∈ {healthy, infarct} (DESIGN.md §2.5); with the default normalisation
+    // A mask stands for θ ∈ {healthy, infarct} (docs/dataset.md); with the default normalisation
     // these are exactly x = 0 and 1, the values the VAE was trained on.
     const float x_of[2] = {static_cast<float>(normalisation.to_x(kHealthyTheta)),
                            static_cast<float>(normalisation.to_x(kInfarctTheta))};
@@ -163,7 +166,7 @@ int run_encode(const EncodeCommandOptions& options) {
   return 0;
 }
 
-int run_decode(const DecodeCommandOptions& options) {
+int run_decode(const DecodeCommandOptions& options, const Device& device) {
   if (options.points.empty() && options.points_file.empty()) {
     throw InputError("decode: give at least one --z point, e.g. --z \"0.3,-1.2\", or a --z-file");
   }
@@ -183,8 +186,8 @@ int run_decode(const DecodeCommandOptions& options) {
     for (long j = 0; j < d; ++j) z(b, j) = static_cast<float>(point[static_cast<size_t>(j)]);
     points_yaml += "    - [" + text + "]\n";
   }
-  auto engine = trained_engine(vae, options.device);
-  // θ = 0.15 + 0.35 x̂: the decoder mean mapped back (DESIGN.md §2.7: θ(z) = decoder mean).
+  auto engine = trained_engine(vae, device);
+  // θ = 0.15 + 0.35 x̂: the decoder mean mapped back (docs/estimate.md: θ(z) = decoder mean).
   const MatrixRM theta = vae.state.normalisation.to_theta(engine->decode(z));
   const std::string config = "decode:\n  heart: " + options.heart_file + "\n  vae: " + options.vae_file + "\n  z:\n" +
                              points_yaml;
@@ -204,10 +207,10 @@ Runner register_encode(CLI::App& app) {
   command->add_option("dataset", options->dataset_file, "Dataset file (`cardiobo dataset`) of the VAE's heart");
   command->add_option("--theta", options->theta_file, "θ file (cardiobo.theta) instead of a dataset");
   command->add_option("-o,--output", options->output, "Codes file to write (HDF5), e.g. codes.h5")->required();
-  command->add_option("--device", options->device, "Compute device: auto, cpu or cuda")->capture_default_str();
+  add_device_option(*command, options->device);
   command->footer("The codes file holds /codes/mean and /codes/log_variance (samples × d) and, for a dataset, its\n"
                   "per-sample metadata (/samples/...); tools/plot_latent.py draws them (docs/file-formats.md).");
-  return [options] { return run_encode(*options); };
+  return [options](const Device& device) { return run_encode(*options, device); };
 }
 
 }  // namespace cardiobo::app
@@ -226,8 +229,8 @@ Runner register_decode(CLI::App& app) {
                       "Text file of latent points, one per line (values separated by commas or spaces; '#' comments), "
                       "decoded after the --z ones");
   command->add_option("-o,--output", options->output, "θ file to write (HDF5), e.g. theta.h5")->required();
-  command->add_option("--device", options->device, "Compute device: auto, cpu or cuda")->capture_default_str();
-  return [options] { return run_decode(*options); };
+  add_device_option(*command, options->device);
+  return [options](const Device& device) { return run_decode(*options, device); };
 }
 
 }  // namespace cardiobo::app

@@ -1,8 +1,7 @@
-// cardiobo estimate: BO-VAE estimation of θ at every heart node from a measured ECG (DESIGN.md §2.7,
-// the paper's §3): Bayesian optimisation in the VAE's latent space, each batch of latent points
-// decoded and simulated as one ensemble run, spread over MPI ranks; a checkpoint after every
-// iteration; the result (trace, best θ, metrics against a known θ) into an estimate file + XDMF.
-// docs/estimate.md describes it.
+// cardiobo estimate: reads the heart, VAE, ECG and options, builds the objective on every rank, hands
+// rank 0 to the library's estimation driver (run_estimation, estimate.hpp) with a checkpoint file as
+// its sink, and writes the result (trace, best θ, metrics against a known θ) as an estimate file +
+// XDMF. docs/estimate.md describes the command.
 
 #include <spdlog/spdlog.h>
 
@@ -13,14 +12,18 @@
 #include <optional>
 
 #include "app/app.hpp"
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/estimate.hpp"
-#include "cardiobo/estimate_file.hpp"
 #include "cardiobo/forward_model.hpp"
-#include "cardiobo/progress.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/estimate_file.hpp"
+#include "cardiobo/io/forward_config.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/measurement_file.hpp"
+#include "cardiobo/io/prepared_file.hpp"
+#include "cardiobo/io/simulation_file.hpp"
+#include "cardiobo/io/vae_file.hpp"
 
 namespace cardiobo::app {
 
@@ -45,22 +48,19 @@ std::string checkpoint_path(const std::string& output) { return output + ".check
 
 /// Everything every rank reads and builds before the optimisation starts.
 struct Setup {
-  EstimateOptions options;
-  BayesOptOptions bo;
-  EstimateInputs inputs;
+  EstimationPlan plan;
   Geometry geometry;
   std::unique_ptr<VaeEngine> decoder;
   std::unique_ptr<EnsembleSimulator> simulator;
   std::unique_ptr<LatentObjective> objective;
-  std::optional<Eigen::VectorXd> truth;
   std::optional<EstimateCheckpoint> checkpoint;  ///< rank 0, --resume
 };
 
-std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Communicator& comm) {
+std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Communicator& comm, const Device& device) {
   auto setup = std::make_unique<Setup>();
   const ForwardConfig config =
       read_forward_config(load_config(command.common, overrides_of(command.common), DefaultConfig::Simulation));
-  EstimateOptions& options = setup->options;
+  EstimateOptions& options = setup->plan.options;
   options.acquisition = parse_acquisition_kind(command.acquisition);
   options.budget = command.budget;
   options.batch_size = command.batch;
@@ -111,19 +111,19 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
     if (theta.cols() != 1) {
       throw InputError(command.truth_file + ": /theta: one field expected, found " + std::to_string(theta.cols()));
     }
-    setup->truth = theta.col(0);
+    setup->plan.truth = theta.col(0);
   } else if (measurement.truth_theta) {
     if (measurement.heart == heart) {
-      setup->truth = *measurement.truth_theta;
+      setup->plan.truth = *measurement.truth_theta;
     } else {
       spdlog::warn("{}: synthesised on another heart ({}); its truth θ is not compared", command.ecg_file,
                    measurement.heart.describe());
     }
   }
 
-  setup->bo = make_estimate_bayes_opt_options(options, *vae.priors, d);
+  setup->plan.bo = make_estimate_bayes_opt_options(options, *vae.priors, d);
 
-  EstimateInputs& inputs = setup->inputs;
+  EstimateInputs& inputs = setup->plan.inputs;
   inputs.heart_file = command.heart_file;
   inputs.vae_file = command.vae_file;
   inputs.ecg_file = command.ecg_file;
@@ -143,8 +143,7 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
     require_same_estimation(path, *setup->checkpoint, options, inputs);
   }
 
-  // Each rank simulates its share on its own device (rank % device count).
-  const Device device = resolve_device(command.common.device, comm.rank());
+  // Each rank simulates its share on its own device (main resolved rank % device count).
   setup->decoder = make_vae_engine(device, vae.state.architecture, Precision::Float32, vae.adam);
   setup->decoder->set_parameters(vae.state.parameters);
   setup->simulator = make_ensemble_simulator(device, problem, Precision::Float32);
@@ -154,11 +153,12 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
 }
 
 /// Set-up on every rank; all ranks learn whether any failed, so none waits for a batch that never comes.
-std::unique_ptr<Setup> set_up_everywhere(const EstimateCommandOptions& command, const Communicator& comm) {
+std::unique_ptr<Setup> set_up_everywhere(const EstimateCommandOptions& command, const Communicator& comm,
+                                         const Device& device) {
   std::unique_ptr<Setup> setup;
   std::exception_ptr failure;
   try {
-    setup = set_up(command, comm);
+    setup = set_up(command, comm, device);
   } catch (...) {
     failure = std::current_exception();
   }
@@ -177,10 +177,10 @@ std::unique_ptr<Setup> set_up_everywhere(const EstimateCommandOptions& command, 
   return setup;
 }
 
-int run_estimate(const EstimateCommandOptions& command) {
+int run_estimate(const EstimateCommandOptions& command, const Device& device) {
   const auto start = std::chrono::steady_clock::now();
   const Communicator comm = Communicator::world();
-  std::unique_ptr<Setup> setup = set_up_everywhere(command, comm);
+  std::unique_ptr<Setup> setup = set_up_everywhere(command, comm, device);
   if (!setup) return 1;
   LatentObjective& objective = *setup->objective;
   DistributedObjective distributed(comm, [&objective](const MatrixRM& points, long first, long count) {
@@ -191,98 +191,53 @@ int run_estimate(const EstimateCommandOptions& command) {
     return 0;
   }
 
-  const EstimateOptions& options = setup->options;
-  const BayesOptOptions& bo = setup->bo;
-  BayesOptState state;
-  std::vector<ThetaSummary> summaries;
-  EstimateTimes times;
+  const EstimationPlan& plan = setup->plan;
+  const EstimateOptions& options = plan.options;
   if (setup->checkpoint) {
-    state = setup->checkpoint->state;
-    summaries = setup->checkpoint->summaries;
-    times = setup->checkpoint->times;
     spdlog::info("resuming from {}: {} evaluations in {} iterations done", checkpoint_path(command.output),
-                 state.evaluations(), state.iterations);
+                 setup->checkpoint->state.evaluations(), setup->checkpoint->state.iterations);
   }
-  const double earlier_total_s = times.total_s;
-  const long d = bo.box.dimension();
   spdlog::info("estimating θ on {} nodes from {} ({} samples × {} leads): d = {}, {}, budget {}, n0 {}, q {}, {} rank(s); "
                "simulator {}, decoder {}",
-               setup->geometry.heart.size(), command.ecg_file, objective.samples(), objective.leads(), d,
-               acquisition_kind_name(options.acquisition), options.budget, bo.initial_points, options.batch_size,
-               comm.size(), setup->simulator->description(), setup->decoder->description());
+               setup->geometry.heart.size(), command.ecg_file, objective.samples(), objective.leads(),
+               plan.bo.box.dimension(), acquisition_kind_name(options.acquisition), options.budget,
+               plan.bo.initial_points, options.batch_size, comm.size(), setup->simulator->description(),
+               setup->decoder->description());
 
+  EstimateResult result;
   try {
-    Progress progress("estimate", options.budget, "evaluations");
-    progress.advance(state.evaluations());
-    EstimateCheckpoint checkpoint;
-    checkpoint.options = options;
-    checkpoint.inputs = setup->inputs;
-    while (state.evaluations() < options.budget) {
-      auto mark = std::chrono::steady_clock::now();
-      const BayesOptProposal proposal = propose(state, bo);
-      times.propose_s += seconds_since(mark);
-      mark = std::chrono::steady_clock::now();
-      const double decode_before = objective.times().decode_s;
-      const std::vector<LatentEvaluation> evaluations = distributed.evaluate(proposal.points);
-      const double decode_s = objective.times().decode_s - decode_before;
-      times.decode_s += decode_s;
-      times.simulation_s += seconds_since(mark) - decode_s;
-      Eigen::VectorXd values(static_cast<long>(evaluations.size()));
-      for (size_t i = 0; i < evaluations.size(); ++i) {
-        values(static_cast<long>(i)) = evaluations[i].value;
-        summaries.push_back(evaluations[i].theta);
-      }
-      observe(state, proposal, values);
-      mark = std::chrono::steady_clock::now();
-      checkpoint.state = state;
-      checkpoint.summaries = summaries;
-      checkpoint.times = times;
-      checkpoint.times.total_s = earlier_total_s + seconds_since(start);
-      write_estimate_checkpoint(checkpoint_path(command.output), checkpoint);
-      times.io_s += seconds_since(mark);
-      progress.advance(proposal.points.rows());
-      spdlog::debug("iteration {}: {} evaluations, best f = {:.6g}", state.iterations - 1, state.evaluations(),
-                    state.values(state.best_index()));
-    }
-    progress.finish();
+    const std::string checkpoint_file = checkpoint_path(command.output);
+    result = run_estimation(plan, distributed_evaluator(distributed, objective), setup->checkpoint,
+                            [&checkpoint_file](const EstimateCheckpoint& checkpoint) {
+                              write_estimate_checkpoint(checkpoint_file, checkpoint);
+                            });
     distributed.stop();
   } catch (...) {
     distributed.stop();
     throw;
   }
-
-  EstimateResult result;
-  result.options = options;
-  result.initial_points = bo.initial_points;
-  result.inputs = setup->inputs;
-  result.state = state;
-  result.summaries = summaries;
-  const long best = state.best_index();
-  result.best_z = state.points.row(best).transpose();
-  result.best_value = state.values(best);
-  result.best_theta = objective.decode(MatrixRM(state.points.middleRows(best, 1))).col(0);
-  result.truth = setup->truth;
-  if (setup->truth) result.metrics = compare_with_truth(result.best_theta, *setup->truth);
   result.ranks = comm.size();
   result.simulator = setup->simulator->description();
   result.decoder = setup->decoder->description();
+  const double earlier_total_s = setup->checkpoint ? setup->checkpoint->times.total_s : 0.0;
   const auto mark = std::chrono::steady_clock::now();
-  result.times = times;
   result.times.total_s = earlier_total_s + seconds_since(start);
   write_estimate(command.output, setup->geometry, result);
-  times.io_s += seconds_since(mark);
-  result.times.io_s = times.io_s;
+  result.times.io_s += seconds_since(mark);
   result.times.total_s = earlier_total_s + seconds_since(start);
 
+  const long d = plan.bo.box.dimension();
   spdlog::info("best f = {:.6g} after {} evaluations at z = [{:.4f}]; estimated infarct {:.1f}% of nodes",
-               result.best_value, state.evaluations(), fmt::join(result.best_z.data(), result.best_z.data() + d, ", "),
+               result.best_value, result.state.evaluations(),
+               fmt::join(result.best_z.data(), result.best_z.data() + d, ", "),
                100.0 * summarise_theta(result.best_theta).infarct_fraction);
   if (result.metrics) {
     spdlog::info("against the truth ({:.1f}% infarct): RMSE {:.4f}, Dice {:.3f}",
                  100.0 * result.metrics->truth_infarct_fraction, result.metrics->rmse, result.metrics->dice);
   }
+  const EstimateTimes& times = result.times;
   spdlog::info("wall time {:.1f} s: simulation {:.1f} s, decoding {:.2f} s, GP fit + acquisition {:.1f} s, I/O {:.2f} s",
-               result.times.total_s, times.simulation_s, times.decode_s, times.propose_s, times.io_s);
+               times.total_s, times.simulation_s, times.decode_s, times.propose_s, times.io_s);
   spdlog::info("wrote {} (+ .xdmf)", command.output);
   return 0;
 }
@@ -315,7 +270,7 @@ Runner register_estimate(CLI::App& app) {
                     "Continue from <output>.checkpoint.h5 (same inputs and options; --budget may grow)");
   command->footer("A checkpoint <output>.checkpoint.h5 is written after every iteration; docs/estimate.md has the\n"
                   "output schema. Under mpirun the batch's points are spread over the ranks.");
-  return [options] { return run_estimate(*options); };
+  return [options](const Device& device) { return run_estimate(*options, device); };
 }
 
 }  // namespace cardiobo::app

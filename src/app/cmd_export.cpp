@@ -5,7 +5,9 @@
 #include "app/app.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/opencarp.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/opencarp.hpp"
+#include "cardiobo/io/surface_io.hpp"
 #include "cardiobo/surface.hpp"
 
 namespace cardiobo::app {
@@ -49,7 +51,7 @@ Runner register_export(CLI::App& app) {
   command->add_option("--opencarp", options->opencarp_base, "openCARP base name: writes BASE.pts, BASE.elem, BASE.lon");
   command->add_option("--torso", options->torso_path, "Torso surface file (.obj, .ply or .vtk)");
   command->add_option("--electrodes", options->electrodes_path, "Electrode CSV (name,x,y,z in mm)");
-  return [options] { return run_export(*options); };
+  return [options](const Device&) { return run_export(*options); };
 }
 
 }  // namespace cardiobo::app

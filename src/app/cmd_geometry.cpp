@@ -11,6 +11,9 @@
 #include "cardiobo/device.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cardiobo/io/geometry_config.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/geometry_imports.hpp"
 
 namespace cardiobo::app {
 
@@ -26,8 +29,6 @@ struct GeometryOptions {
 };
 
 int run_geometry(const GeometryOptions& options) {
-  const Device device = resolve_device(options.common.device);
-  spdlog::debug("device: {} (geometry runs on the CPU)", device.description);
   if (options.nodes && options.spacing_mm) throw ConfigError("command line: --nodes and --spacing exclude each other");
   std::vector<ConfigOverride> overrides = overrides_of(options.common);
   // Dedicated flags come last, so they win over --set; a node count and a spacing exclude each other.
@@ -52,7 +53,7 @@ int run_geometry(const GeometryOptions& options) {
   if (!Communicator::world().is_root()) return 0;
   const auto start = std::chrono::steady_clock::now();
   spdlog::info("building geometry '{}' (seed {})", config.name, config.seed);
-  const Geometry geometry = build_geometry(config);
+  const Geometry geometry = build_geometry(config, read_geometry_imports(config.import));
   write_geometry(options.output, geometry, to_yaml(config), config.seed);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   for (const auto& line : describe(geometry)) spdlog::info("{}", line);
@@ -75,7 +76,7 @@ Runner register_geometry(CLI::App& app) {
   command->footer(
       "Without --config the embedded patient1 config is used. Import real meshes with the import.* keys\n"
       "(see docs/geometry.md), e.g. --set import.heart_mesh=heart --set import.torso_surface=torso.obj");
-  return [options] { return run_geometry(*options); };
+  return [options](const Device&) { return run_geometry(*options); };
 }
 
 }  // namespace cardiobo::app

@@ -5,7 +5,8 @@
 
 #include "app/app.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
 
 namespace cardiobo::app {
 
@@ -68,7 +69,7 @@ Runner register_info(CLI::App& app) {
   CLI::App* command = app.add_subcommand("info", "Describe a cardiobo file: schema, datasets, sizes, key attributes");
   command->add_option("file", options->file, "A cardiobo HDF5 file")->required();
   command->add_flag("--config", options->show_config, "Print the config stored in the file and stop");
-  return [options] { return run_info(*options); };
+  return [options](const Device&) { return run_info(*options); };
 }
 
 }  // namespace cardiobo::app

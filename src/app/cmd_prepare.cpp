@@ -7,6 +7,9 @@
 #include "app/app.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/forward_model.hpp"
+#include "cardiobo/io/forward_config.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/prepared_file.hpp"
 
 namespace cardiobo::app {
 
@@ -17,15 +20,14 @@ struct PrepareOptions {
   std::string heart_file;
 };
 
-int run_prepare(const PrepareOptions& options) {
-  resolve_device(options.common.device);
+int run_prepare(const PrepareOptions& options, const Device& device) {
   const ForwardConfig config =
       read_forward_config(load_config(options.common, overrides_of(options.common), DefaultConfig::Simulation));
   if (!Communicator::world().is_root()) return 0;
   const auto start = std::chrono::steady_clock::now();
   const Geometry geometry = read_geometry(options.heart_file);
   spdlog::info("preparing {} ({} nodes, h = {:.2f} mm)", options.heart_file, geometry.heart.size(), geometry.heart.spacing_mm);
-  const PreparedHeart prepared = prepare_heart(geometry, config);
+  const PreparedHeart prepared = prepare_heart(geometry, config, device);
   write_prepared(options.heart_file, prepared, to_yaml(config));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   spdlog::info("stable explicit step {:.4f} ms (2/ρ(A)); time step used by simulate {:.4f} ms", 2.0 / prepared.spectral_radius * prepared.ms_per_unit,
@@ -43,7 +45,7 @@ Runner register_prepare(CLI::App& app) {
   add_common_options(*command, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
   command->add_option("heart", options->heart_file, "Heart file from `cardiobo geometry` (updated in place, atomically)")
       ->required();
-  return [options] { return run_prepare(*options); };
+  return [options](const Device& device) { return run_prepare(*options, device); };
 }
 
 }  // namespace cardiobo::app

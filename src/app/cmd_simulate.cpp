@@ -9,11 +9,15 @@
 #include <optional>
 
 #include "app/app.hpp"
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/forward_config.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/prepared_file.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 
 namespace cardiobo::app {
 
@@ -29,8 +33,7 @@ struct SimulateOptions {
   std::optional<double> duration_ms, dt_ms, snapshot_ms;
 };
 
-int run_simulate(const SimulateOptions& options) {
-  const Device device = resolve_device(options.common.device);
+int run_simulate(const SimulateOptions& options, const Device& device) {
   std::vector<ConfigOverride> overrides = overrides_of(options.common);
   // Full precision: std::to_string keeps six decimals and would turn --dt 1e-7 into 0 (automatic).
   if (options.duration_ms) overrides.push_back({"time.duration_ms", fmt::format("{:.17g}", *options.duration_ms)});
@@ -95,7 +98,7 @@ Runner register_simulate(CLI::App& app) {
   command->add_option("--duration", options->duration_ms, "Simulated time in ms (time.duration_ms)");
   command->add_option("--dt", options->dt_ms, "Time step in ms (time.dt_ms; default automatic)");
   command->add_option("--snapshots", options->snapshot_ms, "Record u every this many ms (time.snapshot_interval_ms)");
-  return [options] { return run_simulate(*options); };
+  return [options](const Device& device) { return run_simulate(*options, device); };
 }
 
 }  // namespace cardiobo::app

@@ -1,17 +1,22 @@
 // cardiobo synth: a synthetic measurement — the ECG of a planted infarct on a prepared heart,
-// with white noise at a given SNR (DESIGN.md §2.4) — for estimate's tests, demos and studies.
+// with white noise at a given SNR (σ² = mean(Y²)/10^(SNR/10)) — for estimate's tests, demos and studies.
 
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
 
 #include "app/app.hpp"
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/forward_config.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/measurement_file.hpp"
+#include "cardiobo/io/prepared_file.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/measurement.hpp"
-#include "cardiobo/simulation_file.hpp"
 
 namespace cardiobo::app {
 
@@ -24,8 +29,7 @@ struct SynthOptions {
   std::uint64_t seed = 1;
 };
 
-int run_synth(const SynthOptions& options) {
-  const Device device = resolve_device(options.common.device);
+int run_synth(const SynthOptions& options, const Device& device) {
   const ForwardConfig config =
       read_forward_config(load_config(options.common, overrides_of(options.common), DefaultConfig::Simulation));
   if (!Communicator::world().is_root()) return 0;
@@ -78,7 +82,7 @@ Runner register_synth(CLI::App& app) {
   command->add_option("--snr-db", options->snr_db, "Signal-to-noise ratio of the added white noise in dB")->capture_default_str();
   command->add_option("--seed", options->seed, "Seed of the noise")->capture_default_str();
   command->add_option("-o,--output", options->output, "Measurement file to write (HDF5, schema cardiobo.ecg)")->required();
-  return [options] { return run_synth(*options); };
+  return [options](const Device& device) { return run_synth(*options, device); };
 }
 
 }  // namespace cardiobo::app

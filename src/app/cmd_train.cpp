@@ -1,4 +1,4 @@
-// cardiobo train: the VAE of DESIGN.md §2.6 on a dataset of one heart, checkpointed after every
+// cardiobo train: the VAE (docs/vae.md) on a dataset of one heart, checkpointed after every
 // epoch, then the latent priors and the held-out reconstruction Dice, into a VAE file.
 
 #include <spdlog/spdlog.h>
@@ -8,19 +8,21 @@
 #include <optional>
 
 #include "app/app.hpp"
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/counter_rng.hpp"
 #include "cardiobo/dataset.hpp"
 #include "cardiobo/device.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/vae_file.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/dataset_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/vae_file.hpp"
 
 namespace cardiobo::app {
 
 namespace {
 
-/// Post-K components (DESIGN.md §2.6, the paper: K = 10).
+/// Post-K components (docs/latent-priors.md; the paper: K = 10).
 constexpr long kPostKComponents = 10;
 constexpr long kPostKMaxIterations = 100;
 /// Purpose tag for derive_seed, so that Post-K's k-means++ start draws numbers of its own rather
@@ -89,7 +91,7 @@ void require_resumable(const std::string& path, const VaeFile& checkpoint, const
 }
 
 /// Mean Dice of the masks of @p rows and their reconstructions x̂(μ(x)), each thresholded at its
-/// own Otsu threshold: the paper's evaluation (DESIGN.md §2.9), with truth = the mask itself.
+/// own Otsu threshold: the paper's evaluation (docs/vae.md), with truth = the mask itself.
 VaeEvaluation held_out_dice(VaeEngine& engine, const MaskMatrix& masks, const std::vector<long>& rows) {
   VaeEvaluation evaluation;
   if (rows.empty()) return evaluation;
@@ -114,7 +116,7 @@ VaeEvaluation held_out_dice(VaeEngine& engine, const MaskMatrix& masks, const st
   return evaluation;
 }
 
-/// The priors of DESIGN.md §2.6 from the encoder over the training split.
+/// The priors (docs/latent-priors.md) from the encoder over the training split.
 VaePriors fit_priors(VaeEngine& engine, const std::vector<long>& train_rows, std::uint64_t seed) {
   const VaeEncoding encoding = engine.encode_loaded(train_rows);
   const MatrixRM means = encoding.mean.cast<double>(), log_variances = encoding.log_variance.cast<double>();
@@ -131,7 +133,7 @@ VaePriors fit_priors(VaeEngine& engine, const std::vector<long>& train_rows, std
   return priors;
 }
 
-int run_train(const TrainCommandOptions& options) {
+int run_train(const TrainCommandOptions& options, const Device& device) {
   validate(options);
   VaeArchitecture architecture;
   architecture.hidden = options.hidden;
@@ -152,7 +154,6 @@ int run_train(const TrainCommandOptions& options) {
     throw InputError(checkpoint + ": a checkpoint of an earlier run exists; pass --resume to continue it, or delete it "
                                   "to start afresh");
   }
-  const Device device = resolve_device(options.device);
 
   const Geometry geometry = read_geometry(options.heart_file);
   const HeartIdentity heart = heart_identity(geometry.heart);
@@ -265,14 +266,14 @@ Runner register_train(CLI::App& app) {
       ->capture_default_str();
   command->add_flag("--resume", options->resume,
                     "Continue from OUTPUT.checkpoint.h5 (written after every epoch), else train OUTPUT further, else start afresh");
-  command->add_option("--device", options->device, "Compute device: auto, cpu or cuda")->capture_default_str();
+  add_device_option(*command, options->device);
   command->add_option("--max-samples", options->max_samples, "Train on the first N samples only (quick runs)");
   command->footer(
       "After every epoch the state is written to OUTPUT.checkpoint.h5 (atomically); a run killed at any\n"
       "point continues with --resume and reaches the weights of an uninterrupted run bit for bit. At the end\n"
       "the priors (isotropic, Post-1, Post-K with K = 10) and the held-out Dice go into OUTPUT and the\n"
       "checkpoint is removed (docs/vae.md, \"Training from the command line\").");
-  return [options] { return run_train(*options); };
+  return [options](const Device& device) { return run_train(*options, device); };
 }
 
 }  // namespace cardiobo::app

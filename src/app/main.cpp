@@ -23,7 +23,11 @@ void add_common_options(CLI::App& command, CommonOptions& options, const std::st
       ->check(CLI::ExistingFile);
   command.add_option("--set", options.set_options, "Override a config key: --set heart.lv.wall_mm=12 (repeatable)")
       ->take_all();
-  command.add_option("--device", options.device, "Compute device: auto, cpu or cuda")->capture_default_str();
+  add_device_option(command, options.device);
+}
+
+void add_device_option(CLI::App& command, std::string& request) {
+  command.add_option("--device", request, "Compute device: auto, cpu or cuda")->capture_default_str();
 }
 
 std::vector<ConfigOverride> overrides_of(const CommonOptions& options) {
@@ -50,6 +54,32 @@ std::string config_folder(const CommonOptions& options) {
 }
 
 }  // namespace cardiobo::app
+
+namespace {
+
+/// The device of the subcommand that runs (its deepest parsed sub-subcommand's --device),
+/// resolved once for the whole run and logged; the CPU for a subcommand without --device.
+cardiobo::Device device_of(const CLI::App& command, int rank) {
+  const CLI::App* selected = &command;
+  for (bool deeper = true; deeper;) {
+    deeper = false;
+    for (const CLI::App* sub : selected->get_subcommands()) {
+      selected = sub;
+      deeper = true;
+      break;
+    }
+  }
+  for (const CLI::App* at = selected; at != nullptr; at = at->get_parent()) {
+    if (const CLI::Option* option = at->get_option_no_throw("--device")) {
+      const cardiobo::Device device = cardiobo::resolve_device(option->as<std::string>(), rank);
+      spdlog::info("device: {}", device.description);
+      return device;
+    }
+  }
+  return cardiobo::cpu_device();
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace cardiobo;
@@ -110,7 +140,7 @@ int main(int argc, char** argv) {
   configure_logging(quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal), world.rank());
   try {
     for (auto& [command, runner] : runners) {
-      if (command->parsed()) return runner();
+      if (command->parsed()) return runner(device_of(*command, world.rank()));
     }
     return 2;
   } catch (const Error& e) {

@@ -12,7 +12,7 @@
 
 namespace cardiobo {
 
-SlabMeasurement measure_slab_velocity(const SlabSpec& slab, const ForwardConfig& config) {
+SlabMeasurement measure_slab_velocity(const SlabSpec& slab, const ForwardConfig& config, const Device& device) {
   const double h = slab.spacing_mm;
   const long nx = std::lround(slab.length_mm / h), ny = std::lround(slab.width_mm / h);
   std::mt19937_64 rng(slab.seed);
@@ -55,7 +55,7 @@ SlabMeasurement measure_slab_velocity(const SlabSpec& slab, const ForwardConfig&
     }
   }
   const SimulationResult result =
-      cpu::make_ensemble_simulator(problem, Precision::Float64)->run(MatrixRM::Constant(count, 1, 0.15));
+      make_ensemble_simulator(device, problem, best_simulator_precision(device))->run(MatrixRM::Constant(count, 1, 0.15));
 
   // Least-squares slope of activation time against x over the middle of the slab.
   double sx = 0, st = 0, sxx = 0, sxt = 0;
@@ -77,7 +77,7 @@ SlabMeasurement measure_slab_velocity(const SlabSpec& slab, const ForwardConfig&
 }
 
 ConductivityConfig calibrate_diffusion(double spacing_mm, const ForwardConfig& config, double target_longitudinal,
-                                       double target_transverse) {
+                                       double target_transverse, const Device& device) {
   ConductivityConfig calibrated = config.conductivity;
   // The slab: 6 spacings wide (its centre then lies a support radius from the sides at α ≤ 2.5)
   // and 20 long, so the front settles before the measuring window (the middle third).
@@ -95,7 +95,7 @@ ConductivityConfig calibrate_diffusion(double spacing_mm, const ForwardConfig& c
       trial.conductivity = calibrated;
       (along ? trial.conductivity.diffusion_longitudinal_mm2_per_ms : trial.conductivity.diffusion_transverse_mm2_per_ms) =
           std::exp(log_d);
-      const double velocity = measure_slab_velocity(slab, trial).velocity_m_per_s;
+      const double velocity = measure_slab_velocity(slab, trial, device).velocity_m_per_s;
       spdlog::debug("calibration {}: D = {:.4g} mm²/ms gives {:.4f} m/s (target {:.3f})", along ? "longitudinal" : "transverse",
                     std::exp(log_d), velocity, target);
       return velocity > 0.0 ? std::log(velocity / target) : -10.0;

@@ -8,9 +8,9 @@
 #include <limits>
 
 #include "cardiobo/error.hpp"
+#include "cardiobo/infarct.hpp"
 #include "cardiobo/kdtree.hpp"
 #include "cardiobo/progress.hpp"
-#include "cardiobo/simulation_file.hpp"
 
 namespace cardiobo {
 

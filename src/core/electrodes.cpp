@@ -1,5 +1,5 @@
 // Body-surface electrodes (Dalhousie-style 120-lead layout) and the Mason–Likar 12-lead
-// derivation (DESIGN.md §2.1).
+// derivation (docs/geometry.md).
 
 #include <algorithm>
 #include <cmath>

@@ -95,7 +95,7 @@ LatentObjective::LatentObjective(VaeEngine& decoder, VaeNormalisation normalisat
 
 MatrixRM LatentObjective::decode(const MatrixRM& z) {
   const auto start = std::chrono::steady_clock::now();
-  // θ(z) = decoder mean mapped back (DESIGN.md §2.7). A Bernoulli decoder's x̂ ∈ (0, 1) gives θ
+  // θ(z) = decoder mean mapped back (docs/estimate.md). A Bernoulli decoder's x̂ ∈ (0, 1) gives θ
   // between the two tissue levels already; the clamp keeps a Gaussian decoder's overshoot inside
   // the range the simulator accepts.
   const MatrixRM theta = normalisation_.to_theta(decoder_.decode(z.cast<float>())).transpose();
@@ -125,7 +125,8 @@ double LatentObjective::misfit(const SimulationResult& result, long field) const
 std::vector<LatentEvaluation> LatentObjective::evaluate(const MatrixRM& z, long first, long count) {
   std::vector<LatentEvaluation> out(static_cast<size_t>(count));
   if (count == 0) return out;
-  const MatrixRM theta = decode(z).middleCols(first, count);
+  last_batch_theta_ = decode(z);
+  const MatrixRM theta = last_batch_theta_.middleCols(first, count);
   const auto start = std::chrono::steady_clock::now();
   const SimulationResult result = simulator_.run(theta);  // this share's fields as one ensemble run
   for (long b = 0; b < count; ++b) {
@@ -235,16 +236,6 @@ EstimateMetrics compare_with_truth(const Eigen::VectorXd& estimate, const Eigen:
   metrics.truth_infarct_fraction = static_cast<double>(truth_infarcted) / static_cast<double>(n);
   metrics.dice = dice_coefficient(a, b);
   return metrics;
-}
-
-std::uint64_t fnv1a64(const void* data, std::size_t bytes) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  std::uint64_t hash = 0xcbf29ce484222325ULL;
-  for (std::size_t i = 0; i < bytes; ++i) {
-    hash ^= p[i];
-    hash *= 0x100000001b3ULL;
-  }
-  return hash;
 }
 
 }  // namespace cardiobo

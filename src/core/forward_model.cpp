@@ -1,4 +1,4 @@
-// The forward model's assembly (DESIGN.md §2.2–2.4).
+// The forward model's assembly (docs/simulation.md).
 
 #include "cardiobo/forward_model.hpp"
 
@@ -79,13 +79,13 @@ PreparedHeart prepare_diffusion(const Points& nodes, const Points& fibres, doubl
   return prepared;
 }
 
-PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& given) {
+PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& given, const Device& device) {
   const Heart& heart = geometry.heart;
   const double h = heart.spacing_mm;
   ForwardConfig config = given;
   if (config.conductivity.calibrate) {
     config.conductivity = calibrate_diffusion(h, config, config.conductivity.target_velocity_longitudinal_m_per_s,
-                                              config.conductivity.target_velocity_transverse_m_per_s);
+                                              config.conductivity.target_velocity_transverse_m_per_s, device);
     spdlog::info("calibrated at h = {:.2f} mm: D = {:.4g} mm²/ms along fibres ({} m/s), {:.4g} across ({} m/s)", h,
                  config.conductivity.diffusion_longitudinal_mm2_per_ms, config.conductivity.target_velocity_longitudinal_m_per_s,
                  config.conductivity.diffusion_transverse_mm2_per_ms, config.conductivity.target_velocity_transverse_m_per_s);
@@ -100,7 +100,7 @@ PreparedHeart prepare_heart(const Geometry& geometry, const ForwardConfig& given
                prepared.spectral_radius);
 
   // Source: φ∞(x) = (1/4πσ_t) Σ_q w_q J_q·(x − x_q)/|x − x_q|³ with J = −σ_i ∇V and V = 100 u − 80 mV
-  // (DESIGN.md §2.4), so each torso vertex's row of the source operator S is
+  // (docs/simulation.md, "ECG"), so each torso vertex's row of the source operator S is
   // −(100/4πσ_t) Σ_q w_q (x − x_q)ᵀ σ_i(x_q) G_q / |x − x_q|³.
   const TriangleMesh& torso = geometry.torso;
   const long vertices = torso.vertices.rows(), n = heart.size();

@@ -1,9 +1,12 @@
-// `cardiobo geometry`: generate or import each part, then check the parts fit together.
+// `cardiobo geometry`: generate each part or build it from its imported file, then check the parts
+// fit together.
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <optional>
+#include <string>
 
 #include <spdlog/spdlog.h>
 
@@ -36,22 +39,34 @@ std::vector<long> containment_probes(const Points& nodes) {
   return probes;
 }
 
+/// What @p imports holds for the import key @p key naming the file @p path; a caller that did not
+/// read it is a programming error, not an input one.
+template <class Part>
+const Part& imported(const std::optional<Part>& part, const char* key, const std::string& path) {
+  if (!part) {
+    throw Error(std::string("build_geometry: ") + key + " names " + path +
+                ", whose contents were not read (read_geometry_imports)");
+  }
+  return *part;
+}
+
 }  // namespace
 
-Geometry build_geometry(const GeometryConfig& config) {
+Geometry build_geometry(const GeometryConfig& config, const GeometryImports& imports) {
   Geometry geometry;
   geometry.name = config.name;
   if (config.import.heart_mesh.empty()) {
     geometry.heart = generate_heart(config.heart, config.seed);
   } else {
-    geometry.heart = import_heart(config.import, config.heart.fibres);
+    geometry.heart = heart_from_mesh(imported(imports.heart_mesh, "import.heart_mesh", config.import.heart_mesh),
+                                     config.import, config.heart.fibres);
   }
 
   std::string torso_source = "generated torso";
   if (config.import.torso_surface.empty()) {
     geometry.torso = generate_torso(config.torso);
   } else {
-    geometry.torso = read_surface(config.import.torso_surface);
+    geometry.torso = imported(imports.torso, "import.torso_surface", config.import.torso_surface);
     torso_source = config.import.torso_surface;
   }
   const TopologyReport topology = check_topology(geometry.torso);
@@ -85,7 +100,7 @@ Geometry build_geometry(const GeometryConfig& config) {
   if (config.import.electrodes_csv.empty()) {
     geometry.electrodes = place_electrodes(geometry.torso, config.electrodes, heart_centre);
   } else {
-    const ElectrodeTable table = read_electrodes_csv(config.import.electrodes_csv);
+    const ElectrodeTable& table = imported(imports.electrodes, "import.electrodes_csv", config.import.electrodes_csv);
     // Electrodes are glued to the skin: a few millimetres off the surface is digitisation error,
     // more means the wrong torso or units.
     const double tolerance_mm = 5.0;

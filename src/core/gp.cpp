@@ -20,8 +20,8 @@ namespace {
 
 const double kSqrt5 = std::sqrt(5.0);
 const double kLog2Pi = std::log(2.0 * 3.14159265358979323846);
-/// Relative jitters tried, ×10 apart, when K is not numerically positive-definite (DESIGN.md
-/// §2.7). 1e-4 of the diagonal is still far below the noise a BO objective would tolerate.
+/// Relative jitters tried, ×10 apart, when K is not numerically positive-definite (docs/bayes-opt.md,
+/// "Numerical care"). 1e-4 of the diagonal is still far below the noise a BO objective would tolerate.
 constexpr double kFirstJitter = 1e-10;
 constexpr double kLastJitter = 1e-4;
 constexpr int kPrimes[32] = {2,  3,  5,  7,  11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53,

@@ -1,5 +1,5 @@
 // The generated heart: jittered lattice nodes in the analytic myocardium, rule-based fibres and
-// AHA segments (DESIGN.md §2.1).
+// AHA segments (docs/geometry.md).
 
 #include <algorithm>
 #include <array>

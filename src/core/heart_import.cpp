@@ -1,6 +1,7 @@
-// Import of a real heart mesh (openCARP .pts/.elem/.lon): regions from element tags, the LV frame
-// by principal axes, transmural depth from distances to the classified surfaces, fibres from the
-// .lon or by the helix rule, and the same AHA segment rule as the generator (docs/geometry.md).
+// A heart from a real tetrahedral mesh (openCARP .pts/.elem/.lon, read by io/opencarp.hpp): regions
+// from element tags, the LV frame by principal axes, transmural depth from distances to the
+// classified surfaces, fibres from the .lon or by the helix rule, and the same AHA segment rule as
+// the generator (docs/geometry.md).
 
 #include <algorithm>
 #include <array>
@@ -14,7 +15,6 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/kdtree.hpp"
-#include "cardiobo/opencarp.hpp"
 #include "cardiobo/progress.hpp"
 
 namespace cardiobo {
@@ -136,8 +136,7 @@ double median_spacing(const Points& nodes, const KdTree& tree) {
 
 }  // namespace
 
-Heart import_heart(const ImportConfig& config, const FibreRule& rule) {
-  const OpenCarpMesh mesh = read_opencarp(config.heart_mesh);
+Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const FibreRule& rule) {
   const std::string base = config.heart_mesh.size() > 4 && config.heart_mesh.substr(config.heart_mesh.size() - 4) == ".pts"
                                ? config.heart_mesh.substr(0, config.heart_mesh.size() - 4)
                                : config.heart_mesh;
@@ -360,9 +359,9 @@ Heart import_heart(const ImportConfig& config, const FibreRule& rule) {
   return heart;
 }
 
-OpenCarpMesh to_opencarp(const Heart& heart) {
+TetMesh to_opencarp(const Heart& heart) {
   if (heart.tets.rows() == 0) throw InputError("heart: has no tetrahedra to export");
-  OpenCarpMesh mesh;
+  TetMesh mesh;
   mesh.points = heart.nodes * 1e3;  // openCARP works in µm
   mesh.tets = heart.tets;
   mesh.fibres.resize(heart.tets.rows(), 3);

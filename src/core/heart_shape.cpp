@@ -1,4 +1,4 @@
-// The analytic biventricular heart: two families of nested ellipsoids (DESIGN.md §2.1).
+// The analytic biventricular heart: two families of nested ellipsoids (docs/geometry.md).
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// The generated torso: an icosphere mapped radially onto a superquadric (DESIGN.md §2.1).
+// The generated torso: an icosphere mapped radially onto a superquadric (docs/geometry.md).
 
 #include <array>
 #include <cmath>

@@ -1,4 +1,4 @@
-// The backend-neutral part of the VAE (DESIGN.md §2.6): architecture and parameter layout,
+// The backend-neutral part of the VAE (docs/vae.md): architecture and parameter layout,
 // initialisation, device dispatch, the training loop with its deterministic split and epoch
 // order, and the reconstruction metrics.
 
@@ -13,9 +13,6 @@
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/progress.hpp"
-#ifdef CARDIOBO_HAVE_CUDA
-#include "cuda/vae_cuda.hpp"
-#endif
 
 namespace cardiobo {
 
@@ -182,30 +179,6 @@ vae_math::AdamCoefficients adam_coefficients(const AdamOptions& options, long st
   const double t = static_cast<double>(step);
   return {options.learning_rate, options.beta1, options.beta2, options.epsilon,
           1.0 / (1.0 - std::pow(options.beta1, t)), 1.0 / (1.0 - std::pow(options.beta2, t))};
-}
-
-std::unique_ptr<VaeEngine> make_vae_engine(const Device& device, const VaeArchitecture& architecture,
-                                           Precision precision, const AdamOptions& adam) {
-  architecture.validate();
-#ifdef CARDIOBO_HAVE_CUDA
-  // The GPU engine computes in float32 only; a float64 request (finite-difference work) stays on
-  // the CPU under auto, as does a device that cannot take the engine.
-  if (device.kind == DeviceKind::Cuda && !device.automatic) {
-    return cuda::make_vae_engine(architecture, precision, adam, device.cuda_ordinal);
-  }
-  if (device.kind == DeviceKind::Cuda && precision == Precision::Float32) {
-    try {
-      return cuda::make_vae_engine(architecture, precision, adam, device.cuda_ordinal);
-    } catch (const DeviceError& e) {
-      spdlog::warn("--device auto: the VAE runs on the CPU ({})", e.what());
-    }
-  }
-#else
-  if (device.kind == DeviceKind::Cuda && !device.automatic) {
-    throw DeviceError("--device cuda: this cardiobo was built without CUDA (reconfigure with -DCARDIOBO_CUDA=ON)");
-  }
-#endif
-  return cpu::make_vae_engine(architecture, precision, adam);
 }
 
 BatchLoss VaeEngine::train_epoch(const std::vector<long>& order, long batch, const NoiseKey& first) {

@@ -1,6 +1,7 @@
 // The CPU ensemble simulator: state N×B node-major (the B fields of a node side by side), so that
 // one sweep over the CSR rows applies the diffusion operator to every field with unit-stride,
-// vectorisable inner loops, and the reaction update is fused into the same sweep (forward Euler).
+// vectorisable inner loops, and the reaction update is fused into the same sweep (forward Euler,
+// cardiobo/aliev_panfilov_math.hpp, the formulas the CUDA kernels apply too).
 
 #include <omp.h>
 
@@ -8,7 +9,7 @@
 #include <cmath>
 #include <limits>
 
-#include "cardiobo/backend.hpp"
+#include "cardiobo/backend_seam.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/progress.hpp"
 
@@ -36,8 +37,8 @@ inline void row_times_chunk(const std::int32_t* column, const Scalar* value, std
 
 /// row_times_chunk for a block of @p width < kChunk fields, dispatched to the width's own
 /// instantiation so that its accumulators stay in registers too: accumulating into memory instead,
-/// which the compiler must assume may alias the state, ran B = 2…7 several times slower per field
-/// than B = 1 or 8 (measured, docs/performance.md).
+/// which the compiler must assume may alias the state, runs B = 2…7 several times slower per field
+/// than B = 1 or 8 (docs/performance.md).
 template <class Scalar, long W = kChunk - 1>
 inline void row_times_narrow(long width, const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
                              const Scalar* u, long stride, long b0, Scalar* out) {
@@ -113,6 +114,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       problem_.snapshot_interval > 0.0 ? std::max(1L, std::lround(problem_.snapshot_interval / problem_.dt)) : 0;
   const Scalar dt = static_cast<Scalar>(problem_.dt);
   const AlievPanfilovParameters& model = problem_.model;
+  const auto constants = reaction_constants<Scalar>(model);
   const auto& stimulus = problem_.stimulus;
   std::vector<std::vector<Scalar>> ecg_samples;  // per sample: L × B
 
@@ -122,9 +124,9 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       for (long i = 0; i < n; ++i) {
         for (long b = 0; b < fields; ++b) {
           if (!std::isfinite(static_cast<double>(u(i, b)))) {
-            throw InputError("simulate: the state became non-finite at step " + std::to_string(step) + " (t = " +
-                             std::to_string(t * model.ms_per_unit) + " ms), node " + std::to_string(i) + ", field " +
-                             std::to_string(b) + "; reduce the time step");
+            throw NumericalError("simulate: the state became non-finite at step " + std::to_string(step) +
+                                 " (t = " + std::to_string(t * model.ms_per_unit) + " ms), node " + std::to_string(i) +
+                                 ", field " + std::to_string(b) + "; reduce the time step");
           }
         }
       }
@@ -169,18 +171,12 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
           row_times_narrow<Scalar>(width, column, value, k0, k1, u_data, fields, b0, diffusion);
         }
         for (long b = b0; b < b0 + width; ++b) {
-          const Scalar ui = u(i, b), vi = v(i, b);
-          Scalar du, dv;
-          aliev_panfilov_rates(ui, vi, theta(i, b), current, model, du, dv);
-          const Scalar un = ui + dt * (diffusion[b - b0] + du);
+          const Scalar ui = u(i, b);
+          Scalar vi = v(i, b);
+          const Scalar un = aliev_panfilov_math::euler_step(ui, vi, theta(i, b), current, diffusion[b - b0], constants, dt);
           u_next(i, b) = un;
-          v(i, b) = vi + dt * dv;
-          if (ui < Scalar(0.5) && un >= Scalar(0.5) && std::isnan(activation(i, b))) {
-            activation(i, b) = static_cast<Scalar>(t) + dt * (Scalar(0.5) - ui) / (un - ui);
-          } else if (ui >= Scalar(0.5) && un < Scalar(0.5) && !std::isnan(activation(i, b)) &&
-                     std::isnan(repolarisation(i, b))) {
-            repolarisation(i, b) = static_cast<Scalar>(t) + dt * (ui - Scalar(0.5)) / (ui - un);
-          }
+          v(i, b) = vi;
+          aliev_panfilov_math::track_crossings(ui, un, static_cast<Scalar>(t), dt, activation(i, b), repolarisation(i, b));
         }
       }
     }
@@ -207,7 +203,8 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
 
 }  // namespace
 
-std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision) {
+std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision, int,
+                                                           StepPath) {
   if (problem.stimulus.onset.size() != static_cast<size_t>(problem.nodes()) ||
       problem.stimulus.end.size() != static_cast<size_t>(problem.nodes()) ||
       problem.stimulus.amplitude.size() != static_cast<size_t>(problem.nodes())) {

@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "cardiobo/error.hpp"
+#include "cardiobo/backend_seam.hpp"
 #include "cardiobo/vae.hpp"
 
 namespace cardiobo::cpu {
@@ -392,7 +393,7 @@ class CpuVaeEngine final : public VaeEngine {
 }  // namespace
 
 std::unique_ptr<VaeEngine> make_vae_engine(const VaeArchitecture& architecture, Precision precision,
-                                           const AdamOptions& adam) {
+                                           const AdamOptions& adam, int) {
   architecture.validate();
   if (precision == Precision::Float64) return std::make_unique<CpuVaeEngine<double>>(architecture, adam);
   return std::make_unique<CpuVaeEngine<float>>(architecture, adam);

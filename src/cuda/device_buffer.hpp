@@ -103,7 +103,7 @@ class PinnedBuffer {
 class CublasHandle {
  public:
   CublasHandle() {
-    if (cublasCreate(&handle_) != CUBLAS_STATUS_SUCCESS) throw DeviceError("cuBLAS: cublasCreate failed");
+    CARDIOBO_CUBLAS_CHECK(cublasCreate(&handle_));
   }
   ~CublasHandle() { cublasDestroy(handle_); }
   CublasHandle(const CublasHandle&) = delete;

@@ -26,9 +26,9 @@ struct StepOccupancy {
   }
 };
 
-/// The warps per SM past which the per-step kernel is no faster for more of them: on the H100 at
-/// 1.2 k nodes, splitting rows gained 1.3–1.5× from one or two warps per SM (B = 1, 5) and nothing
-/// from eight (B = 32, 64, 105: ±2%), and lost 10% from 18 (B = 256; docs/performance.md).
+/// The warps per SM past which the per-step kernel is no faster for more of them: splitting rows
+/// pays where one or two warps per SM have work, gains nothing from eight on and costs more than
+/// it gains further up (docs/performance.md, "Split rows", has the measured figures).
 constexpr double kLatencyHidingWarps = 8.0;
 
 /// Threads per row S the per-step kernel can be launched with.
@@ -57,9 +57,9 @@ int choose_row_split(int fields, long blocks, double groups, int multiprocessors
 /// Whether a run reads the halo through L1 (gathered_euler_step) rather than staging it: where the
 /// staged kernel (@p staged, one thread per row) fills the card at kLatencyHidingWarps warps per SM
 /// or fewer — its shared memory is what holds it there — and F ≥ 8, so that the T ≥ 2 lanes of a
-/// row share each halo-index load and read at least a 32-byte sector of a node. Measured: 1.24×
-/// at 250 k × 16 (8 warps per SM staged, H100) and 1.20× at 250 k × 8 (H200); 0.81× at 250 k × 4
-/// (F = 4, H100), 0.65–0.87× at 1.2 k, where the grid runs at once.
+/// row share each halo-index load and read at least a 32-byte sector of a node. Where the grid
+/// runs at once, or with one lane a row (F = 4), staging pays for itself and the gather is slower
+/// (docs/performance.md, "L1 gather", has the measured figures).
 inline bool prefer_gather(int fields, long blocks, const StepOccupancy& staged, int multiprocessors) {
   return fields >= 8 && staged.fills_card(blocks, multiprocessors) &&
          staged.warps_per_busy_multiprocessor(blocks, multiprocessors) <= kLatencyHidingWarps;

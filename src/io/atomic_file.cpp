@@ -1,4 +1,4 @@
-#include "cardiobo/atomic_file.hpp"
+#include "cardiobo/io/atomic_file.hpp"
 
 #include <cstdio>
 #include <filesystem>

@@ -1,4 +1,4 @@
-#include "cardiobo/config_reader.hpp"
+#include "cardiobo/io/config_reader.hpp"
 
 #include <yaml-cpp/yaml.h>
 

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/meshfree.hpp"
 
 namespace cardiobo {

@@ -5,11 +5,12 @@
 #include <cmath>
 #include <string>
 
-#include "cardiobo/atomic_file.hpp"
-#include "cardiobo/dataset.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/hdf5.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/dataset_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/heart_identity.hpp"
 #include "io/yaml_number.hpp"
 
 namespace cardiobo {

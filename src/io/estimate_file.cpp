@@ -1,7 +1,7 @@
 // The result and checkpoint files of `cardiobo estimate` (docs/file-formats.md, cardiobo.estimate
 // and cardiobo.estimate-checkpoint).
 
-#include "cardiobo/estimate_file.hpp"
+#include "cardiobo/io/estimate_file.hpp"
 
 #include <cinttypes>
 #include <cmath>
@@ -9,23 +9,19 @@
 #include <filesystem>
 #include <limits>
 
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/hdf5.hpp"
-#include "cardiobo/xdmf.hpp"
+#include "cardiobo/hash.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/heart_identity.hpp"
+#include "cardiobo/io/xdmf.hpp"
 
 namespace cardiobo {
 
 namespace {
 
-// 64-bit checksums as "0x" + 16 hex digits: HDF5 attributes here are signed int64
-// (the convention of heart_identity.hpp).
-std::string hex64(std::uint64_t value) {
-  char text[24];
-  std::snprintf(text, sizeof text, "0x%016" PRIx64, value);
-  return text;
-}
-
+// 64-bit checksums are stored as hash_text, "0x" + 16 hex digits: HDF5 attributes here are
+// signed int64 (the convention of io/heart_identity.hpp).
 std::uint64_t parse_hex64(const h5::File& file, const std::string& object, const std::string& name) {
   const std::string text = file.attribute_string(object, name);
   std::uint64_t value = 0;
@@ -71,8 +67,8 @@ void write_inputs(h5::File& file, const EstimateInputs& inputs) {
   file.set_attribute("/inputs", "vae_file", inputs.vae_file);
   file.set_attribute("/inputs", "ecg_file", inputs.ecg_file);
   file.set_attribute("/inputs", "truth_file", inputs.truth_file);
-  file.set_attribute("/inputs", "vae_checksum", hex64(inputs.vae_checksum));
-  file.set_attribute("/inputs", "measurement_checksum", hex64(inputs.measurement_checksum));
+  file.set_attribute("/inputs", "vae_checksum", hash_text(inputs.vae_checksum));
+  file.set_attribute("/inputs", "measurement_checksum", hash_text(inputs.measurement_checksum));
   file.set_attribute("/inputs", "latent_dimension", static_cast<std::int64_t>(inputs.latent_dimension));
   file.set_attribute("/inputs", "forward_config", inputs.forward_config_yaml);
   write_heart_identity(file, inputs.heart);
@@ -178,6 +174,8 @@ void write_estimate_checkpoint(const std::string& path, const EstimateCheckpoint
     write_options(file, checkpoint.options, checkpoint.options.initial_points);
     write_inputs(file, checkpoint.inputs);
     write_trace(file, checkpoint.state, checkpoint.summaries);
+    const Eigen::VectorXd& best = checkpoint.best_theta;
+    file.write("/best_theta", std::vector<double>(best.data(), best.data() + best.size()));
     file.create_group("/times");
     write_times(file, "/times", checkpoint.times);
     file.close();
@@ -192,6 +190,8 @@ EstimateCheckpoint read_estimate_checkpoint(const std::string& path) {
   checkpoint.options = read_options(file);
   checkpoint.inputs = read_inputs(file);
   read_trace(file, checkpoint.state, checkpoint.summaries, checkpoint.inputs.latent_dimension);
+  const std::vector<double> best = file.read_vector<double>("/best_theta", checkpoint.inputs.heart.nodes);
+  checkpoint.best_theta = Eigen::Map<const Eigen::VectorXd>(best.data(), static_cast<long>(best.size()));
   checkpoint.times = read_times(file, "/times");
   return checkpoint;
 }
@@ -220,11 +220,11 @@ void require_same_estimation(const std::string& path, const EstimateCheckpoint& 
   const EstimateInputs& b = found.inputs;
   if (b.heart != inputs.heart) refuse("/meta@heart_checksum", b.heart.describe(), inputs.heart.describe());
   if (b.vae_checksum != inputs.vae_checksum) {
-    refuse("/inputs@vae_checksum", "VAE " + hex64(b.vae_checksum), "VAE " + hex64(inputs.vae_checksum));
+    refuse("/inputs@vae_checksum", "VAE " + hash_text(b.vae_checksum), "VAE " + hash_text(inputs.vae_checksum));
   }
   if (b.measurement_checksum != inputs.measurement_checksum) {
-    refuse("/inputs@measurement_checksum", "ECG " + hex64(b.measurement_checksum),
-           "ECG " + hex64(inputs.measurement_checksum));
+    refuse("/inputs@measurement_checksum", "ECG " + hash_text(b.measurement_checksum),
+           "ECG " + hash_text(inputs.measurement_checksum));
   }
   if (b.latent_dimension != inputs.latent_dimension) {
     refuse("/inputs@latent_dimension", std::to_string(b.latent_dimension), std::to_string(inputs.latent_dimension));

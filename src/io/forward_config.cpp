@@ -1,4 +1,4 @@
-#include "cardiobo/forward_config.hpp"
+#include "cardiobo/io/forward_config.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -7,18 +7,6 @@
 #include <cstdio>
 
 namespace cardiobo {
-
-std::vector<StimulusSite> default_stimulus_sites() {
-  std::vector<StimulusSite> sites(3);
-  sites[0].segments = {8, 9};
-  sites[0].onset_ms = 0.0;
-  sites[1].segments = {7, 10};
-  sites[1].onset_ms = 5.0;
-  sites[2].segments = {18};
-  sites[2].radius_mm = 15.0;
-  sites[2].onset_ms = 10.0;
-  return sites;
-}
 
 ForwardConfig read_forward_config(ConfigNode root) {
   ForwardConfig config;

@@ -1,4 +1,4 @@
-#include "cardiobo/geometry_config.hpp"
+#include "cardiobo/io/geometry_config.hpp"
 
 #include <yaml-cpp/yaml.h>
 

@@ -3,11 +3,11 @@
 #include <cmath>
 #include <filesystem>
 
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/hdf5.hpp"
-#include "cardiobo/xdmf.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/xdmf.hpp"
 
 namespace cardiobo {
 

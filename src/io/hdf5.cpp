@@ -1,4 +1,4 @@
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/hdf5.hpp"
 
 #include <hdf5.h>
 

@@ -1,42 +1,18 @@
-#include "cardiobo/heart_identity.hpp"
+// A heart's identity in a file's /meta group (io/heart_identity.hpp).
 
-#include <fmt/format.h>
+#include "cardiobo/io/heart_identity.hpp"
 
-#include <cstring>
+#include <string>
 
 #include "cardiobo/error.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/hash.hpp"
+#include "cardiobo/io/hdf5.hpp"
 
 namespace cardiobo {
 
-namespace {
-
-// FNV-1a, 64-bit (Fowler–Noll–Vo; offset basis and prime from the reference description): not
-// cryptographic, but every input byte changes the state, which is all a wrong-heart check needs.
-constexpr std::uint64_t kFnvOffsetBasis = 0xcbf29ce484222325ULL;
-constexpr std::uint64_t kFnvPrime = 0x100000001b3ULL;
-
-std::string checksum_text(std::uint64_t checksum) { return fmt::format("0x{:016x}", checksum); }
-
-}  // namespace
-
-std::string HeartIdentity::describe() const { return fmt::format("{} nodes, checksum {}", nodes, checksum_text(checksum)); }
-
-HeartIdentity heart_identity(const Heart& heart) {
-  std::uint64_t hash = kFnvOffsetBasis;
-  // Points is row-major, so data() walks x0 y0 z0 x1 … exactly as /heart/nodes is stored.
-  const auto* bytes = reinterpret_cast<const unsigned char*>(heart.nodes.data());
-  const std::size_t count = static_cast<std::size_t>(heart.nodes.size()) * sizeof(double);
-  for (std::size_t b = 0; b < count; ++b) {
-    hash ^= bytes[b];
-    hash *= kFnvPrime;
-  }
-  return {heart.size(), hash};
-}
-
 void write_heart_identity(h5::File& file, const HeartIdentity& identity) {
   file.set_attribute("/meta", "heart_nodes", static_cast<std::int64_t>(identity.nodes));
-  file.set_attribute("/meta", "heart_checksum", checksum_text(identity.checksum));
+  file.set_attribute("/meta", "heart_checksum", hash_text(identity.checksum));
 }
 
 HeartIdentity read_heart_identity(const h5::File& file) {

@@ -1,24 +1,14 @@
 // The ECG measurement file (docs/file-formats.md, cardiobo.ecg).
 
 #include <cmath>
-#include <random>
 
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/hdf5.hpp"
-#include "cardiobo/measurement.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/heart_identity.hpp"
+#include "cardiobo/io/measurement_file.hpp"
 
 namespace cardiobo {
-
-double add_measurement_noise(MatrixRM& ecg, double snr_db, std::uint64_t seed) {
-  if (!std::isfinite(snr_db)) throw InputError("--snr-db: must be a finite number of dB");
-  const double power = ecg.squaredNorm() / static_cast<double>(std::max<long>(1, ecg.size()));
-  const double sigma = std::sqrt(power / std::pow(10.0, snr_db / 10.0));
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, sigma);
-  for (long k = 0; k < ecg.size(); ++k) ecg.data()[k] += normal(rng);
-  return sigma;
-}
 
 void write_measurement(const std::string& path, const Measurement& measurement, const std::string& config_yaml,
                        std::uint64_t seed) {

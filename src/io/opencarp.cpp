@@ -1,4 +1,4 @@
-#include "cardiobo/opencarp.hpp"
+#include "cardiobo/io/opencarp.hpp"
 
 #include <fmt/format.h>
 
@@ -11,8 +11,8 @@
 #include <string_view>
 #include <system_error>
 
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/error.hpp"
+#include "cardiobo/io/atomic_file.hpp"
 
 namespace cardiobo {
 
@@ -161,7 +161,7 @@ Points read_pts(const std::string& path) {
   return Eigen::Map<const Points>(coordinates.data(), static_cast<Eigen::Index>(n), 3);
 }
 
-void read_elem(const std::string& path, std::int64_t n_nodes, OpenCarpMesh& mesh) {
+void read_elem(const std::string& path, std::int64_t n_nodes, TetMesh& mesh) {
   LineReader reader(path);
   std::int64_t m = read_count(reader, "elements");
   const std::string bound = fmt::format("the mesh has {} nodes", n_nodes);
@@ -187,7 +187,7 @@ void read_elem(const std::string& path, std::int64_t n_nodes, OpenCarpMesh& mesh
 
 // Reads fibres (and sheets) and returns the number of element lines, so that the caller can
 // compare it with the .elem count.
-std::int64_t read_lon(const std::string& path, OpenCarpMesh& mesh) {
+std::int64_t read_lon(const std::string& path, TetMesh& mesh) {
   LineReader reader(path);
   Tokens tokens;
   if (!reader.next(tokens)) reader.fail_at_end("file is empty, expected the number of directions '1' or '2'");
@@ -278,7 +278,7 @@ void write_atomically(const std::string& path, Body&& body) {
 
 // The reader rejects what the format cannot hold; check it here so that a file we write always
 // reads back.
-void check_writable(const std::string& base, const OpenCarpMesh& mesh) {
+void check_writable(const std::string& base, const TetMesh& mesh) {
   if (!mesh.points.allFinite()) throw InputError(base + ".pts: node coordinates contain NaN or Inf");
   const Eigen::Index m = mesh.tets.rows();
   if (static_cast<Eigen::Index>(mesh.tags.size()) != m) {
@@ -301,11 +301,11 @@ void check_writable(const std::string& base, const OpenCarpMesh& mesh) {
 
 }  // namespace
 
-OpenCarpMesh read_opencarp(const std::string& base) {
+TetMesh read_opencarp(const std::string& base) {
   const std::string stem = strip_pts_extension(base);
   const std::string elem_path = stem + ".elem";
   const std::string lon_path = stem + ".lon";
-  OpenCarpMesh mesh;
+  TetMesh mesh;
   mesh.points = read_pts(stem + ".pts");
   std::error_code ec;
   const bool has_elem = fs::exists(elem_path, ec);
@@ -331,7 +331,7 @@ OpenCarpMesh read_opencarp(const std::string& base) {
   return mesh;
 }
 
-void write_opencarp(const std::string& base, const OpenCarpMesh& mesh) {
+void write_opencarp(const std::string& base, const TetMesh& mesh) {
   const std::string stem = strip_pts_extension(base);
   check_writable(stem, mesh);
   // "{}" prints the shortest decimal that parses back to the same double, so the round trip is

@@ -2,10 +2,11 @@
 
 #include <filesystem>
 
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/prepared_file.hpp"
 #include "io/csr_io.hpp"
 
 namespace cardiobo {

@@ -1,8 +1,8 @@
 // The benchmark problem export (docs/file-formats.md, cardiobo.problem).
 
-#include "cardiobo/atomic_file.hpp"
-#include "cardiobo/hdf5.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "io/csr_io.hpp"
 
 namespace cardiobo {

@@ -21,9 +21,9 @@
 #include <string_view>
 #include <vector>
 
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/surface.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/surface_io.hpp"
 
 namespace cardiobo {
 

@@ -1,32 +1,27 @@
 // The VAE file (cardiobo.vae) and the codes file (cardiobo.codes), docs/file-formats.md.
 
-#include "cardiobo/vae_file.hpp"
+#include "cardiobo/io/vae_file.hpp"
 
-#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
 
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/hash.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/heart_identity.hpp"
 #include "io/yaml_number.hpp"
 
 namespace cardiobo {
 
 namespace {
 
-// FNV-1a 64 (the offset basis and prime of heart_identity.cpp): a change of any byte changes it.
-constexpr std::uint64_t kFnvOffsetBasis = 0xcbf29ce484222325ULL;
-constexpr std::uint64_t kFnvPrime = 0x100000001b3ULL;
-
 constexpr const char* kPriorNames[3] = {"isotropic", "post1", "postk"};
 
 /// Random-looking float32 weights and moments barely deflate, and a checkpoint is rewritten every
 /// epoch: store them uncompressed.
 const h5::StorageOptions kUncompressed{false, 0};
-
-std::string hex64(std::uint64_t value) { return fmt::format("0x{:016x}", value); }
 
 std::string config_yaml(const VaeFile& vae) {
   const VaeState& s = vae.state;
@@ -133,13 +128,8 @@ const std::vector<std::string>& vae_layer_names() {
 }
 
 std::uint64_t mask_checksum(const MaskMatrix& masks) {
-  std::uint64_t hash = kFnvOffsetBasis;
-  const std::uint8_t* bytes = masks.data();  // row-major: sample after sample
-  for (long b = 0; b < masks.size(); ++b) {
-    hash ^= bytes[b];
-    hash *= kFnvPrime;
-  }
-  return hash;
+  // Row-major: sample after sample, so a reordered sample changes the hash.
+  return fnv1a64(masks.data(), static_cast<std::size_t>(masks.size()));
 }
 
 void write_vae_file(const std::string& path, const VaeFile& vae) {
@@ -166,7 +156,7 @@ void write_vae_file(const std::string& path, const VaeFile& vae) {
     write_heart_identity(file, vae.heart);
     file.set_attribute("/meta", "dataset_file", vae.data.path);
     file.set_attribute("/meta", "dataset_samples", static_cast<std::int64_t>(vae.data.samples));
-    file.set_attribute("/meta", "dataset_checksum", hex64(vae.data.checksum));
+    file.set_attribute("/meta", "dataset_checksum", hash_text(vae.data.checksum));
     file.set_attribute("/meta", "trained_on", vae.trained_on);
 
     file.create_group("/architecture");

@@ -1,4 +1,4 @@
-#include "cardiobo/xdmf.hpp"
+#include "cardiobo/io/xdmf.hpp"
 
 #include <fmt/format.h>
 
@@ -8,7 +8,7 @@
 #include <string_view>
 #include <utility>
 
-#include "cardiobo/atomic_file.hpp"
+#include "cardiobo/io/atomic_file.hpp"
 
 namespace cardiobo {
 

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -10,12 +11,12 @@
 #include <random>
 
 #include "cardiobo/backend.hpp"
-#include "cardiobo/config_reader.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cuda/device_query.hpp"
-#include "cuda/ensemble_cuda.hpp"
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/forward_config.hpp"
+#include "cardiobo/io/geometry_config.hpp"
 #include "chain_problem.hpp"
 #include "test_support.hpp"
 
@@ -66,23 +67,13 @@ MatrixRM random_infarcts(const Heart& heart, long fields, std::uint64_t seed) {
 }
 
 std::unique_ptr<EnsembleSimulator> gpu_simulator(const SimulationProblem& problem, StepPath kernel) {
-#if CARDIOBO_HAVE_CUDA
-  return cuda::make_ensemble_simulator(problem, Precision::Float32, resolve_device("cuda").cuda_ordinal, kernel);
-#else
-  (void)problem, (void)kernel;
-  throw DeviceError("cardiobo was built without CUDA");
-#endif
+  return make_ensemble_simulator(resolve_device("cuda"), problem, Precision::Float32, kernel);
 }
 
 /// Resident plans need thread-block clusters: on an A100 their cases have nothing to compare.
 bool path_unavailable(StepPath kernel) {
-#if CARDIOBO_HAVE_CUDA
-  return kernel == StepPath::Resident &&
-         cuda::compute_capability(resolve_device("cuda").cuda_ordinal) < cuda::kClusterComputeCapability;
-#else
-  (void)kernel;
-  return true;
-#endif
+  const std::vector<StepPath> offered = capabilities_of(resolve_device("cuda")).step_paths;
+  return std::find(offered.begin(), offered.end(), kernel) == offered.end();
 }
 
 std::string kernel_name(StepPath kernel) {
@@ -102,7 +93,7 @@ TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
   const auto [fields, kernel] = GetParam();
   if (path_unavailable(kernel)) GTEST_SKIP() << "no thread-block clusters on this device";
   const MatrixRM theta = random_infarcts(c.heart, fields, 1000 + fields);
-  const SimulationResult cpu_result = cpu::make_ensemble_simulator(c.problem, Precision::Float32)->run(theta);
+  const SimulationResult cpu_result = make_ensemble_simulator(cpu_device(), c.problem, Precision::Float32)->run(theta);
   const auto simulator = gpu_simulator(c.problem, kernel);
   const SimulationResult gpu_result = simulator->run(theta);
   std::printf("B = %ld on %s\n", fields, simulator->description().c_str());
@@ -156,7 +147,7 @@ TEST_P(CudaSnapshotParity, SnapshotsMatchTheCpuBackend) {
   if (path_unavailable(kernel)) GTEST_SKIP() << "no thread-block clusters on this device";
   problem.snapshot_interval = periods * graph_steps * problem.dt;
   const MatrixRM theta = random_infarcts(c.heart, 5, 77);
-  const SimulationResult cpu_result = cpu::make_ensemble_simulator(problem, Precision::Float32)->run(theta);
+  const SimulationResult cpu_result = make_ensemble_simulator(cpu_device(), problem, Precision::Float32)->run(theta);
   const SimulationResult gpu_result = gpu_simulator(problem, kernel)->run(theta);
   ASSERT_EQ(cpu_result.snapshot_times, gpu_result.snapshot_times);
   ASSERT_EQ(cpu_result.snapshots.size(), gpu_result.snapshots.size());
@@ -215,7 +206,7 @@ SimulationProblem unstable_problem(long quiet, long nodes, long leads) {
 std::string error_of(EnsembleSimulator& simulator, const MatrixRM& theta) {
   try {
     simulator.run(theta);
-  } catch (const InputError& e) {
+  } catch (const NumericalError& e) {
     return e.what();
   }
   return "";
@@ -232,7 +223,7 @@ TEST(CudaBlowUp, IsReportedAtTheSampleTheCpuBackendReports) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
   const SimulationProblem problem = unstable_problem(0, 20, 3);
   const MatrixRM theta = MatrixRM::Constant(20, 3, 0.15);
-  const std::string cpu = error_of(*cpu::make_ensemble_simulator(problem, Precision::Float32), theta);
+  const std::string cpu = error_of(*make_ensemble_simulator(cpu_device(), problem, Precision::Float32), theta);
   const std::string gpu = error_of(*gpu_simulator(problem, StepPath::Automatic), theta);
   ASSERT_NE(number_after(cpu, "non-finite at step "), -1) << cpu;
   ASSERT_NE(number_after(gpu, "non-finite by step "), -1) << gpu;

@@ -103,7 +103,7 @@ TEST_P(VaeCudaParity, LossAndGradientMatchTheCpuEngine) {
   SCOPED_TRACE(to_string(c.activation) + ", " + to_string(c.likelihood) + ", batch " + std::to_string(c.batch) +
                ", seed " + std::to_string(seed));
   const FloatMatrixRM x = random_x(200, a.inputs, seed);
-  auto cpu = cpu::make_vae_engine(a, Precision::Float32, {});
+  auto cpu = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   auto gpu = gpu_engine(a);
   EXPECT_NE(gpu->description().find("cuda"), std::string::npos);
   cpu->load_data(x);
@@ -173,7 +173,7 @@ TEST(VaeCuda, TrainStepsAndEpochsMatchTheCpuEngine) {
   const VaeArchitecture a = parity_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   const std::uint64_t seed = 5150;  // printed seed
   const MaskMatrix masks = random_masks(500, a.inputs, seed);
-  auto cpu = cpu::make_vae_engine(a, Precision::Float32, {});
+  auto cpu = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   auto gpu = gpu_engine(a);
   cpu->load_data(masks);
   gpu->load_data(masks);
@@ -224,7 +224,7 @@ TEST(VaeCuda, EvaluateEncodeAndDecodeMatchTheCpuEngine) {
   const VaeArchitecture a = parity_architecture(VaeActivation::Elu, VaeLikelihood::Bernoulli);
   const std::uint64_t seed = 6060;  // printed seed
   const FloatMatrixRM x = random_x(1500, a.inputs, seed);  // two chunks of evaluate/encode
-  auto cpu = cpu::make_vae_engine(a, Precision::Float32, {});
+  auto cpu = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   auto gpu = gpu_engine(a);
   const std::vector<double> p = random_parameters(a, seed);
   cpu->set_parameters(std::vector<float>(p.begin(), p.end()));

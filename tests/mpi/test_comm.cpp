@@ -9,8 +9,9 @@
 #include <vector>
 
 #include "cardiobo/comm.hpp"
-#include "cardiobo/config_reader.hpp"
 #include "cardiobo/dataset.hpp"
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/geometry_config.hpp"
 #include "cardiobo/version.hpp"
 
 namespace cardiobo {

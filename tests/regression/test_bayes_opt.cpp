@@ -1,5 +1,5 @@
 // Optimisation quality of the Bayesian-optimisation loop (include/cardiobo/bayes_opt.hpp) on the
-// standard test functions of DESIGN.md §5: Branin–Hoo (minimum 0.397887) and Hartmann-6
+// standard test functions (docs/bayes-opt.md): Branin–Hoo (minimum 0.397887) and Hartmann-6
 // (minimum −3.32237), medians over 10 seeds, q = 1 and q = 4 (Kriging believer). The figures
 // these tests print are recorded in docs/bayes-opt.md ("Measured quality").
 
@@ -82,7 +82,7 @@ void report(const char* name, long batch_size, long budget, const Study& s) {
 }
 
 /// Runs q = 1 within @p budget, then q = 4 (until each run reaches @p target, at most 1.5·budget),
-/// and checks that q = 4 needs at most 1.5× the evaluations q = 1 needs (medians; DESIGN.md §5).
+/// and checks that q = 4 needs at most 1.5× the evaluations q = 1 needs (medians; docs/bayes-opt.md).
 void check_quality(const char* name, const std::function<double(const Eigen::VectorXd&)>& g, const SearchBox& box,
                    long initial_points, long budget, double target) {
   const auto needs = [](const RunSummary& r) { return r.evaluations_to_target; };

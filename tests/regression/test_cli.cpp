@@ -11,7 +11,8 @@
 
 #include "cardiobo/device.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/version.hpp"
 #include "test_support.hpp"
 

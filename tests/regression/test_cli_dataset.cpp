@@ -12,9 +12,11 @@
 
 #include "cardiobo/dataset.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/hdf5.hpp"
 #include "cardiobo/heart_identity.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/io/dataset_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

@@ -17,8 +17,17 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "cardiobo/backend.hpp"
 #include "cardiobo/bayes_opt.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/forward_config.hpp"
+#include "cardiobo/forward_model.hpp"
+#include "cardiobo/geometry.hpp"
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/forward_config.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/measurement_file.hpp"
+#include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/measurement.hpp"
 #include "estimate_fixture.hpp"
 #include "test_support.hpp"
@@ -115,6 +124,40 @@ TEST_F(CliEstimate, ResumedRunReproducesTheUninterruptedTrace) {
   EXPECT_TRUE(same_trace(a, b));
   EXPECT_EQ(h5::File::open_read(straight).read_vector<double>("/best/theta", -1),
             h5::File::open_read(resumed).read_vector<double>("/best/theta", -1));
+}
+
+TEST_F(CliEstimate, WrittenThetaReproducesTheBestMisfitExactly) {
+  // With q = 5 the best point was simulated as one field of a batch of five. The θ written must be
+  // that field's θ (not the best z decoded again as a batch of one, which rounds differently in
+  // the decoder's float32 GEMMs): simulated again at the same place in a batch of five — the CPU
+  // simulator's arithmetic for one field does not depend on the others' values — its ECG misfit
+  // equals the recorded best value to the last bit.
+  const std::string out = dir + "/batch5.h5";
+  const auto run = run_cardiobo(estimate(out, "--budget 15 --initial 5 --batch 5 --seed 11 --device cpu"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const h5::File file = h5::File::open_read(out);
+  const std::vector<double> theta = file.read_vector<double>("/best/theta", -1);
+  const BayesOptState trace = read_trace(out);
+  const long best = trace.best_index();
+  const long column = best % 5;  // batches of five from the first point on
+
+  const Geometry geometry = read_geometry(heart);
+  const ForwardConfig config = read_forward_config(
+      ConfigNode::load(test::source_path("configs/simulation.yaml"), {parse_override("time.duration_ms=150")}));
+  const SimulationProblem problem = make_problem(geometry.heart, read_prepared(heart), config);
+  MatrixRM fields(static_cast<long>(theta.size()), 5);
+  for (long b = 0; b < 5; ++b) fields.col(b) = Eigen::Map<const Eigen::VectorXd>(theta.data(), fields.rows());
+  const SimulationResult result = make_ensemble_simulator(cpu_device(), problem)->run(fields);
+  const Measurement measured_ecg = read_measurement(measured);
+  const float* y = result.ecg.data() + column * result.samples() * result.leads;
+  double sum = 0.0;  // in the order of LatentObjective::misfit
+  for (long s = 0; s < result.samples(); ++s) {
+    for (long l = 0; l < result.leads; ++l) {
+      const double r = measured_ecg.ecg(s, l) - static_cast<double>(y[s * result.leads + l]);
+      sum += r * r;
+    }
+  }
+  EXPECT_EQ(-sum, trace.values(best)) << "best evaluation " << best;
 }
 
 TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {

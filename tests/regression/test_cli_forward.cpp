@@ -21,8 +21,10 @@
 
 #include "cardiobo/device.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/hdf5.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/version.hpp"
 #include "test_support.hpp"
 

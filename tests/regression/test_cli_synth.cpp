@@ -1,14 +1,17 @@
 // `cardiobo synth` end to end on the shared small heart. Reference: `cardiobo simulate` of the
-// same infarct (the clean ECG) and the definition of the SNR (DESIGN.md §2.4).
+// same infarct (the clean ECG) and the definition of the SNR (σ² = mean(Y²)/10^(SNR/10)).
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "cardiobo/hdf5.hpp"
-#include "cardiobo/measurement.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/measurement_file.hpp"
+#include "cardiobo/io/simulation_file.hpp"
+#include "cardiobo/measurement.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

@@ -18,10 +18,13 @@
 
 #include "cardiobo/dataset.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/hdf5.hpp"
 #include "cardiobo/heart_identity.hpp"
-#include "cardiobo/simulation_file.hpp"
-#include "cardiobo/vae_file.hpp"
+#include "cardiobo/io/dataset_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/heart_identity.hpp"
+#include "cardiobo/io/simulation_file.hpp"
+#include "cardiobo/io/vae_file.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
@@ -303,7 +306,7 @@ TEST_P(CliTrainLearning, RegionGrowingMasksAreReconstructed) {
   const VaeFile vae = read_vae_file(out);
 
   // The untrained network's validation loss, from the same initialisation and split.
-  auto engine = cpu::make_vae_engine(vae.state.architecture, Precision::Float32, vae.adam);
+  auto engine = make_vae_engine(cpu_device(), vae.state.architecture, Precision::Float32, vae.adam);
   engine->load_data(MaskMatrix(read_dataset(data, vae.heart).mask_matrix()));
   const VaeState initial = initial_vae_state(vae.state.architecture, vae.state.options);
   engine->set_parameters(initial.parameters);

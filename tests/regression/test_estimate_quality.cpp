@@ -22,9 +22,10 @@
 #include <vector>
 
 #include "cardiobo/estimate.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/measurement_file.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/measurement.hpp"
-#include "cardiobo/simulation_file.hpp"
 #include "estimate_fixture.hpp"
 #include "test_support.hpp"
 

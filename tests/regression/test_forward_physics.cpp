@@ -1,4 +1,4 @@
-// The forward model as a whole (DESIGN.md §2.2–2.4): conduction velocity under refinement on a
+// The forward model as a whole (docs/simulation.md): conduction velocity under refinement on a
 // slab, and on a small heart: full activation, an infarct's ECG signature against the 20 dB noise
 // level, and continuity of the ECG in θ. References: the Nagumo continuum speed and the
 // √(d_l/d_t) anisotropy law; the healthy run for the infarct; the convergence of differences.
@@ -9,9 +9,12 @@
 #include <cstdio>
 
 #include "cardiobo/calibration.hpp"
-#include "cardiobo/config_reader.hpp"
 #include "cardiobo/forward_model.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/forward_config.hpp"
+#include "cardiobo/io/geometry_config.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
@@ -32,9 +35,9 @@ TEST(ForwardPhysics, SlabConductionVelocityConvergesUnderRefinement) {
   for (double h : {4.0, 2.0, 1.0}) {
     slab.spacing_mm = h;
     slab.fibres_along_x = true;
-    const SlabMeasurement along = measure_slab_velocity(slab, config);
+    const SlabMeasurement along = measure_slab_velocity(slab, config, cpu_device());
     slab.fibres_along_x = false;
-    const SlabMeasurement across = measure_slab_velocity(slab, config);
+    const SlabMeasurement across = measure_slab_velocity(slab, config, cpu_device());
     std::printf("%8.2f %8.4f %10ld %12.4f %12.4f %8.3f\n", h, along.dt_ms, along.nodes, along.velocity_m_per_s,
                 across.velocity_m_per_s, along.velocity_m_per_s / across.velocity_m_per_s);
     longitudinal.push_back(along.velocity_m_per_s);
@@ -45,7 +48,7 @@ TEST(ForwardPhysics, SlabConductionVelocityConvergesUnderRefinement) {
   fine_time.time.dt_ms = 0.5 * config.time.max_dt_ms;
   slab.spacing_mm = 2.0;
   slab.fibres_along_x = true;
-  const SlabMeasurement half_step = measure_slab_velocity(slab, fine_time);
+  const SlabMeasurement half_step = measure_slab_velocity(slab, fine_time, cpu_device());
   std::printf("%8.2f %8.4f %10ld %12.4f %12s\n", 2.0, half_step.dt_ms, half_step.nodes, half_step.velocity_m_per_s, "");
   for (size_t k = 0; k < 3; ++k) {
     ASSERT_GT(longitudinal[k], 0.0);
@@ -82,7 +85,7 @@ const SmallHeart& small_heart() {
     geometry_config.heart.target_nodes = 900;
     h.geometry = build_geometry(geometry_config);
     h.config = default_forward_config();
-    h.prepared = prepare_heart(h.geometry, h.config);
+    h.prepared = prepare_heart(h.geometry, h.config, cpu_device());
     h.problem = make_problem(h.geometry.heart, h.prepared, h.config);
     return h;
   }();
@@ -135,7 +138,7 @@ TEST(ForwardPhysics, InfarctChangesTheEcgFarBeyondTheNoiseAndTheEcgIsContinuousI
   for (size_t k = 0; k < alphas.size(); ++k) theta.col(2 + long(k)) = (1.0 - alphas[k]) * healthy + alphas[k] * infarct;
   const SimulationResult result = make_ensemble_simulator(resolve_device("cpu"), h.problem)->run(theta);
   const long samples = result.samples(), leads = result.leads;
-  // 20 dB SNR: noise variance mean(Y²)/100 per sample and lead (DESIGN.md §2.4).
+  // 20 dB SNR: noise variance mean(Y²)/100 per sample and lead.
   const double noise_energy = squared_norm(result.ecg, 0, samples, leads) / 100.0;
   const double change = squared_distance(result.ecg, 0, 1, samples, leads);
   std::printf("infarct ECG change / 20 dB noise energy = %.1f\n", change / noise_energy);

@@ -1,4 +1,4 @@
-// The VAE learns (DESIGN.md §2.6): on a synthetic problem whose masks have a two-dimensional
+// The VAE learns (docs/vae.md): on a synthetic problem whose masks have a two-dimensional
 // generative code — one interval of 2–40% of N = 300 nodes on a line, i.e. (start, length) — the
 // held-out −ELBO falls by more than half and the decoded means, thresholded by Otsu as in the
 // paper's evaluation, overlap the true masks with mean Dice ≥ 0.75. Real region-growing data
@@ -29,7 +29,7 @@ MaskMatrix interval_masks(long samples, long nodes, std::uint64_t seed) {
 }
 
 /// Mean Dice between the masks of @p rows and their reconstructions x̂(μ(x)), each thresholded at
-/// its own Otsu threshold (DESIGN.md §2.9).
+/// its own Otsu threshold (docs/vae.md).
 double mean_dice(VaeEngine& engine, const MaskMatrix& masks, const std::vector<long>& rows) {
   const VaeEncoding encoding = engine.encode_loaded(rows);
   const FloatMatrixRM decoded = engine.decode(encoding.mean);
@@ -65,7 +65,7 @@ TEST_P(VaeLearning, IntervalsOnALineAreReconstructed) {
   options.epochs = 20;
   options.batch = 64;
   options.seed = 3;
-  auto engine = cpu::make_vae_engine(architecture, Precision::Float32, {});
+  auto engine = make_vae_engine(cpu_device(), architecture, Precision::Float32, {});
   engine->load_data(masks);
   VaeState state = initial_vae_state(architecture, options);
   const DataSplit split = split_data(masks.rows(), options);

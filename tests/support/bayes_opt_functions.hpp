@@ -1,5 +1,5 @@
 #pragma once
-// Standard global-optimisation test functions for the Bayesian-optimisation tests (DESIGN.md §5),
+// Standard global-optimisation test functions for the Bayesian-optimisation tests,
 // as defined by Surjanovic & Bingham's Virtual Library of Simulation Experiments and Dixon &
 // Szegő (1978), "The global optimisation problem: an introduction". Both are minimised; BO
 // maximises f = −g.

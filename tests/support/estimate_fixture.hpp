@@ -10,7 +10,7 @@
 #include <unistd.h>
 
 #include "cardiobo/bayes_opt.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/hdf5.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo::test {

@@ -1,6 +1,6 @@
 #include "test_support.hpp"
 
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/hdf5.hpp"
 
 #include <gtest/gtest.h>
 

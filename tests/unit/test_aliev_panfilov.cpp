@@ -1,4 +1,4 @@
-// Single-cell Aliev–Panfilov (DESIGN.md §2.3). Reference: classical RK4 at a 100× smaller step.
+// Single-cell Aliev–Panfilov (docs/simulation.md). Reference: classical RK4 at a 100× smaller step.
 
 #include <gtest/gtest.h>
 
@@ -31,7 +31,7 @@ TEST(AlievPanfilov, ActionPotentialMatchesRk4AtAHundredfoldSmallerStep) {
   EXPECT_NEAR(euler.duration() / reference.duration(), 1.0, 0.01);
   // The activation instant agrees to well within the 1 ms ECG sampling interval.
   EXPECT_NEAR(euler.upstroke * p.ms_per_unit, reference.upstroke * p.ms_per_unit, 0.1);
-  // DESIGN.md: with the 1996 parameters a cell's action potential lasts about 300 ms.
+  // docs/simulation.md: with the 1996 parameters a cell's action potential lasts about 300 ms.
   EXPECT_GT(reference.duration() * p.ms_per_unit, 250.0);
   EXPECT_LT(reference.duration() * p.ms_per_unit, 400.0);
 }

@@ -1,7 +1,7 @@
 // Tests of the loop mechanics of include/cardiobo/bayes_opt.hpp (the optimisation quality is in
 // tests/regression/test_bayes_opt.cpp): the order initial design → GP rounds, batch sizes at the
-// end of the budget, determinism per seed, resuming from a saved state (bit-identical trace, the
-// DESIGN.md §2.7 requirement), the prior sampler (moments against the mixture), early stopping,
+// end of the budget, determinism per seed, resuming from a saved state (bit-identical trace, as
+// docs/bayes-opt.md requires), the prior sampler (moments against the mixture), early stopping,
 // and refusal of bad input with messages that name the problem.
 
 #include <gtest/gtest.h>

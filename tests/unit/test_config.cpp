@@ -21,9 +21,10 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/config_reader.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry_config.hpp"
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/geometry_config.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

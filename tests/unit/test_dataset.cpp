@@ -1,4 +1,4 @@
-// Training data by random region growing (DESIGN.md §2.5) and the dataset file. References: a
+// Training data by random region growing (docs/dataset.md) and the dataset file. References: a
 // brute-force O(N²) k-nearest-neighbour graph and breadth-first search written here, independent
 // of the k-d tree and the grower; the mean and the mode of the members computed here from the mask
 // rows; FNV-1a of known bytes (computed with Python's struct.pack('<6d', …)); the binomial and χ²
@@ -20,13 +20,16 @@
 #include <random>
 #include <set>
 
-#include "cardiobo/config_reader.hpp"
 #include "cardiobo/dataset.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/hdf5.hpp"
 #include "cardiobo/heart_identity.hpp"
-#include "cardiobo/simulation_file.hpp"
+#include "cardiobo/infarct.hpp"
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/dataset_file.hpp"
+#include "cardiobo/io/geometry_config.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

@@ -1,4 +1,4 @@
-// Geometry of the generated patients (DESIGN.md §2.1). References: the analytic ellipsoid
+// Geometry of the generated patients (docs/geometry.md). References: the analytic ellipsoid
 // inequalities of the config (evaluated here, independently of BiventricularShape), the helix
 // rule's closed form, AHA segment proportions, ray-integrated torso volume, and Einthoven's law.
 
@@ -11,8 +11,9 @@
 #include <random>
 #include <set>
 
-#include "cardiobo/config_reader.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/geometry_config.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

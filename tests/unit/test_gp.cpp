@@ -38,7 +38,7 @@ GpHyperparameters hyper(double s2, const Eigen::VectorXd& lengths, double noise)
   return {std::log(s2), lengths.array().log().matrix(), std::log(noise)};
 }
 
-/// k(a, b) written out from DESIGN.md §2.7 for the closed-form tests.
+/// k(a, b) written out from docs/bayes-opt.md for the closed-form tests.
 double kernel(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double s2, const Eigen::VectorXd& lengths) {
   const double r = ((a - b).array() / lengths.array()).matrix().norm();
   return s2 * (1.0 + std::sqrt(5.0) * r + 5.0 * r * r / 3.0) * std::exp(-std::sqrt(5.0) * r);

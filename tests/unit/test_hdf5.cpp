@@ -22,9 +22,9 @@
 #include <type_traits>
 #include <vector>
 
-#include "cardiobo/atomic_file.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/hdf5.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/types.hpp"
 #include "cardiobo/version.hpp"
 #include "test_support.hpp"

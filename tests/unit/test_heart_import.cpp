@@ -1,4 +1,4 @@
-// Import of an openCARP heart (DESIGN.md §2.1). Reference: the generator's own heart, written as
+// Import of an openCARP heart (docs/geometry.md). Reference: the generator's own heart, written as
 // openCARP files (µm, tags 1/2/3, element fibres) and read back through the import path.
 
 #include <gtest/gtest.h>
@@ -9,10 +9,11 @@
 #include <filesystem>
 #include <fstream>
 
-#include "cardiobo/config_reader.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
-#include "cardiobo/opencarp.hpp"
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/geometry_config.hpp"
+#include "cardiobo/io/opencarp.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
@@ -35,11 +36,16 @@ ImportCase exported_heart(bool with_fibres, long nodes = 12000) {
   c.config.heart.target_nodes = nodes;
   c.generated = generate_heart(c.config.heart, c.config.seed);
   c.base = test::scratch_dir() + "/heart";
-  OpenCarpMesh mesh = to_opencarp(c.generated);
+  TetMesh mesh = to_opencarp(c.generated);
   if (!with_fibres) mesh.fibres.resize(0, 3);
   write_opencarp(c.base, mesh);
   c.config.import.heart_mesh = c.base;
   return c;
+}
+
+/// The import path of `cardiobo geometry`: the openCARP files read, then the heart built from them.
+Heart import_heart(const ImportCase& c) {
+  return heart_from_mesh(read_opencarp(c.config.import.heart_mesh), c.config.import, c.config.heart.fibres);
 }
 
 double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -48,7 +54,7 @@ double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 
 TEST(HeartImport, GeneratedOpenCarpMeshImportsAsTheSameHeart) {
   const ImportCase c = exported_heart(true);
-  const Heart imported = import_heart(c.config.import, c.config.heart.fibres);
+  const Heart imported = import_heart(c);
   const Heart& g = c.generated;
   ASSERT_EQ(imported.size(), g.size());
   // Coordinates pass through µm text with round-trip precision.
@@ -87,7 +93,7 @@ TEST(HeartImport, GeneratedOpenCarpMeshImportsAsTheSameHeart) {
 TEST(HeartImport, DepthDiscrepancyShrinksWithRefinement) {
   auto median_depth_error = [](long nodes) {
     const ImportCase c = exported_heart(true, nodes);
-    const Heart imported = import_heart(c.config.import, c.config.heart.fibres);
+    const Heart imported = import_heart(c);
     std::vector<double> error;
     for (long i = 0; i < imported.size(); ++i) {
       error.push_back(std::abs(imported.depth[static_cast<size_t>(i)] - c.generated.depth[static_cast<size_t>(i)]));
@@ -103,7 +109,7 @@ TEST(HeartImport, DepthDiscrepancyShrinksWithRefinement) {
 TEST(HeartImport, WithoutLonFibresFollowTheHelixRule) {
   const ImportCase c = exported_heart(false);
   ASSERT_FALSE(std::filesystem::exists(c.base + ".lon"));
-  const Heart imported = import_heart(c.config.import, c.config.heart.fibres);
+  const Heart imported = import_heart(c);
   // Reference frame: the analytic transmural direction of the generating shape. The imported helix
   // angle, measured in that frame, must follow the rule for the imported depth; what remains is the
   // error of the least-squares depth gradient on the node cloud.
@@ -128,11 +134,11 @@ TEST(HeartImport, WithoutLonFibresFollowTheHelixRule) {
 
 TEST(HeartImport, MillimetreUnitsAreHonoured) {
   ImportCase c = exported_heart(true);
-  OpenCarpMesh mesh = read_opencarp(c.base);
+  TetMesh mesh = read_opencarp(c.base);
   mesh.points *= 1e-3;
   write_opencarp(c.base, mesh);
   c.config.import.heart_units = "mm";
-  const Heart imported = import_heart(c.config.import, c.config.heart.fibres);
+  const Heart imported = import_heart(c);
   EXPECT_LT((imported.nodes - c.generated.nodes).cwiseAbs().maxCoeff(), 1e-9);
 }
 
@@ -140,7 +146,7 @@ TEST(HeartImport, UnknownTagAndMissingElementsAreNamed) {
   ImportCase c = exported_heart(true);
   c.config.import.septum_tags = {9};
   try {
-    import_heart(c.config.import, c.config.heart.fibres);
+    import_heart(c);
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("heart.elem: element tag 3"), std::string::npos) << e.what();
@@ -149,7 +155,7 @@ TEST(HeartImport, UnknownTagAndMissingElementsAreNamed) {
   std::filesystem::remove(c.base + ".lon");
   c.config.import.septum_tags = {3};
   try {
-    import_heart(c.config.import, c.config.heart.fibres);
+    import_heart(c);
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("heart.elem: required"), std::string::npos) << e.what();

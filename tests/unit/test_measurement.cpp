@@ -1,5 +1,5 @@
 // The ECG measurement file and the measurement noise. Reference: the definition of the SNR
-// (DESIGN.md §2.4, σ² = mean(Y²)/10^(SNR/10)) and the file's own schema.
+// (σ² = mean(Y²)/10^(SNR/10)) and the file's own schema.
 
 #include <gtest/gtest.h>
 
@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "cardiobo/error.hpp"
+#include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/measurement.hpp"
 #include "test_support.hpp"
 

@@ -464,7 +464,7 @@ TEST(MeshfreeAssembly, WithoutTheGradientOperatorTheRestIsUnchanged) {
 }
 
 // Reference: the definition A = −M⁻¹K, row by row; and A·1 = 0 from K·1 = 0. Also reports the
-// stencil width (non-zeros per row of K) at support factors 2.0 and 2.5 (DESIGN.md §2.2).
+// stencil width (non-zeros per row of K) at support factors 2.0 and 2.5 (docs/simulation.md).
 TEST(MeshfreeAssembly, DiffusionOperatorAndStencilWidth) {
   const std::uint64_t seed = announce_seed(6174);
   for (double factor : {2.0, 2.5}) {

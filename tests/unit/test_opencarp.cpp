@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "cardiobo/error.hpp"
-#include "cardiobo/opencarp.hpp"
+#include "cardiobo/io/opencarp.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
@@ -54,14 +54,14 @@ Points random_unit_vectors(Eigen::Index rows, std::mt19937_64& rng) {
 // 6 tetrahedra of the Kuhn triangulation (one per ordering of the axes along the main diagonal).
 // Nodes are jittered so that no coordinate is a short decimal, tags and directions are random:
 // a swapped or dropped index, row or digit shows up as a mismatch.
-OpenCarpMesh jittered_cube_mesh(int n_cubes, std::uint64_t seed) {
+TetMesh jittered_cube_mesh(int n_cubes, std::uint64_t seed) {
   std::printf("OpenCarp mesh seed: %llu\n", static_cast<unsigned long long>(seed));
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> jitter(-0.2, 0.2);
   std::uniform_int_distribution<std::int32_t> tag(-3, 40);
   const int nx = n_cubes + 1;
   auto node = [&](int i, int j, int k) { return i + nx * (j + 2 * k); };
-  OpenCarpMesh mesh;
+  TetMesh mesh;
   mesh.points.resize(nx * 4, 3);
   for (int k = 0; k < 2; ++k) {
     for (int j = 0; j < 2; ++j) {
@@ -89,7 +89,7 @@ OpenCarpMesh jittered_cube_mesh(int n_cubes, std::uint64_t seed) {
   return mesh;
 }
 
-void expect_same_mesh(const OpenCarpMesh& expected, const OpenCarpMesh& actual) {
+void expect_same_mesh(const TetMesh& expected, const TetMesh& actual) {
   EXPECT_TRUE(same_matrix(expected.points, actual.points)) << "points";
   EXPECT_TRUE(same_matrix(expected.tets, actual.tets)) << "tets";
   EXPECT_EQ(expected.tags, actual.tags);
@@ -101,7 +101,7 @@ void expect_same_mesh(const OpenCarpMesh& expected, const OpenCarpMesh& actual) 
 // make the round trip bit-exact, so the tolerance is zero.
 TEST(OpenCarp, RoundTripIsExactWithFibresAndSheets) {
   const std::string base = test::scratch_dir() + "/heart";
-  const OpenCarpMesh mesh = jittered_cube_mesh(2, 20240611);
+  const TetMesh mesh = jittered_cube_mesh(2, 20240611);
   write_opencarp(base, mesh);
   expect_same_mesh(mesh, read_opencarp(base));
   expect_same_mesh(mesh, read_opencarp(base + ".pts"));
@@ -109,7 +109,7 @@ TEST(OpenCarp, RoundTripIsExactWithFibresAndSheets) {
 
 TEST(OpenCarp, RoundTripWithFibresOnlyAndWithoutLon) {
   const std::string dir = test::scratch_dir();
-  OpenCarpMesh mesh = jittered_cube_mesh(1, 77);
+  TetMesh mesh = jittered_cube_mesh(1, 77);
   mesh.sheets.resize(0, 3);
   write_opencarp(dir + "/fibres_only", mesh);
   expect_same_mesh(mesh, read_opencarp(dir + "/fibres_only"));
@@ -120,10 +120,10 @@ TEST(OpenCarp, RoundTripWithFibresOnlyAndWithoutLon) {
   expect_same_mesh(mesh, read_opencarp(dir + "/no_lon"));
 
   // Points alone: no .elem is written, and reading gives empty element arrays.
-  OpenCarpMesh cloud;
+  TetMesh cloud;
   cloud.points = mesh.points;
   write_opencarp(dir + "/cloud", cloud);
-  const OpenCarpMesh read = read_opencarp(dir + "/cloud");
+  const TetMesh read = read_opencarp(dir + "/cloud");
   EXPECT_TRUE(same_matrix(cloud.points, read.points));
   EXPECT_EQ(read.tets.rows(), 0);
   EXPECT_TRUE(read.tags.empty());
@@ -137,7 +137,7 @@ TEST(OpenCarp, ReadsHeaderlessLonAndUntaggedElements) {
   write_file(base + ".pts", "5\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 1 1\n");
   write_file(base + ".elem", "2\nTt 0 1 2 3\nTt 1 2 3 4 7\n");
   write_file(base + ".lon", "0.6 0.8 0\n  -0.1 2.5e-3 +1.0\n\n");
-  OpenCarpMesh mesh = read_opencarp(base);
+  TetMesh mesh = read_opencarp(base);
   EXPECT_EQ(mesh.tags, (std::vector<std::int32_t>{0, 7}));
   Points fibres(2, 3);
   fibres << 0.6, 0.8, 0.0, -0.1, 2.5e-3, 1.0;
@@ -162,7 +162,7 @@ TEST(OpenCarp, VtxRoundTripAndExtraDomain) {
 
 TEST(OpenCarp, WriterRejectsMeshesItCouldNotReadBack) {
   const std::string base = test::scratch_dir() + "/bad";
-  OpenCarpMesh mesh = jittered_cube_mesh(1, 5);
+  TetMesh mesh = jittered_cube_mesh(1, 5);
   mesh.tags.pop_back();
   EXPECT_THROW(write_opencarp(base, mesh), InputError);
   mesh = jittered_cube_mesh(1, 5);
@@ -216,7 +216,7 @@ const MalformedCase malformed_cases[] = {
 
 TEST(OpenCarp, MalformedFilesNameFileAndLine) {
   const std::string base = test::scratch_dir() + "/mesh";
-  const OpenCarpMesh valid = jittered_cube_mesh(1, 3);
+  const TetMesh valid = jittered_cube_mesh(1, 3);
   for (const MalformedCase& c : malformed_cases) {
     SCOPED_TRACE(std::string(c.extension) + " holding:\n" + c.content);
     write_opencarp(base, valid);

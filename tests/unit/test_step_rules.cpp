@@ -1,9 +1,9 @@
 // The CUDA simulator's choice of per-step kernel variant (src/cuda/step_rules.hpp), against the
-// launches measured on the H100 (docs/performance.md, session 6): the rules must pick the variant
-// that was faster there. The occupancy figures are the H100's limits for these launches — 132 SMs,
-// 2 048 threads and 32 blocks an SM, 228 KB of shared memory an SM with 1 KB reserved a block —
-// which are what cudaOccupancyMaxActiveBlocksPerMultiprocessor reports where registers do not
-// bind first.
+// launches measured on the H100 (docs/performance.md, "The step paths"): the rules must pick the
+// variant that is faster there. The occupancy figures are the H100's limits for these launches —
+// 132 SMs, 2 048 threads and 32 blocks an SM, 228 KB of shared memory an SM with 1 KB reserved a
+// block — which are what cudaOccupancyMaxActiveBlocksPerMultiprocessor reports where registers do
+// not bind first.
 
 #include <gtest/gtest.h>
 
@@ -44,16 +44,16 @@ constexpr double kSmallHeartGroups = 32.3;
 constexpr long kSmallHeartHalo = 448;
 
 TEST(RowSplit, SplitsTheLaunchesWithOneOrTwoWarpsPerBusySm) {
-  EXPECT_EQ((Launch{1197, 1, 1, kSmallHeartHalo}.row_split(kSmallHeartGroups)), 8);  // 1.5× measured
+  EXPECT_EQ((Launch{1197, 1, 1, kSmallHeartHalo}.row_split(kSmallHeartGroups)), 8);  // one warp → eight
   EXPECT_EQ((Launch{1197, 5, 8, kSmallHeartHalo}.row_split(kSmallHeartGroups)), 4);  // two warps → eight
 }
 
 TEST(RowSplit, KeepsOneThreadPerRowFromEightWarpsPerSm) {
   EXPECT_EQ((Launch{1197, 32, 32, kSmallHeartHalo}.row_split(kSmallHeartGroups)), 1);
   EXPECT_EQ((Launch{1197, 105, 16, kSmallHeartHalo}.row_split(kSmallHeartGroups)), 1);
-  EXPECT_EQ((Launch{1197, 256, 32, kSmallHeartHalo}.row_split(kSmallHeartGroups)), 1);  // S = 2 lost 10%
+  EXPECT_EQ((Launch{1197, 256, 32, kSmallHeartHalo}.row_split(kSmallHeartGroups)), 1);  // 18 warps: S = 2 is slower
   EXPECT_EQ((Launch{1197, 1024, 32, kSmallHeartHalo}.row_split(kSmallHeartGroups)), 1);
-  EXPECT_EQ((Launch{250151, 1, 1, 1572}.row_split(94.0)), 1);  // splitting lost 10% (session 5)
+  EXPECT_EQ((Launch{250151, 1, 1, 1572}.row_split(94.0)), 1);  // a full card: splitting is slower
 }
 
 TEST(RowSplit, NeverLeavesAThreadFewerThanFourGroups) {
@@ -63,17 +63,17 @@ TEST(RowSplit, NeverLeavesAThreadFewerThanFourGroups) {
 }
 
 TEST(Gather, ReadsTheHaloThroughL1WhereStagingHoldsAFullCardToEightWarps) {
-  // 250 k nodes, widest halo 1 572: 16 fields stage 100 KB, two blocks of 4 warps an SM (1.24×);
-  // 8 fields stage 50 KB, four blocks of 2 warps (1.20×).
+  // 250 k nodes, widest halo 1 572: 16 fields stage 100 KB, two blocks of 4 warps an SM; 8 fields
+  // stage 50 KB, four blocks of 2 warps.
   EXPECT_TRUE((Launch{250151, 16, 16, 1572}.gather()));
   EXPECT_TRUE((Launch{250151, 32, 16, 1572}.gather()));
   EXPECT_TRUE((Launch{250151, 8, 8, 1572}.gather()));
 }
 
 TEST(Gather, StagesTheHaloElsewhere) {
-  EXPECT_FALSE((Launch{250151, 4, 4, 1572}.gather()));  // F = 4: 0.81×
+  EXPECT_FALSE((Launch{250151, 4, 4, 1572}.gather()));  // F = 4: one lane a row
   EXPECT_FALSE((Launch{1197, 8, 8, kSmallHeartHalo}.gather()));  // F = 8 on a grid that runs at once
-  for (long fields : {32L, 64L, 256L, 1024L}) {         // 0.65–0.87×: the grid runs at once or at 24 warps
+  for (long fields : {32L, 64L, 256L, 1024L}) {         // the grid runs at once or at 24 warps
     EXPECT_FALSE((Launch{1197, fields, 32, kSmallHeartHalo}.gather())) << fields << " fields";
   }
   EXPECT_FALSE((Launch{1197, 105, 16, kSmallHeartHalo}.gather()));

@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/surface.hpp: topology census, volume and area, winding number,
+// Tests of include/cardiobo/surface.hpp and io/surface_io.hpp: topology census, volume and area, winding number,
 // closest point, ray casting, the .obj/.ply/.vtk readers and writers and the electrode CSV.
 // Meshes are built here (a cube, a subdivided icosahedron projected to a sphere) so that every
 // expected value comes from an independent analytic or brute-force reference.
@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "cardiobo/error.hpp"
+#include "cardiobo/io/surface_io.hpp"
 #include "cardiobo/surface.hpp"
 #include "test_support.hpp"
 

@@ -1,4 +1,4 @@
-// The VAE's maths and its CPU engine (DESIGN.md §2.6): the counter-based noise against the
+// The VAE's maths and its CPU engine (docs/vae.md): the counter-based noise against the
 // Random123 known answers and the normal law's moments, the loss terms against their closed and
 // naive forms, every parameter's gradient against finite differences, Adam against a hand
 // computation, and checkpoint/resume reproducibility.
@@ -231,7 +231,7 @@ TEST(VaeCpu, GradientMatchesFiniteDifferencesForEveryParameter) {
     for (VaeLikelihood likelihood : {VaeLikelihood::Bernoulli, VaeLikelihood::Gaussian}) {
       const VaeArchitecture a = small_architecture(activation, likelihood);
       SCOPED_TRACE(to_string(activation) + ", " + to_string(likelihood));
-      auto engine = cpu::make_vae_engine(a, Precision::Float64, {});
+      auto engine = make_vae_engine(cpu_device(), a, Precision::Float64, {});
       engine->load_data(random_x(9, a.inputs, seed));
       const std::vector<long> batch = {4, 0, 7, 2};
       const NoiseKey noise{seed, 12};
@@ -267,7 +267,7 @@ TEST(VaeCpu, NoiseIsKeyedBySampleNotByBatchPosition) {
   // The loss of a batch is the mean of its samples' losses, each with its own ε(sample index):
   // the same in any batch composition and order (double: agreement to rounding, 1e-12).
   const VaeArchitecture a = small_architecture(VaeActivation::Elu, VaeLikelihood::Bernoulli);
-  auto engine = cpu::make_vae_engine(a, Precision::Float64, {});
+  auto engine = make_vae_engine(cpu_device(), a, Precision::Float64, {});
   engine->load_data(random_x(6, a.inputs, 31));
   const NoiseKey noise{5, 9};
   const std::vector<double> p = random_parameters(a, 31);
@@ -284,7 +284,7 @@ TEST(VaeCpu, TrainStepIsOneAdamStepOnTheGradient) {
   // Reference: loss_and_gradient at the engine's parameters, then adam_update per entry in double;
   // the engine (float64) does the same arithmetic, so the float32 export agrees exactly.
   const VaeArchitecture a = small_architecture(VaeActivation::Softplus, VaeLikelihood::Gaussian);
-  auto engine = cpu::make_vae_engine(a, Precision::Float64, {});
+  auto engine = make_vae_engine(cpu_device(), a, Precision::Float64, {});
   engine->load_data(random_x(8, a.inputs, 44));
   const std::vector<double> start = random_parameters(a, 44);
   engine->set_parameters(std::vector<float>(start.begin(), start.end()));
@@ -311,7 +311,7 @@ TEST(VaeCpu, EvaluateReportsTheClosedFormKlOfTheEncoding) {
   // (float32: sums of ~100 terms of size ~1, so 1e-5 relative).
   VaeArchitecture a = small_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   a.latent = 3;
-  auto engine = cpu::make_vae_engine(a, Precision::Float32, {});
+  auto engine = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   const std::vector<double> p = random_parameters(a, 8);
   engine->set_parameters(std::vector<float>(p.begin(), p.end()));
   const FloatMatrixRM x = random_x(40, a.inputs, 8);
@@ -341,7 +341,7 @@ TEST(VaeCpu, EvaluateReportsTheClosedFormKlOfTheEncoding) {
 
 TEST(VaeCpu, BadInputIsRefusedWithItsLocation) {
   const VaeArchitecture a = small_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
-  auto engine = cpu::make_vae_engine(a, Precision::Float32, {});
+  auto engine = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   MaskMatrix masks = MaskMatrix::Zero(3, a.inputs);
   masks(2, 4) = 2;
   try {
@@ -400,7 +400,7 @@ TEST(VaeTraining, ResumingFromACheckpointReproducesAnUninterruptedRun) {
   options.batch = 32;
   options.seed = 99;
 
-  auto straight = cpu::make_vae_engine(a, Precision::Float32, {});
+  auto straight = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   straight->load_data(masks);
   VaeState uninterrupted = initial_vae_state(a, options);
   long callbacks = 0;
@@ -410,7 +410,7 @@ TEST(VaeTraining, ResumingFromACheckpointReproducesAnUninterruptedRun) {
 
   VaeState checkpoint;
   {
-    auto first = cpu::make_vae_engine(a, Precision::Float32, {});
+    auto first = make_vae_engine(cpu_device(), a, Precision::Float32, {});
     first->load_data(masks);
     VaeState state = initial_vae_state(a, options);
     state.options.epochs = 2;
@@ -418,7 +418,7 @@ TEST(VaeTraining, ResumingFromACheckpointReproducesAnUninterruptedRun) {
     checkpoint = state;  // what a file would hold
   }
   checkpoint.options.epochs = 4;
-  auto second = cpu::make_vae_engine(a, Precision::Float32, {});
+  auto second = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   second->load_data(masks);
   train_vae(*second, checkpoint);
 
@@ -434,7 +434,7 @@ TEST(VaeTraining, ResumingFromACheckpointReproducesAnUninterruptedRun) {
   }
   EXPECT_EQ(uninterrupted.adam.step, 4 * ((270 + 31) / 32));
   // A checkpoint refuses data of another size.
-  auto other = cpu::make_vae_engine(a, Precision::Float32, {});
+  auto other = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   other->load_data(MaskMatrix(masks.topRows(200)));
   checkpoint.options.epochs = 5;
   EXPECT_THROW(train_vae(*other, checkpoint), InputError);

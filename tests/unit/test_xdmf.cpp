@@ -19,7 +19,8 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/xdmf.hpp"
+#include "cardiobo/io/dataset_file.hpp"
+#include "cardiobo/io/xdmf.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

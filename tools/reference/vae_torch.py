@@ -30,7 +30,7 @@ def activation_module(name):
 
 
 class Vae(nn.Module):
-    """DESIGN.md §2.6: the paper's architecture; Glorot-uniform weights and zero biases, as
+    """The paper's architecture (docs/vae.md); Glorot-uniform weights and zero biases, as
     cardiobo initialises them."""
 
     def __init__(self, n, h, d, activation):

@@ -1,5 +1,5 @@
 #pragma once
-/// @file atomic_file.hpp
+/// @file io/atomic_file.hpp
 /// @brief Write-to-temporary-then-rename, so that a crash or an error never leaves a truncated
 ///        result behind and never damages a file that was already there.
 

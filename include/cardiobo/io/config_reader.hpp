@@ -1,5 +1,5 @@
 #pragma once
-/// @file config_reader.hpp
+/// @file io/config_reader.hpp
 /// @brief Typed, checked access to YAML configs. Every error reads "file:line: key.path: problem";
 ///        keys that no reader asked for are reported as unknown, so a typo never passes silently.
 

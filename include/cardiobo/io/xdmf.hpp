@@ -1,5 +1,5 @@
 #pragma once
-/// @file xdmf.hpp
+/// @file io/xdmf.hpp
 /// @brief XDMF 3 descriptions of fields stored in HDF5, so that ParaView (Xdmf3 reader) opens
 ///        cardiobo results directly: point clouds (Polyvertex), triangle surfaces, time series.
 

@@ -1,8 +1,9 @@
 #pragma once
-/// @file simulation_file.hpp
+/// @file io/simulation_file.hpp
 /// @brief θ fields in and simulation results out (docs/file-formats.md): the θ file
-///        (cardiobo.theta), infarct specifications, and the simulation file (cardiobo.simulation)
-///        with its XDMF.
+///        (cardiobo.theta), the simulation file (cardiobo.simulation) with its XDMF, and the
+///        simulation problem (cardiobo.problem). The θ levels and infarct specifications are in
+///        infarct.hpp.
 
 #include <string>
 #include <vector>
@@ -15,15 +16,6 @@ namespace cardiobo {
 constexpr const char* kThetaSchema = "cardiobo.theta";
 constexpr const char* kSimulationSchema = "cardiobo.simulation";
 constexpr const char* kProblemSchema = "cardiobo.problem";
-
-/// @brief Healthy and infarcted excitability (Aliev & Panfilov θ; DESIGN.md §2.3).
-constexpr double kHealthyTheta = 0.15;
-constexpr double kInfarctTheta = 0.5;
-
-/// @brief θ of an infarct given as "segments=7,8 theta=0.5" (optionally "healthy=0.15",
-///        "layer=endo|epi|all"): the listed AHA segments at θ, the rest healthy. InputError naming
-///        the specification for malformed text or a selection without nodes.
-Eigen::VectorXd infarct_theta(const Heart& heart, const std::string& specification);
 
 /// @brief Reads θ fields (N×B) from a θ file: /theta of shape N or B×N.
 MatrixRM read_theta(const std::string& path, long nodes);

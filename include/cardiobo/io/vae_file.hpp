@@ -1,9 +1,9 @@
 #pragma once
-/// @file vae_file.hpp
+/// @file io/vae_file.hpp
 /// @brief The VAE file (cardiobo.vae, docs/file-formats.md): a trained VAE of one heart with its
 ///        architecture, normalisation, flat float32 parameters (per-layer shapes for readers in
 ///        other languages), training options and curve, Adam state, the latent priors
-///        (DESIGN.md §2.6) and the held-out reconstruction Dice. The same schema without priors is
+///        (docs/latent-priors.md) and the held-out reconstruction Dice. The same schema without priors is
 ///        the training checkpoint `cardiobo train` writes after every epoch. Also the codes file
 ///        (cardiobo.codes) that `cardiobo encode` writes.
 
@@ -36,22 +36,11 @@ struct TrainingDataIdentity {
   }
 };
 
-/// @brief FNV-1a 64-bit hash of the S×N row-major mask bytes (the hash of heart_identity.hpp):
+/// @brief FNV-1a 64-bit hash (fnv1a64, hash.hpp) of the S×N row-major mask bytes:
 ///        any changed, added or reordered sample changes it.
 std::uint64_t mask_checksum(const MaskMatrix& masks);
 
-/// @brief The three latent priors of DESIGN.md §2.6 fitted to the encoder's outputs over the
-///        training split, and how the Post-K fit went.
-struct VaePriors {
-  GaussianMixture isotropic, post1, postk;
-  std::vector<double> postk_objective;       ///< mean KL to the assigned centroid, per iteration
-  std::vector<std::int32_t> postk_assignments;  ///< cluster of each training-split sample
-  long postk_iterations = 0;
-  bool postk_converged = false;
-  std::uint64_t postk_seed = 0;
-};
-
-/// @brief Reconstruction quality on the held-out split (DESIGN.md §2.9: Dice of the mask and the
+/// @brief Reconstruction quality on the held-out split (docs/vae.md: Dice of the mask and the
 ///        decoded encoder mean thresholded at its Otsu threshold).
 struct VaeEvaluation {
   std::vector<std::int64_t> samples;  ///< held-out rows of the data

@@ -1,5 +1,5 @@
 #pragma once
-/// @file hdf5.hpp
+/// @file io/hdf5.hpp
 /// @brief A thin RAII layer over the HDF5 C API: files, groups, typed datasets (float, double,
 ///        int32, int64, uint8, uint64), attributes, string lists, chunking + gzip, and the /meta
 ///        group every cardiobo file carries. Errors are FileError "<file>: <dataset>: problem".

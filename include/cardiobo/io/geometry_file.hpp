@@ -1,0 +1,26 @@
+#pragma once
+/// @file io/geometry_file.hpp
+/// @brief The heart file (cardiobo.heart, docs/file-formats.md) of a Geometry (geometry.hpp) and
+///        its XDMF.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cardiobo/geometry.hpp"
+
+namespace cardiobo {
+
+/// @brief Schema name and version of heart files.
+constexpr const char* kHeartSchema = "cardiobo.heart";
+constexpr std::int64_t kHeartSchemaVersion = 1;
+
+/// @brief Writes a heart file (HDF5, atomically) and its XDMF beside it ("<stem>.xdmf").
+void write_geometry(const std::string& path, const Geometry& geometry, const std::string& config_yaml,
+                    std::uint64_t seed);
+
+/// @brief Reads a heart file, checking the schema, every dataset's shape, finiteness of the
+///        coordinates, fibres and depths, and the range of every label and index.
+Geometry read_geometry(const std::string& path);
+
+}  // namespace cardiobo

@@ -1,0 +1,148 @@
+// The ensemble simulator's contract, written once and run on every backend present through the
+// public factory (cpu in float32 and float64; cuda in float32, skipped without a device): one
+// field's result does not depend on the fields beside it, the front travels at the Nagumo speed,
+// an uncoupled cell follows the single-cell integrator, and bad θ and a blown-up state are
+// reported. The bitwise CPU/CUDA comparison on a real heart is tests/cuda/test_ensemble_parity.cpp.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <ostream>
+#include <random>
+#include <string>
+
+#include "cardiobo/aliev_panfilov.hpp"
+#include "cardiobo/backend.hpp"
+#include "cardiobo/device.hpp"
+#include "cardiobo/error.hpp"
+#include "chain_problem.hpp"
+
+namespace cardiobo {
+namespace {
+
+using test::chain_problem;
+
+struct Target {
+  DeviceKind kind;
+  Precision precision;
+};
+
+std::string name_of(const Target& target) {
+  return to_string(target.kind) + (target.precision == Precision::Float64 ? "_float64" : "_float32");
+}
+
+std::string target_name(const ::testing::TestParamInfo<Target>& info) { return name_of(info.param); }
+
+void PrintTo(const Target& target, std::ostream* out) { *out << name_of(target); }
+
+class EnsembleBackend : public ::testing::TestWithParam<Target> {
+ protected:
+  void SetUp() override {
+    if (GetParam().kind == DeviceKind::Cuda && cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
+    device = GetParam().kind == DeviceKind::Cuda ? resolve_device("cuda") : cpu_device();
+  }
+  std::unique_ptr<EnsembleSimulator> simulator(const SimulationProblem& problem) const {
+    return make_ensemble_simulator(device, problem, GetParam().precision);
+  }
+  bool float64() const { return GetParam().precision == Precision::Float64; }
+  Device device;
+};
+
+MatrixRM random_theta(long n, long fields, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(0.1, 0.3);
+  MatrixRM theta(n, fields);
+  for (long k = 0; k < theta.size(); ++k) theta.data()[k] = uniform(rng);
+  return theta;
+}
+
+TEST_P(EnsembleBackend, FieldsSimulatedTogetherEqualSingleRuns) {
+  const SimulationProblem problem = chain_problem(80, 30.0, 1.0);
+  const MatrixRM theta = random_theta(80, 7, 99);  // printed seed: 99
+  const auto run = simulator(problem);
+  const SimulationResult together = run->run(theta);
+  // The CPU backend advances each field by the same arithmetic whatever B, so activation is
+  // bitwise equal there. A GPU may pick another kernel variant for another B, whose float32 sums
+  // run in another order: a crossing time then moves by a few ulps of the state's slope, well
+  // inside 1e-4 relative. The ECG product H·u blocks differently for another B on either backend.
+  const bool exact_state = device.kind == DeviceKind::Cpu;
+  const float ecg_tolerance = float64() ? 1e-12f : 1e-5f;
+  for (long b = 0; b < theta.cols(); ++b) {
+    const SimulationResult alone = run->run(theta.col(b));
+    for (long s = 0; s < together.samples(); ++s) {
+      for (long l = 0; l < together.leads; ++l) {
+        const float x = together.ecg[static_cast<size_t>((b * together.samples() + s) * together.leads + l)];
+        const float y = alone.ecg[static_cast<size_t>(s * alone.leads + l)];
+        ASSERT_NEAR(x, y, ecg_tolerance * (1.0f + std::abs(y)) * (exact_state ? 1.0f : 10.0f))
+            << "field " << b << " sample " << s;
+      }
+    }
+    for (long i = 0; i < 80; ++i) {
+      const float a = together.activation[static_cast<size_t>(i * theta.cols() + b)];
+      const float c = alone.activation[static_cast<size_t>(i)];
+      if (exact_state) {
+        ASSERT_TRUE((std::isnan(a) && std::isnan(c)) || a == c) << "node " << i << " field " << b;
+      } else {
+        ASSERT_EQ(std::isnan(a), std::isnan(c)) << "node " << i << " field " << b;
+        if (!std::isnan(a)) ASSERT_NEAR(a, c, 1e-4f * c) << "node " << i << " field " << b;
+      }
+    }
+  }
+}
+
+TEST_P(EnsembleBackend, DeterministicAndWaveTravelsAtTheNagumoSpeed) {
+  SimulationProblem problem = chain_problem(80, 30.0, 1.0);
+  problem.duration = 15.0;
+  const MatrixRM theta = MatrixRM::Constant(80, 1, 0.15);
+  const auto run = simulator(problem);
+  const SimulationResult a = run->run(theta), b = run->run(theta);
+  EXPECT_EQ(a.ecg, b.ecg);
+  // Every node activates, later the farther it is from the stimulated end; the front speed
+  // approaches the Nagumo speed sqrt(kD/2)(1 − 2θ) (here D/h² = 30, resolved: h = 1 < front width).
+  for (long i = 1; i < 80; ++i) ASSERT_GE(a.activation[static_cast<size_t>(i)], a.activation[static_cast<size_t>(i - 1)]);
+  const double speed = 40.0 / (a.activation[60] - a.activation[20]);
+  const double nagumo = std::sqrt(8.0 * 30.0 / 2.0) * (1.0 - 2.0 * 0.15);
+  EXPECT_NEAR(speed / nagumo, 1.0, 0.15) << "speed " << speed << " vs Nagumo " << nagumo;
+}
+
+TEST_P(EnsembleBackend, IsolatedCellsFollowTheSingleCellIntegrator) {
+  SimulationProblem problem = chain_problem(4, 0.0, 1.0);
+  problem.duration = 30.0;
+  const MatrixRM theta = MatrixRM::Constant(4, 1, 0.15);
+  const SimulationResult result = simulator(problem)->run(theta);
+  const CellTrace cell = simulate_cell(problem.model, 0.15, Pulse{0.0, 0.3, 2.0}, problem.dt, 30.0, Integrator::ForwardEuler);
+  const ActionPotential ap = action_potential_features(cell);
+  // The same forward-Euler steps in float64 agree to the float32 storage of the times (1e-6);
+  // in float32 the state's rounding over 12 000 steps shifts the crossings by well under 1e-3.
+  const double tolerance = float64() ? 1e-6 : 1e-3;
+  EXPECT_NEAR(result.activation[0], ap.upstroke, tolerance * ap.upstroke);
+  EXPECT_NEAR(result.repolarisation[0], ap.repolarised, tolerance * ap.repolarised);
+  EXPECT_TRUE(std::isnan(result.activation[3]));  // not stimulated, not coupled
+}
+
+TEST_P(EnsembleBackend, BadThetaIsAnInputErrorAndABlowUpANumericalError) {
+  SimulationProblem problem = chain_problem(20, 30.0, 1.0);
+  const auto run = simulator(problem);
+  EXPECT_THROW(run->run(MatrixRM::Constant(19, 1, 0.15)), InputError);
+  MatrixRM theta = MatrixRM::Constant(20, 2, 0.15);
+  theta(4, 1) = 1.5;
+  EXPECT_THROW(run->run(theta), InputError);
+  theta(4, 1) = NAN;
+  EXPECT_THROW(run->run(theta), InputError);
+  problem.dt = 0.05;  // 2/ρ = 2/(4·30) ≈ 0.017: unstable
+  try {
+    simulator(problem)->run(MatrixRM::Constant(20, 1, 0.15));
+    FAIL() << "expected the blow-up to be reported";
+  } catch (const NumericalError& e) {
+    EXPECT_NE(std::string(e.what()).find("non-finite"), std::string::npos) << e.what();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, EnsembleBackend,
+                         ::testing::Values(Target{DeviceKind::Cpu, Precision::Float32},
+                                           Target{DeviceKind::Cpu, Precision::Float64},
+                                           Target{DeviceKind::Cuda, Precision::Float32}),
+                         target_name);
+
+}  // namespace
+}  // namespace cardiobo
