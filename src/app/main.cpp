@@ -126,11 +126,7 @@ int main(int argc, char** argv) {
 
   try {
     app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return world.is_root() ? app.exit(e) : 0;
-  } catch (const CLI::CallForAllHelp& e) {
-    return world.is_root() ? app.exit(e) : 0;
-  } catch (const CLI::CallForVersion& e) {
+  } catch (const CLI::Success& e) {  // --help, --help-all, --version
     return world.is_root() ? app.exit(e) : 0;
   } catch (const CLI::ParseError& e) {
     // The same one-line form as every other error; --help says what is accepted.

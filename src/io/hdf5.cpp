@@ -359,10 +359,14 @@ bool File::has_attribute(const std::string& path, const std::string& name) const
   return H5Aexists(object.get(), name.c_str()) > 0;
 }
 
-std::string File::attribute_string(const std::string& path, const std::string& name) const {
+Handle File::open_attribute(const std::string& path, const std::string& name) const {
   if (!has_attribute(path, name)) fail(path, "attribute '" + name + "' missing");
   Handle object = open_object(path);
-  Handle attribute(H5Aopen(object.get(), name.c_str(), H5P_DEFAULT));
+  return Handle(H5Aopen(object.get(), name.c_str(), H5P_DEFAULT));
+}
+
+std::string File::attribute_string(const std::string& path, const std::string& name) const {
+  Handle attribute = open_attribute(path, name);
   Handle file_type(H5Aget_type(attribute.get()));
   if (H5Tget_class(file_type.get()) != H5T_STRING) fail(path, "attribute '" + name + "' is not a string");
   if (H5Tis_variable_str(file_type.get()) > 0) {
@@ -383,9 +387,7 @@ std::string File::attribute_string(const std::string& path, const std::string& n
 }
 
 std::vector<double> File::attribute_doubles(const std::string& path, const std::string& name) const {
-  if (!has_attribute(path, name)) fail(path, "attribute '" + name + "' missing");
-  Handle object = open_object(path);
-  Handle attribute(H5Aopen(object.get(), name.c_str(), H5P_DEFAULT));
+  Handle attribute = open_attribute(path, name);
   Handle file_type(H5Aget_type(attribute.get()));
   H5T_class_t type_class = H5Tget_class(file_type.get());
   if (type_class != H5T_FLOAT && type_class != H5T_INTEGER) fail(path, "attribute '" + name + "' is not numeric");
@@ -403,9 +405,7 @@ double File::attribute_double(const std::string& path, const std::string& name) 
 }
 
 std::int64_t File::attribute_int(const std::string& path, const std::string& name) const {
-  if (!has_attribute(path, name)) fail(path, "attribute '" + name + "' missing");
-  Handle object = open_object(path);
-  Handle attribute(H5Aopen(object.get(), name.c_str(), H5P_DEFAULT));
+  Handle attribute = open_attribute(path, name);
   Handle file_type(H5Aget_type(attribute.get()));
   if (H5Tget_class(file_type.get()) != H5T_INTEGER) fail(path, "attribute '" + name + "' is not an integer");
   std::int64_t value = 0;

@@ -122,6 +122,8 @@ class File {
   File(Handle id, std::string name) : id_(std::move(id)), name_(std::move(name)) {}
   [[noreturn]] void fail(const std::string& path, const std::string& problem) const;
   Handle open_object(const std::string& path) const;
+  /// The attribute @p name of @p path, which must exist; fails naming both otherwise.
+  Handle open_attribute(const std::string& path, const std::string& name) const;
   Handle id_;
   std::string name_;
 };
