@@ -16,6 +16,7 @@
 #include "cardiobo/device.hpp"
 #include "cardiobo/error.hpp"
 #include "chain_problem.hpp"
+#include "test_support.hpp"
 
 namespace cardiobo {
 namespace {
@@ -48,17 +49,9 @@ class EnsembleBackend : public ::testing::TestWithParam<Target> {
   Device device;
 };
 
-MatrixRM random_theta(long n, long fields, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> uniform(0.1, 0.3);
-  MatrixRM theta(n, fields);
-  for (long k = 0; k < theta.size(); ++k) theta.data()[k] = uniform(rng);
-  return theta;
-}
-
 TEST_P(EnsembleBackend, FieldsSimulatedTogetherEqualSingleRuns) {
   const SimulationProblem problem = chain_problem(80, 30.0, 1.0);
-  const MatrixRM theta = random_theta(80, 7, 99);  // printed seed: 99
+  const MatrixRM theta = test::random_uniform<MatrixRM>(80, 7, 0.1, 0.3, 99);  // printed seed: 99
   const auto run = simulator(problem);
   const SimulationResult together = run->run(theta);
   // The CPU backend advances each field by the same arithmetic whatever B, so activation is

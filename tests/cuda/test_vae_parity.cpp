@@ -14,6 +14,7 @@
 
 #include "cardiobo/device.hpp"
 #include "cardiobo/vae.hpp"
+#include "test_support.hpp"
 
 namespace cardiobo {
 namespace {
@@ -45,11 +46,7 @@ std::vector<double> random_parameters(const VaeArchitecture& a, std::uint64_t se
 }
 
 FloatMatrixRM random_x(long rows, long cols, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-  FloatMatrixRM x(rows, cols);
-  for (long k = 0; k < x.size(); ++k) x.data()[k] = uniform(rng);
-  return x;
+  return test::random_uniform<FloatMatrixRM>(rows, cols, 0.0f, 1.0f, seed);
 }
 
 MaskMatrix random_masks(long rows, long cols, std::uint64_t seed) {

@@ -1,10 +1,24 @@
 #pragma once
 // Helpers shared by the test binaries: scratch folders, running the cardiobo executable.
 
+#include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
 namespace cardiobo::test {
+
+/// A rows × cols Eigen matrix of independent uniform values in [low, high), drawn in storage order
+/// from @p seed (tests print the seed they pass).
+template <class Matrix>
+Matrix random_uniform(long rows, long cols, typename Matrix::Scalar low, typename Matrix::Scalar high,
+                      std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<typename Matrix::Scalar> uniform(low, high);
+  Matrix m(rows, cols);
+  for (long k = 0; k < m.size(); ++k) m.data()[k] = uniform(rng);
+  return m;
+}
 
 /// A fresh empty folder under the system temporary directory, unique to the calling test.
 std::string scratch_dir();

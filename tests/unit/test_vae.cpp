@@ -12,6 +12,7 @@
 #include "cardiobo/counter_rng.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/vae.hpp"
+#include "test_support.hpp"
 
 namespace cardiobo {
 namespace {
@@ -174,11 +175,7 @@ VaeArchitecture small_architecture(VaeActivation activation, VaeLikelihood likel
 
 /// Soft targets in [0, 1] (not only 0/1, so that every term of the Bernoulli loss is exercised).
 FloatMatrixRM random_x(long samples, long inputs, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-  FloatMatrixRM x(samples, inputs);
-  for (long k = 0; k < x.size(); ++k) x.data()[k] = uniform(rng);
-  return x;
+  return test::random_uniform<FloatMatrixRM>(samples, inputs, 0.0f, 1.0f, seed);
 }
 
 /// Glorot weights plus N(0, 0.3²) on every parameter, so no bias is zero and no weight special.
