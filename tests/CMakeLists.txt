@@ -86,4 +86,7 @@ if(EXISTS /usr/bin/python3)
   # tools/plot_bo.py on synthetic estimate and VAE files (a few seconds).
   add_test(NAME python.plot_bo COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_bo.py)
   set_tests_properties(python.plot_bo PROPERTIES LABELS unit)
+  # tools/plot_study.py on a synthetic `cardiobo experiment` folder (a few seconds).
+  add_test(NAME python.plot_study COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_study.py)
+  set_tests_properties(python.plot_study PROPERTIES LABELS unit)
 endif()

@@ -21,6 +21,7 @@
 #include "cardiobo/heart_identity.hpp"
 #include "cardiobo/latent_prior.hpp"
 #include "cardiobo/measurement.hpp"
+#include "cardiobo/metrics.hpp"
 #include "cardiobo/vae.hpp"
 
 namespace cardiobo {
@@ -55,14 +56,6 @@ BayesOptOptions make_estimate_bayes_opt_options(const EstimateOptions& options, 
 void check_measurement_sampling(const Measurement& measurement, const std::string& path, long leads,
                                 const std::vector<double>& sample_times_ms);
 
-/// @brief A summary of one θ field: the infarct fraction by Otsu (docs/estimate.md: nodes ≥ the
-///        field's own Otsu threshold) and the mean θ.
-struct ThetaSummary {
-  double infarct_fraction = 0.0;
-  double mean_theta = 0.0;
-  double threshold = 0.0;  ///< the Otsu threshold
-};
-ThetaSummary summarise_theta(const Eigen::VectorXd& theta);
 
 /// @brief What one evaluation gives: f and the summary of θ(z).
 struct LatentEvaluation {
@@ -142,21 +135,6 @@ class DistributedObjective {
   bool stopped_ = false;
 };
 
-/// @brief The metrics (RMSE and Dice; docs/estimate.md) of an estimate against a known θ.
-struct EstimateMetrics {
-  double rmse = 0.0;          ///< √(mean over nodes of (θ̂ − θ)²)
-  double dice = 0.0;          ///< truth ≥ 0.18 against estimate ≥ its Otsu threshold
-  double truth_infarct_fraction = 0.0;
-  double estimate_infarct_fraction = 0.0;
-  double estimate_threshold = 0.0;  ///< the estimate's Otsu threshold
-};
-
-/// @brief The truth threshold (docs/estimate.md): any value between the two tissue levels separates
-///        them; 0.18 is the one the paper's authors used.
-constexpr double kTruthInfarctThreshold = 0.18;
-
-/// @brief Throws InputError when the lengths differ or are 0.
-EstimateMetrics compare_with_truth(const Eigen::VectorXd& estimate, const Eigen::VectorXd& truth);
 
 /// @brief What an estimation ran on: a resumed run must see the same inputs.
 struct EstimateInputs {

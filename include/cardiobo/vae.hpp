@@ -227,14 +227,4 @@ using EpochCallback = std::function<void(const VaeState&)>;
 ///        or a resumed state was trained on a different number of rows.
 void train_vae(VaeEngine& engine, VaeState& state, const EpochCallback& on_epoch = {});
 
-// ---- reconstruction quality (docs/vae.md) -------------------------------------------------------
-
-/// @brief Otsu's threshold (Otsu 1979), exact on the sorted values rather than on a histogram:
-///        the midpoint between the two neighbours that split the values into the two classes of
-///        largest between-class variance w₀w₁(m₀ − m₁)². All values equal: that value.
-double otsu_threshold(std::vector<double> values);
-
-/// @brief Dice = 2|A ∩ B|/(|A| + |B|) of two masks of equal length (1 when both are empty).
-double dice_coefficient(const std::vector<bool>& a, const std::vector<bool>& b);
-
 }  // namespace cardiobo

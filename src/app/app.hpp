@@ -62,5 +62,6 @@ Runner register_train(CLI::App& app);
 Runner register_encode(CLI::App& app);
 Runner register_decode(CLI::App& app);
 Runner register_estimate(CLI::App& app);
+Runner register_experiment(CLI::App& app);
 
 }  // namespace cardiobo::app

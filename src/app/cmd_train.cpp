@@ -17,6 +17,7 @@
 #include "cardiobo/io/dataset_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
+#include "cardiobo/metrics.hpp"
 
 namespace cardiobo::app {
 

@@ -123,6 +123,7 @@ int main(int argc, char** argv) {
   add(app::register_encode);
   add(app::register_decode);
   add(app::register_estimate);
+  add(app::register_experiment);
 
   try {
     app.parse(argc, argv);

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "cardiobo/error.hpp"
+#include "cardiobo/estimator.hpp"
 
 namespace cardiobo {
 
@@ -78,48 +79,19 @@ void check_measurement_sampling(const Measurement& measurement, const std::strin
   }
 }
 
-ThetaSummary summarise_theta(const Eigen::VectorXd& theta) {
-  ThetaSummary summary;
-  if (theta.size() == 0) return summary;
-  summary.threshold = otsu_threshold(std::vector<double>(theta.data(), theta.data() + theta.size()));
-  long infarcted = 0;
-  for (long i = 0; i < theta.size(); ++i) infarcted += theta(i) >= summary.threshold ? 1 : 0;
-  summary.infarct_fraction = static_cast<double>(infarcted) / static_cast<double>(theta.size());
-  summary.mean_theta = theta.mean();
-  return summary;
-}
-
 LatentObjective::LatentObjective(VaeEngine& decoder, VaeNormalisation normalisation, EnsembleSimulator& simulator,
                                  MatrixRM measured_ecg)
     : decoder_(decoder), normalisation_(normalisation), simulator_(simulator), measured_(std::move(measured_ecg)) {}
 
 MatrixRM LatentObjective::decode(const MatrixRM& z) {
   const auto start = std::chrono::steady_clock::now();
-  // θ(z) = decoder mean mapped back (docs/estimate.md). A Bernoulli decoder's x̂ ∈ (0, 1) gives θ
-  // between the two tissue levels already; the clamp keeps a Gaussian decoder's overshoot inside
-  // the range the simulator accepts.
-  const MatrixRM theta = normalisation_.to_theta(decoder_.decode(z.cast<float>())).transpose();
-  MatrixRM clamped = theta.cwiseMax(0.0).cwiseMin(1.0);
+  MatrixRM theta = decode_theta(decoder_, normalisation_, z);
   times_.decode_s += seconds_since(start);
-  return clamped;
+  return theta;
 }
 
 double LatentObjective::misfit(const SimulationResult& result, long field) const {
-  const long samples = result.samples(), leads = result.leads;
-  if (samples != measured_.rows() || leads != measured_.cols()) {
-    throw InputError("estimate: the simulation gave " + std::to_string(samples) + " × " + std::to_string(leads) +
-                     " ECG samples, the measurement has " + std::to_string(measured_.rows()) + " × " +
-                     std::to_string(measured_.cols()));
-  }
-  const float* y = result.ecg.data() + static_cast<size_t>(field * samples * leads);
-  double sum = 0.0;
-  for (long s = 0; s < samples; ++s) {
-    for (long l = 0; l < leads; ++l) {
-      const double r = measured_(s, l) - static_cast<double>(y[s * leads + l]);
-      sum += r * r;
-    }
-  }
-  return -sum;
+  return ecg_misfit(measured_, result, field);
 }
 
 std::vector<LatentEvaluation> LatentObjective::evaluate(const MatrixRM& z, long first, long count) {
@@ -213,29 +185,6 @@ void DistributedObjective::stop() {
   stopped_ = true;
   std::vector<double> header = {0.0, 0.0};
   comm_.broadcast(header);
-}
-
-EstimateMetrics compare_with_truth(const Eigen::VectorXd& estimate, const Eigen::VectorXd& truth) {
-  if (estimate.size() == 0 || estimate.size() != truth.size()) {
-    throw InputError("estimate: the truth θ has " + std::to_string(truth.size()) + " values, the estimate " +
-                     std::to_string(estimate.size()));
-  }
-  EstimateMetrics metrics;
-  const long n = estimate.size();
-  metrics.rmse = std::sqrt((estimate - truth).squaredNorm() / static_cast<double>(n));
-  const ThetaSummary summary = summarise_theta(estimate);
-  metrics.estimate_threshold = summary.threshold;
-  metrics.estimate_infarct_fraction = summary.infarct_fraction;
-  std::vector<bool> a(static_cast<size_t>(n)), b(static_cast<size_t>(n));
-  long truth_infarcted = 0;
-  for (long i = 0; i < n; ++i) {
-    a[static_cast<size_t>(i)] = truth(i) >= kTruthInfarctThreshold;
-    b[static_cast<size_t>(i)] = estimate(i) >= summary.threshold;
-    truth_infarcted += a[static_cast<size_t>(i)] ? 1 : 0;
-  }
-  metrics.truth_infarct_fraction = static_cast<double>(truth_infarcted) / static_cast<double>(n);
-  metrics.dice = dice_coefficient(a, b);
-  return metrics;
 }
 
 }  // namespace cardiobo

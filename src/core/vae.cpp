@@ -274,37 +274,4 @@ void train_vae(VaeEngine& engine, VaeState& state, const EpochCallback& on_epoch
   progress.finish();
 }
 
-double otsu_threshold(std::vector<double> values) {
-  if (values.empty()) throw InputError("Otsu threshold: no values");
-  std::sort(values.begin(), values.end());
-  const double n = static_cast<double>(values.size());
-  double total = 0.0;
-  for (double v : values) total += v;
-  double best = -1.0, threshold = values.front();
-  double below = 0.0;  // sum of the values up to and including k
-  for (size_t k = 0; k + 1 < values.size(); ++k) {
-    below += values[k];
-    if (values[k] == values[k + 1]) continue;  // a split must separate distinct values
-    const double n0 = static_cast<double>(k + 1), n1 = n - n0;
-    const double m0 = below / n0, m1 = (total - below) / n1;
-    const double between = (n0 / n) * (n1 / n) * (m0 - m1) * (m0 - m1);
-    if (between > best) best = between, threshold = 0.5 * (values[k] + values[k + 1]);
-  }
-  return threshold;
-}
-
-double dice_coefficient(const std::vector<bool>& a, const std::vector<bool>& b) {
-  if (a.size() != b.size()) {
-    throw InputError("Dice: masks of different lengths (" + std::to_string(a.size()) + " and " +
-                     std::to_string(b.size()) + ")");
-  }
-  long both = 0, count_a = 0, count_b = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    both += a[i] && b[i];
-    count_a += a[i];
-    count_b += b[i];
-  }
-  return count_a + count_b == 0 ? 1.0 : 2.0 * static_cast<double>(both) / static_cast<double>(count_a + count_b);
-}
-
 }  // namespace cardiobo

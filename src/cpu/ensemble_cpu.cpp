@@ -59,6 +59,32 @@ inline Scalar row_times_vector(const std::int32_t* column, const Scalar* value, 
   return sum;
 }
 
+/// y = T u for the ECG, L × B from T (N × L, transposed) and u (N × B), each y(l, b) summed over
+/// the nodes in ascending order whatever B is, so that a field's ECG does not depend on the other
+/// fields of its run (an estimation's result must not depend on what it was simulated with; docs/study.md).
+template <class Scalar, class State>
+void transfer_fields(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>& transfer_t,
+                     const State& u, std::vector<Scalar>& y) {
+  const long nodes = transfer_t.rows(), leads = transfer_t.cols(), fields = u.cols();
+  y.assign(static_cast<size_t>(leads * fields), Scalar(0));
+  Scalar* out = y.data();
+  for (long i = 0; i < nodes; ++i) {
+    const Scalar* t_i = transfer_t.data() + i * leads;
+    const Scalar* u_i = u.data() + i * fields;
+    if (fields == 1) {
+#pragma omp simd
+      for (long l = 0; l < leads; ++l) out[l] += t_i[l] * u_i[0];
+    } else {
+      for (long l = 0; l < leads; ++l) {
+        const Scalar a = t_i[l];
+        Scalar* out_l = out + l * fields;
+#pragma omp simd
+        for (long b = 0; b < fields; ++b) out_l[b] += a * u_i[b];
+      }
+    }
+  }
+}
+
 template <class Scalar>
 class CpuEnsembleSimulator final : public EnsembleSimulator {
  public:
@@ -68,7 +94,7 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
     column_.assign(a.innerIndexPtr(), a.innerIndexPtr() + a.nonZeros());
     value_.resize(static_cast<size_t>(a.nonZeros()));
     for (long k = 0; k < a.nonZeros(); ++k) value_[static_cast<size_t>(k)] = static_cast<Scalar>(a.valuePtr()[k]);
-    transfer_ = problem.transfer.template cast<Scalar>();
+    transfer_t_ = problem.transfer.transpose().template cast<Scalar>();
   }
 
   std::string description() const override {
@@ -90,7 +116,7 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
   SimulationProblem problem_;
   std::vector<std::int32_t> row_start_, column_;
   std::vector<Scalar> value_;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> transfer_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> transfer_t_;  ///< N × L
 };
 
 template <class Scalar>
@@ -132,8 +158,8 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       }
       result.sample_times.push_back(t);
       if (result.leads > 0) {
-        State y = transfer_ * u;  // L × B
-        ecg_samples.emplace_back(y.data(), y.data() + y.size());
+        ecg_samples.emplace_back();
+        transfer_fields(transfer_t_, u, ecg_samples.back());
       }
     }
     if (per_snapshot > 0 && step % per_snapshot == 0) {
@@ -163,6 +189,9 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       Scalar diffusion[kChunk];
       for (long b0 = 0; b0 < fields; b0 += kChunk) {
         const long width = std::min<long>(kChunk, fields - b0);
+        // The blocked widths accumulate a field's row in the same order, so for B ≥ 2 a field's
+        // result does not depend on how many fields share its run; B = 1 takes the faster
+        // reduction, which sums in another order (run_estimations pads such runs; docs/study.md).
         if (fields == 1) {
           diffusion[0] = row_times_vector(column, value, k0, k1, u_data);
         } else if (width == kChunk) {

@@ -9,6 +9,7 @@
 
 #include <random>
 
+#include "cardiobo/metrics.hpp"
 #include "cardiobo/vae.hpp"
 
 namespace cardiobo {

@@ -11,6 +11,7 @@
 
 #include "cardiobo/counter_rng.hpp"
 #include "cardiobo/error.hpp"
+#include "cardiobo/metrics.hpp"
 #include "cardiobo/vae.hpp"
 #include "test_support.hpp"
 

@@ -1,0 +1,185 @@
+// The ask/tell estimators' shared pieces (estimator.hpp): the record of evaluations, θ(z), the ECG
+// misfit, and the driver that runs many estimations and simulates their fields together.
+
+#include "cardiobo/estimator.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <map>
+
+#include "cardiobo/error.hpp"
+#include "cardiobo/progress.hpp"
+
+namespace cardiobo {
+
+void Estimator::record(EstimatorReport& report, const EstimatorRequest& request, const Eigen::VectorXd& values) {
+  const long q = request.fields();
+  if (values.size() != q) {
+    throw InputError(report.method + ": told " + std::to_string(values.size()) + " values for " + std::to_string(q) +
+                     " fields");
+  }
+  for (long i = 0; i < q; ++i) {
+    if (!std::isfinite(values(i))) {
+      throw InputError(report.method + ": evaluation " + std::to_string(report.evaluations() + i) + " has f = " +
+                       std::to_string(values(i)));
+    }
+  }
+  const long before = report.evaluations();
+  report.values.conservativeResize(before + q);
+  report.values.tail(q) = values;
+  for (long i = 0; i < q; ++i) {
+    report.stage.push_back(request.stage);
+    report.parameter_count.push_back(request.parameters.cols());
+    for (long j = 0; j < request.parameters.cols(); ++j) report.parameters.push_back(request.parameters(i, j));
+    if (report.best_index < 0 || values(i) > report.best_value) {
+      report.best_index = before + i;
+      report.best_value = values(i);
+      report.best_theta = request.theta.col(i);
+    }
+  }
+}
+
+MatrixRM decode_theta(VaeEngine& decoder, const VaeNormalisation& normalisation, const MatrixRM& z) {
+  // θ(z) = decoder mean mapped back (docs/estimate.md). A Bernoulli decoder's x̂ ∈ (0, 1) gives θ
+  // between the two tissue levels already; the clamp keeps a Gaussian decoder's overshoot inside
+  // the range the simulator accepts.
+  const MatrixRM theta = normalisation.to_theta(decoder.decode(z.cast<float>())).transpose();
+  return theta.cwiseMax(0.0).cwiseMin(1.0);
+}
+
+double ecg_misfit(const MatrixRM& measured, const SimulationResult& result, long field) {
+  const long samples = result.samples(), leads = result.leads;
+  if (samples != measured.rows() || leads != measured.cols()) {
+    throw InputError("estimate: the simulation gave " + std::to_string(samples) + " × " + std::to_string(leads) +
+                     " ECG samples, the measurement has " + std::to_string(measured.rows()) + " × " +
+                     std::to_string(measured.cols()));
+  }
+  const float* y = result.ecg.data() + static_cast<size_t>(field * samples * leads);
+  double sum = 0.0;
+  for (long s = 0; s < samples; ++s) {
+    for (long l = 0; l < leads; ++l) {
+      const double r = measured(s, l) - static_cast<double>(y[s * leads + l]);
+      sum += r * r;
+    }
+  }
+  return -sum;
+}
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+/// Where a task's replay stands.
+struct ReplayCursor {
+  size_t value = 0, parameter = 0;
+};
+
+/// True when @p request can be answered from the task's replay; throws when it diverges from it.
+bool answer_from_replay(const EstimationTask& task, ReplayCursor& cursor, const EstimatorRequest& request,
+                        Eigen::VectorXd& values, long task_index) {
+  const long q = request.fields();
+  if (cursor.value + static_cast<size_t>(q) > task.replay_values.size()) return false;
+  const size_t width = static_cast<size_t>(request.parameters.cols());
+  for (long i = 0; i < q; ++i) {
+    for (size_t j = 0; j < width; ++j) {
+      const size_t k = cursor.parameter + static_cast<size_t>(i) * width + j;
+      const double asked = request.parameters(i, static_cast<long>(j));
+      if (k >= task.replay_parameters.size() || std::memcmp(&asked, &task.replay_parameters[k], sizeof(double)) != 0) {
+        throw Error("estimation " + std::to_string(task_index) + ": evaluation " + std::to_string(cursor.value + i) +
+                    " asks for other parameters than its checkpoint recorded (options or inputs changed?)");
+      }
+    }
+  }
+  values = Eigen::Map<const Eigen::VectorXd>(task.replay_values.data() + cursor.value, q);
+  cursor.value += static_cast<size_t>(q);
+  cursor.parameter += static_cast<size_t>(q) * width;
+  return true;
+}
+
+}  // namespace
+
+void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOptions& options,
+                     const TaskObserver& after_tell) {
+  const long max_fields_per_run = options.max_fields_per_run;
+  long total = 0, done = 0;
+  for (const EstimationTask& task : tasks) {
+    total += task.estimator->report().budget;
+    done += task.estimator->report().evaluations();
+  }
+  Progress progress("estimations", total, "evaluations");
+  progress.advance(done);
+  std::vector<ReplayCursor> cursors(tasks.size());
+  std::vector<EstimatorRequest> requests(tasks.size());
+  for (;;) {
+    // Ask everyone; replayed answers are told at once, so a resumed task catches up before any
+    // simulation and its next request joins this round's ensemble.
+    std::map<EnsembleSimulator*, std::vector<long>> pending;
+    for (size_t t = 0; t < tasks.size(); ++t) {
+      EstimationTask& task = tasks[t];
+      for (;;) {
+        if (task.estimator->finished()) break;
+        auto mark = std::chrono::steady_clock::now();
+        requests[t] = task.estimator->ask();
+        task.seconds += seconds_since(mark);
+        if (requests[t].fields() == 0) break;
+        Eigen::VectorXd values;
+        if (!answer_from_replay(task, cursors[t], requests[t], values, static_cast<long>(t))) {
+          pending[task.simulator].push_back(static_cast<long>(t));
+          break;
+        }
+        mark = std::chrono::steady_clock::now();
+        task.estimator->tell(values);
+        task.seconds += seconds_since(mark);
+        progress.advance(values.size());
+      }
+    }
+    if (pending.empty()) break;
+    for (auto& [simulator, waiting] : pending) {
+      // Fill ensemble runs of at most max_fields_per_run fields, whole requests each.
+      size_t next = 0;
+      while (next < waiting.size()) {
+        std::vector<long> members;
+        long fields = 0;
+        while (next < waiting.size()) {
+          const long q = requests[static_cast<size_t>(waiting[next])].fields();
+          if (!members.empty() && max_fields_per_run > 0 && fields + q > max_fields_per_run) break;
+          members.push_back(waiting[next++]);
+          fields += q;
+        }
+        MatrixRM theta(requests[static_cast<size_t>(members.front())].theta.rows(), fields);
+        long column = 0;
+        for (long t : members) {
+          const MatrixRM& block = requests[static_cast<size_t>(t)].theta;
+          theta.middleCols(column, block.cols()) = block;
+          column += block.cols();
+        }
+        const auto mark = std::chrono::steady_clock::now();
+        const bool pad = options.batch_invariant && fields == 1;
+        const SimulationResult result = simulator->run(pad ? MatrixRM(theta.replicate(1, 2)) : theta);
+        const double per_field_s = seconds_since(mark) / static_cast<double>(fields);
+        column = 0;
+        for (long t : members) {
+          EstimationTask& task = tasks[static_cast<size_t>(t)];
+          const long q = requests[static_cast<size_t>(t)].fields();
+          Eigen::VectorXd values(q);
+          for (long i = 0; i < q; ++i) values(i) = ecg_misfit(*task.measured, result, column + i);
+          column += q;
+          const auto told = std::chrono::steady_clock::now();
+          task.estimator->tell(values);
+          task.seconds += seconds_since(told) + per_field_s * static_cast<double>(q);
+          if (after_tell) after_tell(t);
+          progress.advance(q);
+        }
+        spdlog::debug("estimations: one ensemble run of {} fields for {} estimations", fields, members.size());
+      }
+    }
+  }
+  progress.finish();
+}
+
+}  // namespace cardiobo

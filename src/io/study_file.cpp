@@ -1,0 +1,333 @@
+// The files of `cardiobo experiment` (io/study_file.hpp).
+
+#include "cardiobo/io/study_file.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "cardiobo/error.hpp"
+#include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/stats.hpp"
+
+namespace cardiobo {
+
+namespace {
+
+constexpr std::int64_t kStudySchemaVersion = 1;
+
+std::vector<double> as_vector(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+std::string join(const std::vector<int>& values, const char* separator) {
+  std::string text;
+  for (size_t i = 0; i < values.size(); ++i) text += (i ? separator : "") + std::to_string(values[i]);
+  return text;
+}
+
+template <class T>
+std::vector<std::int64_t> as_int64(const std::vector<T>& values) {
+  return std::vector<std::int64_t>(values.begin(), values.end());
+}
+
+void write_hierarchy(h5::File& file, const std::string& group, const std::vector<HierarchyDecision>& decisions) {
+  file.create_group(group);
+  std::vector<std::int64_t> level, partition, nodes, split;
+  std::vector<double> theta;
+  for (const HierarchyDecision& d : decisions) {
+    level.push_back(d.level);
+    partition.push_back(d.partition);
+    nodes.push_back(d.nodes);
+    theta.push_back(d.theta);
+    split.push_back(d.split ? 1 : 0);
+  }
+  file.write(group + "/level", level);
+  file.write(group + "/partition", partition);
+  file.write(group + "/nodes", nodes);
+  file.write(group + "/theta", theta);
+  file.write(group + "/split", split);
+}
+
+/// The part of a run every file holds: its trace, best θ, hierarchy and metrics.
+void write_run_body(h5::File& file, const std::string& group, const StudyRun& run) {
+  const EstimatorReport& r = run.report;
+  file.set_attribute(group, "case", run.case_id);
+  file.set_attribute(group, "heart", run.heart);
+  file.set_attribute(group, "method", run.method);
+  file.set_attribute(group, "kind", run.kind);
+  file.set_attribute(group, "segments", join(run.segments, ","));
+  file.set_attribute(group, "options", run.options);
+  file.set_attribute(group, "finished", static_cast<std::int64_t>(run.finished ? 1 : 0));
+  file.set_attribute(group, "stop_reason", r.stop_reason);
+  file.set_attribute(group, "budget", static_cast<std::int64_t>(r.budget));
+  file.set_attribute(group, "evaluations", static_cast<std::int64_t>(r.evaluations()));
+  file.set_attribute(group, "seconds", run.seconds);
+  file.set_attribute(group, "vae_reconstruction_dice", run.vae_reconstruction_dice);
+  file.write(group + "/values", as_vector(r.values));
+  file.set_attribute(group + "/values", "definition", std::string("f = -||Y_meas - Y(theta)||_F^2, mV^2"));
+  file.write(group + "/stage", as_int64(r.stage));
+  file.write(group + "/parameters", r.parameters);
+  file.write(group + "/parameter_count", as_int64(r.parameter_count));
+  file.write(group + "/truth_theta", as_vector(run.truth));
+  if (r.best_index >= 0) {
+    file.write(group + "/theta", as_vector(r.best_theta));
+    file.set_attribute(group + "/theta", "best_index", static_cast<std::int64_t>(r.best_index));
+    file.set_attribute(group + "/theta", "best_value", r.best_value);
+  }
+  if (!r.hierarchy.empty()) write_hierarchy(file, group + "/hierarchy", r.hierarchy);
+  if (run.metrics) {
+    const EstimateMetrics& m = *run.metrics;
+    file.set_attribute(group, "dice", m.dice);
+    file.set_attribute(group, "rmse", m.rmse);
+    file.set_attribute(group, "truth_infarct_fraction", m.truth_infarct_fraction);
+    file.set_attribute(group, "estimate_infarct_fraction", m.estimate_infarct_fraction);
+    file.set_attribute(group, "estimate_threshold", m.estimate_threshold);
+  }
+}
+
+std::vector<int> parse_segments(const std::string& text) {
+  std::vector<int> segments;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) segments.push_back(std::stoi(item));
+  return segments;
+}
+
+}  // namespace
+
+void write_study_run(const std::string& path, const StudyRun& run) {
+  AtomicOutput output(path);
+  {
+    h5::File file = h5::File::create(output.temporary_path());
+    file.set_display_name(path);
+    h5::write_meta(file, kStudyRunSchema, kStudySchemaVersion, "", 0);
+    write_run_body(file, "/", run);
+    file.close();
+  }
+  output.commit();
+}
+
+StudyRun read_study_run(const std::string& path) {
+  const h5::File file = h5::File::open_read(path);
+  h5::require_schema(file, kStudyRunSchema, kStudySchemaVersion);
+  StudyRun run;
+  run.case_id = file.attribute_string("/", "case");
+  run.heart = file.attribute_string("/", "heart");
+  run.method = file.attribute_string("/", "method");
+  run.kind = file.attribute_string("/", "kind");
+  run.segments = parse_segments(file.attribute_string("/", "segments"));
+  run.options = file.attribute_string("/", "options");
+  run.finished = file.attribute_int("/", "finished") != 0;
+  run.seconds = file.attribute_double("/", "seconds");
+  run.vae_reconstruction_dice = file.attribute_double("/", "vae_reconstruction_dice");
+  EstimatorReport& r = run.report;
+  r.method = run.kind;
+  r.stop_reason = file.attribute_string("/", "stop_reason");
+  r.budget = file.attribute_int("/", "budget");
+  const long n = file.attribute_int("/", "evaluations");
+  const std::vector<double> values = file.read_vector<double>("/values", n);
+  r.values = Eigen::Map<const Eigen::VectorXd>(values.data(), n);
+  for (std::int64_t s : file.read_vector<std::int64_t>("/stage", n)) r.stage.push_back(static_cast<long>(s));
+  long total = 0;
+  for (std::int64_t p : file.read_vector<std::int64_t>("/parameter_count", n)) {
+    r.parameter_count.push_back(static_cast<long>(p));
+    total += p;
+  }
+  r.parameters = file.read_vector<double>("/parameters", total);
+  const std::vector<double> truth = file.read_vector<double>("/truth_theta", -1);
+  run.truth = Eigen::Map<const Eigen::VectorXd>(truth.data(), static_cast<long>(truth.size()));
+  if (file.exists("/theta")) {
+    const std::vector<double> best = file.read_vector<double>("/theta", run.truth.size());
+    r.best_theta = Eigen::Map<const Eigen::VectorXd>(best.data(), static_cast<long>(best.size()));
+    r.best_index = file.attribute_int("/theta", "best_index");
+    r.best_value = file.attribute_double("/theta", "best_value");
+  }
+  if (file.exists("/hierarchy")) {
+    const auto level = file.read_vector<std::int64_t>("/hierarchy/level", -1);
+    const long rows = static_cast<long>(level.size());
+    const auto partition = file.read_vector<std::int64_t>("/hierarchy/partition", rows);
+    const auto nodes = file.read_vector<std::int64_t>("/hierarchy/nodes", rows);
+    const auto theta = file.read_vector<double>("/hierarchy/theta", rows);
+    const auto split = file.read_vector<std::int64_t>("/hierarchy/split", rows);
+    for (size_t i = 0; i < level.size(); ++i) {
+      r.hierarchy.push_back({static_cast<long>(level[i]), static_cast<long>(partition[i]), static_cast<long>(nodes[i]),
+                             theta[i], split[i] != 0});
+    }
+  }
+  if (file.has_attribute("/", "dice")) {
+    EstimateMetrics m;
+    m.dice = file.attribute_double("/", "dice");
+    m.rmse = file.attribute_double("/", "rmse");
+    m.truth_infarct_fraction = file.attribute_double("/", "truth_infarct_fraction");
+    m.estimate_infarct_fraction = file.attribute_double("/", "estimate_infarct_fraction");
+    m.estimate_threshold = file.attribute_double("/", "estimate_threshold");
+    run.metrics = m;
+  }
+  return run;
+}
+
+void write_study_results(const std::string& path, const StudyConfig& study,
+                         const std::vector<StudyHeartGeometry>& hearts, const std::vector<StudyRun>& runs) {
+  AtomicOutput output(path);
+  {
+    h5::File file = h5::File::create(output.temporary_path());
+    file.set_display_name(path);
+    h5::write_meta(file, kExperimentSchema, kStudySchemaVersion, "", study.seed);
+    file.set_attribute("/", "study", study.name);
+    file.set_attribute("/", "reference_method", study.reference_method);
+    file.set_attribute("/", "snr_db", study.snr_db);
+    file.create_group("/hearts");
+    for (const StudyHeartGeometry& heart : hearts) {
+      const std::string group = "/hearts/" + heart.name;
+      file.create_group(group);
+      file.write_matrix(group + "/nodes", heart.heart->nodes);
+      file.write(group + "/segment", std::vector<std::int64_t>(heart.heart->segment.begin(), heart.heart->segment.end()));
+    }
+    file.create_group("/cases");
+    std::set<std::string> cases;
+    for (const StudyRun& run : runs) {
+      const std::string case_group = "/cases/" + run.case_id;
+      if (cases.insert(run.case_id).second) {
+        file.create_group(case_group);
+        file.set_attribute(case_group, "heart", run.heart);
+        file.set_attribute(case_group, "segments", join(run.segments, ","));
+        file.set_attribute(case_group, "vae_reconstruction_dice", run.vae_reconstruction_dice);
+        file.write(case_group + "/truth_theta", as_vector(run.truth));
+        file.create_group(case_group + "/methods");
+      }
+      const std::string group = case_group + "/methods/" + run.method;
+      file.create_group(group);
+      write_run_body(file, group, run);
+    }
+    file.close();
+  }
+  output.commit();
+}
+
+void write_study_csv(const std::string& path, const std::vector<StudyRun>& runs) {
+  AtomicOutput output(path);
+  {
+    std::ofstream csv(output.temporary_path());
+    csv.precision(8);
+    csv << "case,heart,segments,method,kind,evaluations,budget,dice,rmse,truth_infarct_fraction,"
+           "estimate_infarct_fraction,vae_reconstruction_dice,best_value,seconds,stop_reason\n";
+    for (const StudyRun& run : runs) {
+      // An unfinished run has no metrics: NaN, never a Dice of 0 that reads like a result.
+      EstimateMetrics m = run.metrics.value_or(EstimateMetrics{});
+      if (!run.metrics) m.dice = m.rmse = m.truth_infarct_fraction = m.estimate_infarct_fraction = NAN;
+      csv << run.case_id << ',' << run.heart << ',' << join(run.segments, " ") << ',' << run.method << ',' << run.kind
+          << ',' << run.report.evaluations() << ',' << run.report.budget << ',' << m.dice << ',' << m.rmse << ','
+          << m.truth_infarct_fraction << ',' << m.estimate_infarct_fraction << ',' << run.vae_reconstruction_dice << ','
+          << run.report.best_value << ',' << run.seconds << ',' << run.report.stop_reason << '\n';
+    }
+    if (!csv) throw FileError(path + ": cannot write");
+  }
+  output.commit();
+}
+
+namespace {
+
+std::string format(double value, int digits = 3) {
+  if (!std::isfinite(value)) return "–";
+  std::ostringstream text;
+  text.setf(std::ios::fixed);
+  text.precision(digits);
+  text << value;
+  return text.str();
+}
+
+std::string p_value(double p) {
+  if (!std::isfinite(p)) return "–";
+  std::ostringstream text;
+  text.precision(2);
+  text << (p < 1e-4 ? std::scientific : std::fixed) << p;
+  return text.str();
+}
+
+std::string mean_sd(const SampleSummary& s, int digits) {
+  return format(s.mean, digits) + " ± " + format(s.sd, digits) + " (median " + format(s.median, digits) + ")";
+}
+
+}  // namespace
+
+void write_study_summary(const std::string& path, const StudyConfig& study, const std::vector<StudyRun>& runs) {
+  std::vector<std::string> methods;
+  for (const StudyMethod& method : study.methods) methods.push_back(method.name);
+  // case → method → run, finished runs only
+  std::map<std::string, std::map<std::string, const StudyRun*>> table;
+  std::set<std::string> cases;
+  for (const StudyRun& run : runs) {
+    cases.insert(run.case_id);
+    if (run.finished && run.metrics) table[run.case_id][run.method] = &run;
+  }
+  AtomicOutput output(path);
+  {
+    std::ofstream md(output.temporary_path());
+    md << "# Study " << study.name << "\n\n";
+    md << cases.size() << " cases on " << study.hearts.size() << " heart(s), " << methods.size()
+       << " methods, measured ECG at " << study.snr_db << " dB SNR. Dice: truth θ ≥ " << kTruthInfarctThreshold
+       << " against the estimate ≥ its Otsu threshold. Figures: `tools/plot_study.py` (docs/study.md).\n\n";
+    md << "| method | cases | Dice | RMSE | evaluations | seconds |\n|---|---|---|---|---|---|\n";
+    for (const std::string& method : methods) {
+      std::vector<double> dice, rmse, evaluations, seconds;
+      for (const auto& [id, row] : table) {
+        const auto found = row.find(method);
+        if (found == row.end()) continue;
+        dice.push_back(found->second->metrics->dice);
+        rmse.push_back(found->second->metrics->rmse);
+        evaluations.push_back(static_cast<double>(found->second->report.evaluations()));
+        seconds.push_back(found->second->seconds);
+      }
+      md << "| " << method << " | " << dice.size() << " | " << mean_sd(summarise_sample(dice), 3) << " | "
+         << mean_sd(summarise_sample(rmse), 4) << " | " << mean_sd(summarise_sample(evaluations), 0) << " | "
+         << mean_sd(summarise_sample(seconds), 1) << " |\n";
+    }
+    std::vector<double> reconstruction;
+    for (const auto& [id, row] : table) {
+      if (!row.empty() && std::isfinite(row.begin()->second->vae_reconstruction_dice)) {
+        reconstruction.push_back(row.begin()->second->vae_reconstruction_dice);
+      }
+    }
+    if (!reconstruction.empty()) {
+      md << "\nThe truth's own encode → decode through the default VAE: Dice "
+         << mean_sd(summarise_sample(reconstruction), 3) << " over " << reconstruction.size()
+         << " cases (the share of the error the VAE alone accounts for).\n";
+    }
+    md << "\n## Paired tests against " << study.reference_method << "\n\n"
+       << "Two-sided, over the cases both methods finished; positive differences favour " << study.reference_method
+       << " (higher Dice, lower RMSE).\n\n"
+       << "| method | pairs | ΔDice mean | t-test p | Wilcoxon p | ΔRMSE mean | t-test p | Wilcoxon p |\n"
+       << "|---|---|---|---|---|---|---|---|\n";
+    for (const std::string& method : methods) {
+      if (method == study.reference_method) continue;
+      std::vector<double> dice_ref, dice_other, rmse_ref, rmse_other;
+      for (const auto& [id, row] : table) {
+        const auto ref = row.find(study.reference_method), other = row.find(method);
+        if (ref == row.end() || other == row.end()) continue;
+        dice_ref.push_back(ref->second->metrics->dice);
+        dice_other.push_back(other->second->metrics->dice);
+        // RMSE: lower is better, so the reference's advantage is other − reference.
+        rmse_ref.push_back(other->second->metrics->rmse);
+        rmse_other.push_back(ref->second->metrics->rmse);
+      }
+      const PairedTest dice_t = paired_t_test(dice_ref, dice_other), dice_w = wilcoxon_signed_rank(dice_ref, dice_other);
+      const PairedTest rmse_t = paired_t_test(rmse_ref, rmse_other), rmse_w = wilcoxon_signed_rank(rmse_ref, rmse_other);
+      double dice_mean = 0.0, rmse_mean = 0.0;
+      for (size_t i = 0; i < dice_ref.size(); ++i) {
+        dice_mean += (dice_ref[i] - dice_other[i]) / static_cast<double>(dice_ref.size());
+        rmse_mean += (rmse_ref[i] - rmse_other[i]) / static_cast<double>(dice_ref.size());
+      }
+      md << "| " << method << " | " << dice_ref.size() << " | " << format(dice_ref.empty() ? NAN : dice_mean) << " | "
+         << p_value(dice_t.p_value) << " | " << p_value(dice_w.p_value) << " | "
+         << format(dice_ref.empty() ? NAN : rmse_mean, 4) << " | " << p_value(rmse_t.p_value) << " | "
+         << p_value(rmse_w.p_value) << " |\n";
+    }
+    md << "\nPer case: `results.csv`; estimates, traces and FH's tree: `results.h5`.\n";
+    if (!md) throw FileError(path + ": cannot write");
+  }
+  output.commit();
+}
+
+}  // namespace cardiobo

@@ -1,0 +1,157 @@
+// `cardiobo experiment` end to end on configs/experiments/ci.yaml (docs/study.md): every output, a
+// killed study resumed, the ensemble across estimations against one field per run, and bad input.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/study_file.hpp"
+#include "estimate_fixture.hpp"
+#include "test_support.hpp"
+
+namespace cardiobo {
+namespace {
+
+namespace fs = std::filesystem;
+using test::expect_clean_failure;
+using test::run_cardiobo;
+
+/// A folder with ci.yaml and its inputs beside it (the fixture's heart and VAE).
+std::string study_folder(const std::string& yaml_text = "") {
+  const test::EstimateInputs& in = test::estimate_inputs();
+  const fs::path folder = test::scratch_dir();
+  fs::copy_file(in.heart, folder / "small.h5");
+  fs::copy_file(in.vae, folder / "small_vae.h5");
+  fs::copy_file(in.other_vae, folder / "other_vae.h5");
+  if (yaml_text.empty()) {
+    fs::copy_file(test::source_path("configs/experiments/ci.yaml"), folder / "ci.yaml");
+  } else {
+    std::ofstream(folder / "ci.yaml") << yaml_text;
+  }
+  return folder.string();
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+/// results.csv without its seconds column (wall time differs between runs).
+std::string csv_without_seconds(const std::string& path) {
+  std::ifstream in(path);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream row(line);
+    std::string cell;
+    while (std::getline(row, cell, ',')) cells.push_back(cell);
+    for (size_t i = 0; i < cells.size(); ++i) {
+      if (i != 13) out += cells[i] + ",";
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+constexpr long kCases = 2, kMethods = 6;
+
+class CliExperiment : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto& in = test::estimate_inputs();
+    ASSERT_TRUE(in.ok) << in.log;
+  }
+};
+
+TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv) {
+  const std::string folder = study_folder();
+  const std::string out = folder + "/out";
+  const auto run = run_cardiobo("experiment " + folder + "/ci.yaml -o " + out);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const std::string csv = csv_without_seconds(out + "/results.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + kCases * kMethods) << csv;
+  for (const char* method : {"bo-ei,", "bo-ei-iso,", "bo-ei-post1,", "bo-ei-postK,", "fs,", "fh,"}) {
+    EXPECT_NE(csv.find(method), std::string::npos) << method;
+  }
+  const std::string summary = read_text(out + "/summary.md");
+  EXPECT_NE(summary.find("| fs | 2 |"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("Paired tests against bo-ei-post1"), std::string::npos) << summary;
+  const h5::File results = h5::File::open_read(out + "/results.h5");
+  EXPECT_EQ(results.attribute_string("/meta", "schema"), kExperimentSchema);
+  EXPECT_TRUE(results.exists("/cases/small-lateral/methods/fh/hierarchy/split"));
+
+  // A killed study: one run finished (kept), one half done (a checkpoint), the rest never started.
+  const std::string fs_run = out + "/runs/small-lateral/fs.h5";
+  const std::string kept = out + "/runs/small-lateral/bo-ei.h5";
+  const auto kept_time = fs::last_write_time(kept);
+  StudyRun half = read_study_run(fs_run);
+  const long done = half.report.evaluations() / 2;
+  long parameters = 0;
+  for (long i = 0; i < done; ++i) parameters += half.report.parameter_count[static_cast<size_t>(i)];
+  half.report.values.conservativeResize(done);
+  half.report.stage.resize(static_cast<size_t>(done));
+  half.report.parameter_count.resize(static_cast<size_t>(done));
+  half.report.parameters.resize(static_cast<size_t>(parameters));
+  half.finished = false;
+  half.metrics.reset();
+  write_study_run(out + "/runs/small-lateral/fs.checkpoint.h5", half);
+  fs::remove(fs_run);
+  for (const auto& entry : fs::directory_iterator(out + "/runs")) {
+    if (entry.path().filename() != "small-lateral") fs::remove_all(entry.path());
+  }
+  for (const char* method : {"bo-ei-iso", "bo-ei-post1", "bo-ei-postK", "fh"}) {
+    fs::remove(out + "/runs/small-lateral/" + std::string(method) + ".h5");
+  }
+  fs::remove(out + "/results.csv");
+  const auto resumed = run_cardiobo("experiment " + folder + "/ci.yaml -o " + out);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("1 resumed from checkpoints"), std::string::npos) << resumed.output;
+  EXPECT_NE(resumed.output.find("1 finished earlier"), std::string::npos) << resumed.output;
+  EXPECT_EQ(fs::last_write_time(kept), kept_time) << "a finished run was redone";
+  EXPECT_FALSE(fs::exists(out + "/runs/small-lateral/fs.checkpoint.h5"));
+  EXPECT_EQ(csv_without_seconds(out + "/results.csv"), csv);
+}
+
+TEST_F(CliExperiment, EnsembleAcrossEstimationsGivesTheResultsOfOneFieldPerRun) {
+  const std::string folder = study_folder();
+  const auto together = run_cardiobo("experiment " + folder + "/ci.yaml -o " + folder + "/together");
+  ASSERT_EQ(together.exit_code, 0) << together.output;
+  const auto alone = run_cardiobo("experiment " + folder + "/ci.yaml --max-fields-per-run 1 -o " + folder +
+                                  "/alone");
+  ASSERT_EQ(alone.exit_code, 0) << alone.output;
+  EXPECT_EQ(csv_without_seconds(folder + "/alone/results.csv"), csv_without_seconds(folder + "/together/results.csv"));
+}
+
+TEST_F(CliExperiment, RefusesABadStudyWithOneLineBeforeAnySimulation) {
+  const std::string base = read_text(test::source_path("configs/experiments/ci.yaml"));
+  const auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string text = base;
+    const size_t at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return text.replace(at, from.size(), to);
+  };
+  struct Case {
+    std::string yaml;
+    std::vector<std::string> fragments;
+  };
+  const std::vector<Case> cases = {
+      {replaced("kind: fs,", "kind: fsx,"), {"ci.yaml", "methods[4].kind", "fsx"}},
+      {replaced("snr_db: 20", "snr_db: 20\ncolour: red"), {"ci.yaml", "colour"}},
+      {replaced("{id: small-lateral, heart: small,", "{id: small-lateral, heart: big,"), {"ci.yaml", "cases.list[0].heart", "big"}},
+      {replaced("segments: [5, 6, 11, 12]", "segments: [5, 19]"), {"ci.yaml", "cases.list[0].segments"}},
+      {replaced("vae: small_vae.h5", "vae: other_vae.h5"), {"other_vae.h5", "another heart"}},
+  };
+  for (const Case& c : cases) {
+    const std::string folder = study_folder(c.yaml);
+    const std::string line = expect_clean_failure("experiment " + folder + "/ci.yaml -o " + folder + "/out", c.fragments);
+    EXPECT_FALSE(fs::exists(folder + "/out/runs")) << line;
+  }
+}
+
+}  // namespace
+}  // namespace cardiobo
