@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
+#include <set>
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/cluster_tree.hpp"
@@ -17,6 +19,7 @@
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/metrics.hpp"
+#include "cardiobo/study.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
@@ -199,6 +202,51 @@ TEST_F(Estimators, ReplayedValuesResumeARunToTheSameEnd) {
   tasks[0].estimator = diverged.get();
   tasks[0].replay_parameters[0] += 0.01;
   EXPECT_THROW(run_estimations(tasks), Error);
+}
+
+}  // namespace
+}  // namespace cardiobo
+
+namespace cardiobo {
+namespace {
+
+TEST_F(Estimators, GeneratedCasesAreDistinctConnectedSegmentCombinationsInTheSizeRange) {
+  const Heart& heart = planted().geometry.heart;
+  CaseGenerator generator;
+  generator.per_heart = 9;
+  generator.min_fraction = 0.02;
+  generator.max_fraction = 0.40;
+  const std::vector<StudyCase> cases = generate_segment_cases(heart, "small", generator, 0);
+  ASSERT_EQ(cases.size(), 9u);
+  const std::vector<std::vector<int>> adjacency = segment_adjacency(heart);
+  std::set<std::vector<int>> seen;
+  std::set<int> first_segments;
+  for (const StudyCase& c : cases) {
+    EXPECT_TRUE(seen.insert(c.segments).second) << c.id;
+    const double fraction = segment_fraction(heart, c.segments);
+    EXPECT_GE(fraction, generator.min_fraction) << c.id;
+    EXPECT_LE(fraction, generator.max_fraction) << c.id;
+    EXPECT_LE(static_cast<long>(c.segments.size()), generator.max_segments) << c.id;
+    // Connected: a walk over adjacent chosen segments reaches them all.
+    std::set<int> reached = {c.segments.front()}, frontier = reached;
+    while (!frontier.empty()) {
+      std::set<int> next;
+      for (int s : frontier) {
+        for (int t : adjacency[static_cast<size_t>(s)]) {
+          if (std::count(c.segments.begin(), c.segments.end(), t) && reached.insert(t).second) next.insert(t);
+        }
+      }
+      frontier = next;
+    }
+    EXPECT_EQ(reached.size(), c.segments.size()) << c.id << " is not connected";
+    first_segments.insert(c.segments.front());
+  }
+  EXPECT_GE(first_segments.size(), 5u) << "the cases should spread over the heart";
+  // A pure function of its seed.
+  const std::vector<StudyCase> again = generate_segment_cases(heart, "small", generator, 0);
+  for (size_t k = 0; k < cases.size(); ++k) EXPECT_EQ(again[k].segments, cases[k].segments);
+  // Segment 7's neighbours on the generated heart include segment 8 beside it on the mid ring.
+  EXPECT_TRUE(std::count(adjacency[7].begin(), adjacency[7].end(), 8));
 }
 
 }  // namespace
