@@ -64,6 +64,10 @@ class Estimator {
   virtual ~Estimator() = default;
   /// @brief The next fields to simulate (0 columns when finished). Not called twice without a tell().
   virtual EstimatorRequest ask() = 0;
+  /// @brief Does the part of the next ask() that touches nothing shared (a BO proposal: GP fit and
+  ///        acquisition), so that the driver can run it for many estimators at once on the host's
+  ///        threads. ask() does it itself when it was not done.
+  virtual void prepare_ask() {}
   /// @brief f of each field of the last ask, in order. InputError on a size mismatch or non-finite f.
   virtual void tell(const Eigen::VectorXd& values) = 0;
   virtual const EstimatorReport& report() const = 0;
@@ -123,6 +127,11 @@ std::unique_ptr<Estimator> make_hierarchy_estimator(const Heart& heart, ClusterT
 ///        InputError when the sampling differs.
 double ecg_misfit(const MatrixRM& measured, const SimulationResult& result, long field);
 
+/// @brief @p simulator's run of @p theta, a lone field simulated beside a copy of itself: on the CPU
+///        a field's result then does not depend on how many fields share its run (see
+///        EstimationRunOptions::batch_invariant). The result holds the copy's fields too.
+SimulationResult simulate_batch_invariant(EnsembleSimulator& simulator, const MatrixRM& theta);
+
 /// @brief One estimation the driver runs.
 struct EstimationTask {
   Estimator* estimator = nullptr;
@@ -149,7 +158,9 @@ struct EstimationRunOptions {
   bool batch_invariant = true;
 };
 
-/// @brief Runs every task to its end, in rounds: every unfinished estimator is asked; replayed
+/// @brief Runs every task to its end, in rounds: every unfinished estimator prepares its ask (in
+///        parallel over the OpenMP threads; each estimator's proposal is a pure function of its
+///        own state, so the results do not depend on the thread count) and is asked; replayed
 ///        answers are told at once; the other fields are simulated together, one ensemble run per
 ///        simulator of at most options.max_fields_per_run fields, and each estimator is told its
 ///        values. A progress line with rate and ETA over the tasks' budgets.

@@ -116,7 +116,9 @@ void measure(std::vector<CaseContext*>& cases, const StudyConfig& study) {
       theta(i, static_cast<long>(c)) = cases[c]->truth(nearest);
     }
   }
-  const SimulationResult result = on.simulator->run(theta);
+  // As the estimations' runs, so that a case's measurement does not depend on which cases share
+  // its rank.
+  const SimulationResult result = simulate_batch_invariant(*on.simulator, theta);
   const long samples = result.samples(), leads = result.leads;
   for (size_t c = 0; c < cases.size(); ++c) {
     MatrixRM ecg(samples, leads);

@@ -8,6 +8,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <exception>
+#include <algorithm>
 #include <map>
 
 #include "cardiobo/error.hpp"
@@ -68,6 +70,10 @@ double ecg_misfit(const MatrixRM& measured, const SimulationResult& result, long
   return -sum;
 }
 
+SimulationResult simulate_batch_invariant(EnsembleSimulator& simulator, const MatrixRM& theta) {
+  return theta.cols() == 1 ? simulator.run(MatrixRM(theta.replicate(1, 2))) : simulator.run(theta);
+}
+
 namespace {
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -116,6 +122,25 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
   std::vector<ReplayCursor> cursors(tasks.size());
   std::vector<EstimatorRequest> requests(tasks.size());
   for (;;) {
+    // The proposals (GP fits, acquisition) of every unfinished estimator at once.
+    std::vector<std::exception_ptr> failures(tasks.size());
+    const auto prepare_start = std::chrono::steady_clock::now();
+#pragma omp parallel for schedule(dynamic)
+    for (long t = 0; t < static_cast<long>(tasks.size()); ++t) {
+      try {
+        if (!tasks[static_cast<size_t>(t)].estimator->finished()) tasks[static_cast<size_t>(t)].estimator->prepare_ask();
+      } catch (...) {
+        failures[static_cast<size_t>(t)] = std::current_exception();
+      }
+    }
+    for (const std::exception_ptr& failure : failures) {
+      if (failure) std::rethrow_exception(failure);
+    }
+    // Wall time shared evenly among the estimators that prepared: their proposals ran side by side.
+    long preparing = 0;
+    for (const EstimationTask& task : tasks) preparing += task.estimator->finished() ? 0 : 1;
+    const double prepare_share_s = seconds_since(prepare_start) / static_cast<double>(std::max(1L, preparing));
+    for (EstimationTask& task : tasks) task.seconds += task.estimator->finished() ? 0.0 : prepare_share_s;
     // Ask everyone; replayed answers are told at once, so a resumed task catches up before any
     // simulation and its next request joins this round's ensemble.
     std::map<EnsembleSimulator*, std::vector<long>> pending;
@@ -159,8 +184,8 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
           column += block.cols();
         }
         const auto mark = std::chrono::steady_clock::now();
-        const bool pad = options.batch_invariant && fields == 1;
-        const SimulationResult result = simulator->run(pad ? MatrixRM(theta.replicate(1, 2)) : theta);
+        const SimulationResult result =
+            options.batch_invariant ? simulate_batch_invariant(*simulator, theta) : simulator->run(theta);
         const double per_field_s = seconds_since(mark) / static_cast<double>(fields);
         column = 0;
         for (long t : members) {

@@ -10,13 +10,14 @@
 #include "cardiobo/counter_rng.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/estimator.hpp"
+#include "core/bayes_opt_estimator.hpp"
 #include "cardiobo/infarct.hpp"
 
 namespace cardiobo {
 
 namespace {
 
-class HierarchyEstimator final : public Estimator {
+class HierarchyEstimator final : public BayesOptEstimator {
  public:
   HierarchyEstimator(const Heart& heart, ClusterTree tree, const HierarchySearchOptions& options)
       : tree_(std::move(tree)), options_(options), theta_(Eigen::VectorXd::Constant(heart.size(), kHealthyTheta)) {
@@ -36,28 +37,15 @@ class HierarchyEstimator final : public Estimator {
     start_level();
   }
 
-  EstimatorRequest ask() override {
-    EstimatorRequest request;
-    if (finished_) return request;
-    proposal_ = propose(state_, bo_);
-    const long q = proposal_.points.rows();
-    request.parameters = proposal_.points;
-    request.theta.resize(theta_.size(), q);
-    for (long i = 0; i < q; ++i) request.theta.col(i) = field_with(proposal_.points.row(i).transpose());
-    request.stage = level_;
-    asked_ = request;
-    return request;
-  }
-
-  void tell(const Eigen::VectorXd& values) override {
-    record(report_, asked_, values);
-    observe(state_, proposal_, values);
-    if (state_.evaluations() >= bo_.budget) finish_level();
-  }
-
-  const EstimatorReport& report() const override { return report_; }
-
  private:
+  MatrixRM fields_of(const MatrixRM& points) override {
+    MatrixRM theta(theta_.size(), points.rows());
+    for (long i = 0; i < points.rows(); ++i) theta.col(i) = field_with(points.row(i).transpose());
+    return theta;
+  }
+  long stage() const override { return level_; }
+  void budget_spent() override { finish_level(); }
+
   /// The tree cut into @p count clusters: from the root, the latest merge undone until there are
   /// that many (or only leaves), in node order.
   std::vector<long> top_clusters(long count) const {
@@ -152,10 +140,6 @@ class HierarchyEstimator final : public Estimator {
     start_level();
   }
 
-  void stop(const std::string& reason) {
-    finished_ = true;
-    report_.stop_reason = reason;
-  }
 
   ClusterTree tree_;
   HierarchySearchOptions options_;
@@ -163,11 +147,6 @@ class HierarchyEstimator final : public Estimator {
   long level_ = 0;
   std::vector<long> active_, waiting_;
   std::vector<std::vector<long>> members_;  ///< of each active partition
-  BayesOptOptions bo_;
-  BayesOptState state_;
-  BayesOptProposal proposal_;
-  EstimatorRequest asked_;
-  EstimatorReport report_;
 };
 
 }  // namespace

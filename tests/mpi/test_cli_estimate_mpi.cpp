@@ -1,12 +1,9 @@
-// `mpirun -n 2 cardiobo estimate` against a serial run of the same estimation (the reference):
-// rank 0 optimises and the batch's points are split over the ranks. The initial design, the
-// iteration structure and the decoded θ do not depend on the rank count; the simulated values do
-// in the last float32 bits, because the CPU ensemble simulator's per-field result depends on the
-// number of fields in a run (its ECG is an Eigen GEMM over the fields; docs/estimate.md, "MPI").
-// f sums 151 × 120 squared float32 residuals, each rounded at ~6e-8 relative, so values agree to
-// 1e-5 relative, and the proposals they lead to within 1e-3 of the box width 8 (observed: 1e-6
-// and 1e-6). Bit-identical traces need a batch-width-independent simulator (reported open).
-// Run as a plain program that launches mpirun itself (label mpi).
+// `mpirun -n 2` against serial runs: `cardiobo estimate` (rank 0 optimises, the batch's points are
+// split over the ranks) and `cardiobo experiment` (the cases are split over the ranks). The CPU
+// simulator's result for a field does not depend on the other fields of its run once a run holds
+// two or more (its ECG is summed node by node in a fixed order; docs/study.md), and every share
+// here holds at least two, so the traces are bit-identical. Run as a plain program that launches
+// mpirun itself (label mpi).
 
 #include <gtest/gtest.h>
 
@@ -28,7 +25,7 @@ TEST(MpiEstimate, TwoRanksFollowTheSerialTrace) {
                                 " --budget 13 --batch 4 --seed 5 -o ";
   const auto serial = test::run_cardiobo(arguments + dir + "/serial.h5");
   ASSERT_EQ(serial.exit_code, 0) << serial.output;
-  // Batches of 4 split 2 + 2, and the initial design of 5 splits 3 + 2.
+  // Batches of 4 split 2 + 2, and the initial design of 5 splits 3 + 2: no share of one field.
   const std::string command = std::string(CARDIOBO_MPIRUN) + " " + CARDIOBO_EXECUTABLE + arguments + dir + "/mpi.h5 2>&1";
   const int status = std::system(command.c_str());
   ASSERT_EQ(status, 0) << command;
@@ -36,12 +33,19 @@ TEST(MpiEstimate, TwoRanksFollowTheSerialTrace) {
   ASSERT_EQ(b.evaluations(), 13);
   EXPECT_EQ(a.point_iteration, b.point_iteration);
   EXPECT_EQ(a.iterations, b.iterations);
-  EXPECT_EQ(a.points.topRows(5), b.points.topRows(5));  // the initial design: no values involved
-  for (long i = 0; i < 13; ++i) {
-    EXPECT_NEAR(a.values(i), b.values(i), 1e-5 * std::abs(a.values(i))) << "evaluation " << i;
-    EXPECT_LT((a.points.row(i) - b.points.row(i)).cwiseAbs().maxCoeff(), 1e-3) << "evaluation " << i;
-  }
+  EXPECT_TRUE(same_trace(a, b));
   EXPECT_EQ(h5::File::open_read(dir + "/mpi.h5").attribute_int("/meta", "ranks"), 2);
+}
+
+TEST(MpiExperiment, TwoRanksGiveTheSerialResults) {
+  ASSERT_TRUE(test::estimate_inputs().ok) << test::estimate_inputs().log;
+  const std::string folder = test::study_folder();
+  const auto serial = test::run_cardiobo("experiment -q " + folder + "/ci.yaml -o " + folder + "/serial");
+  ASSERT_EQ(serial.exit_code, 0) << serial.output;
+  const std::string command = std::string(CARDIOBO_MPIRUN) + " " + CARDIOBO_EXECUTABLE + " experiment -q " + folder +
+                              "/ci.yaml -o " + folder + "/mpi 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  EXPECT_EQ(test::csv_without_seconds(folder + "/mpi/results.csv"), test::csv_without_seconds(folder + "/serial/results.csv"));
 }
 
 }  // namespace

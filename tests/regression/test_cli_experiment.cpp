@@ -18,45 +18,9 @@ namespace {
 namespace fs = std::filesystem;
 using test::expect_clean_failure;
 using test::run_cardiobo;
-
-/// A folder with ci.yaml and its inputs beside it (the fixture's heart and VAE).
-std::string study_folder(const std::string& yaml_text = "") {
-  const test::EstimateInputs& in = test::estimate_inputs();
-  const fs::path folder = test::scratch_dir();
-  fs::copy_file(in.heart, folder / "small.h5");
-  fs::copy_file(in.vae, folder / "small_vae.h5");
-  fs::copy_file(in.other_vae, folder / "other_vae.h5");
-  if (yaml_text.empty()) {
-    fs::copy_file(test::source_path("configs/experiments/ci.yaml"), folder / "ci.yaml");
-  } else {
-    std::ofstream(folder / "ci.yaml") << yaml_text;
-  }
-  return folder.string();
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-/// results.csv without its seconds column (wall time differs between runs).
-std::string csv_without_seconds(const std::string& path) {
-  std::ifstream in(path);
-  std::string line, out;
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::stringstream row(line);
-    std::string cell;
-    while (std::getline(row, cell, ',')) cells.push_back(cell);
-    for (size_t i = 0; i < cells.size(); ++i) {
-      if (i != 13) out += cells[i] + ",";
-    }
-    out += "\n";
-  }
-  return out;
-}
+using test::csv_without_seconds;
+using test::read_text;
+using test::study_folder;
 
 constexpr long kCases = 2, kMethods = 6;
 

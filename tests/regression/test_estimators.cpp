@@ -3,6 +3,7 @@
 // many fields it simulates together.
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <map>
@@ -180,6 +181,34 @@ TEST_F(Estimators, EstimationsRunTogetherGiveTheirResultsAlone) {
   EXPECT_EQ(fs_estimator->report().values, fs_alone.values);
   EXPECT_EQ(fh_estimator->report().values, fh_alone.values);
   EXPECT_EQ(fh_estimator->report().parameters, fh_alone.parameters);
+}
+
+TEST_F(Estimators, ProposalsPreparedOnSeveralThreadsGiveTheResultsOfOne) {
+  const Heart& heart = planted().geometry.heart;
+  const ClusterTree tree = average_linkage_tree(heart.nodes);
+  const auto run = [&](int threads) {
+    std::vector<std::unique_ptr<Estimator>> estimators;
+    std::vector<EstimationTask> tasks;
+    for (std::uint64_t seed : {1, 2, 3}) {
+      HierarchySearchOptions fh;
+      fh.budget = 30;
+      fh.seed = seed;
+      estimators.push_back(make_hierarchy_estimator(heart, tree, fh));
+      EstimationTask task;
+      task.estimator = estimators.back().get();
+      task.simulator = planted().simulator.get();
+      task.measured = &planted().measured;
+      tasks.push_back(task);
+    }
+    const int before = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    run_estimations(tasks);
+    omp_set_num_threads(before);
+    std::vector<Eigen::VectorXd> values;
+    for (const auto& estimator : estimators) values.push_back(estimator->report().values);
+    return values;
+  };
+  EXPECT_EQ(run(3), run(1));
 }
 
 TEST_F(Estimators, ReplayedValuesResumeARunToTheSameEnd) {

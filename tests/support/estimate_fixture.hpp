@@ -1,11 +1,13 @@
 #pragma once
 // The inputs of the `cardiobo estimate` suites (tests/regression/test_cli_estimate.cpp and
-// tests/mpi/test_cli_estimate_mpi.cpp): a tiny VAE of the shared 600-node heart trained by the
+// tests/mpi/test_cli_estimate_mpi.cpp) and of `cardiobo experiment`: a tiny VAE of the shared 600-node heart trained by the
 // CLI, a synthetic measurement, and a VAE of another heart; plus a reader of the trace.
 
 #include <Eigen/Core>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <vector>
 #include <string>
 #include <unistd.h>
 
@@ -70,6 +72,46 @@ inline const EstimateInputs& estimate_inputs() {
     return in;
   }();
   return inputs;
+}
+
+/// A folder with ci.yaml and its inputs beside it (the fixture's heart and VAE).
+inline std::string study_folder(const std::string& yaml_text = "") {
+  namespace fs = std::filesystem;
+  const EstimateInputs& in = estimate_inputs();
+  const fs::path folder = scratch_dir();
+  fs::copy_file(in.heart, folder / "small.h5");
+  fs::copy_file(in.vae, folder / "small_vae.h5");
+  fs::copy_file(in.other_vae, folder / "other_vae.h5");
+  if (yaml_text.empty()) {
+    fs::copy_file(source_path("configs/experiments/ci.yaml"), folder / "ci.yaml");
+  } else {
+    std::ofstream(folder / "ci.yaml") << yaml_text;
+  }
+  return folder.string();
+}
+
+inline std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+/// results.csv without its seconds column (wall time differs between runs).
+inline std::string csv_without_seconds(const std::string& path) {
+  std::ifstream in(path);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream row(line);
+    std::string cell;
+    while (std::getline(row, cell, ',')) cells.push_back(cell);
+    for (size_t i = 0; i < cells.size(); ++i) {
+      if (i != 13) out += cells[i] + ",";
+    }
+    out += "\n";
+  }
+  return out;
 }
 
 /// The trace of an estimate (or checkpoint) file as a BayesOptState, for same_trace.
