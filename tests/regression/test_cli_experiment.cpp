@@ -82,13 +82,22 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
 }
 
 TEST_F(CliExperiment, EnsembleAcrossEstimationsGivesTheResultsOfOneFieldPerRun) {
-  const std::string folder = study_folder();
+  // The CI study cut to its listed case and three methods, one of each kind (the run of one field
+  // per ensemble is the slow one).
+  std::string yaml = read_text(test::source_path("configs/experiments/ci.yaml"));
+  for (const char* line : {"  generate: {per_heart: 1", "  - {name: bo-ei,", "  - {name: bo-ei-iso,", "  - {name: bo-ei-postK,"}) {
+    const size_t at = yaml.find(line);
+    ASSERT_NE(at, std::string::npos) << line;
+    yaml.erase(at, yaml.find('\n', at) + 1 - at);
+  }
+  const std::string folder = study_folder(yaml);
   const auto together = run_cardiobo("experiment " + folder + "/ci.yaml -o " + folder + "/together");
   ASSERT_EQ(together.exit_code, 0) << together.output;
-  const auto alone = run_cardiobo("experiment " + folder + "/ci.yaml --max-fields-per-run 1 -o " + folder +
-                                  "/alone");
+  const auto alone = run_cardiobo("experiment " + folder + "/ci.yaml --max-fields-per-run 1 -o " + folder + "/alone");
   ASSERT_EQ(alone.exit_code, 0) << alone.output;
-  EXPECT_EQ(csv_without_seconds(folder + "/alone/results.csv"), csv_without_seconds(folder + "/together/results.csv"));
+  const std::string csv = csv_without_seconds(folder + "/together/results.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 3) << csv;
+  EXPECT_EQ(csv_without_seconds(folder + "/alone/results.csv"), csv);
 }
 
 TEST_F(CliExperiment, RefusesABadStudyWithOneLineBeforeAnySimulation) {
