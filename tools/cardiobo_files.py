@@ -1,5 +1,6 @@
 """Shared by the cardiobo plotting tools: opening cardiobo HDF5 files with their schema checked,
-one-line errors naming the file, and PNG output written to a temporary name and renamed."""
+one-line errors naming the file, the runs and hearts of `cardiobo experiment` (docs/file-formats.md,
+"Study files"), and PNG output written to a temporary name and renamed."""
 
 import os
 
@@ -11,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
 
 NEWEST_SCHEMA_VERSION = 1
+STUDY_RUN_SCHEMA = "cardiobo.study-run"    # DIR/runs/<case>/<method>.h5
+EXPERIMENT_SCHEMA = "cardiobo.experiment"  # DIR/results.h5
 
 
 class PlotError(Exception):
@@ -70,6 +73,80 @@ def dataset(f, path, name, shape=None):
             want = " x ".join("n" if s is None else str(s) for s in shape)
             raise PlotError(path, f"{name}: shape {list(np.shape(data))}, expected [{want}]")
     return data
+
+
+def number_attribute(attrs, name):
+    """A float attribute, or None when absent."""
+    if name not in attrs:
+        return None
+    return float(np.asarray(attrs[name]).ravel()[0])
+
+
+def string_attribute(attrs, name, default=""):
+    return text(attrs[name]) if name in attrs else default
+
+
+def read_hierarchy(f, path, name):
+    """FH's tree progress (the group name: level, partition, nodes, split, theta), m entries each."""
+    level = dataset(f, path, f"{name}/level", (None,)).astype(int)
+    m = len(level)
+    return {
+        "level": level,
+        "partition": dataset(f, path, f"{name}/partition", (m,)).astype(int),
+        "nodes": dataset(f, path, f"{name}/nodes", (m,)).astype(float),
+        "split": dataset(f, path, f"{name}/split", (m,)).astype(int) != 0,
+        "theta": dataset(f, path, f"{name}/theta", (m,)).astype(float),
+    }
+
+
+def read_run(f, path, group="/", method=None, nodes=None, evaluations=True):
+    """One run (case x method) of `cardiobo experiment`, the same for every method: the root of a
+    cardiobo.study-run file (group "/") or /cases/<case>/methods/<method> of results.h5. Returns
+    its attributes (metrics None where absent), theta (best estimate, None without an evaluation;
+    length nodes where given) and hierarchy (FH, else None); with evaluations, also values (f per
+    evaluation) and stage (BO iteration, 0, or hierarchy level; None where absent). method is the
+    name to use when the run has no @method attribute."""
+    prefix = "" if group.strip("/") == "" else "/" + group.strip("/")
+    attrs = f[group].attrs
+    run = {
+        "method": string_attribute(attrs, "method", method or ""),
+        "kind": string_attribute(attrs, "kind"),
+        "case": string_attribute(attrs, "case"),
+        "heart": string_attribute(attrs, "heart"),
+        "segments": string_attribute(attrs, "segments"),
+        "options": string_attribute(attrs, "options"),
+        "stop_reason": string_attribute(attrs, "stop_reason"),
+        "finished": number_attribute(attrs, "finished"),
+        "budget": number_attribute(attrs, "budget"),
+        "evaluations": number_attribute(attrs, "evaluations"),
+        "seconds": number_attribute(attrs, "seconds"),
+        "dice": number_attribute(attrs, "dice"),
+        "rmse": number_attribute(attrs, "rmse"),
+        "theta": (dataset(f, path, f"{prefix}/theta", (nodes,)).astype(float)
+                  if f"{prefix}/theta".lstrip("/") in f else None),
+        "hierarchy": (read_hierarchy(f, path, f"{prefix}/hierarchy")
+                      if f"{prefix}/hierarchy".lstrip("/") in f else None),
+    }
+    if evaluations:
+        run["values"] = dataset(f, path, f"{prefix}/values", (None,)).astype(float)
+        n = len(run["values"])
+        run["stage"] = (dataset(f, path, f"{prefix}/stage", (n,)).astype(int)
+                        if f"{prefix}/stage".lstrip("/") in f else None)
+    return run
+
+
+def read_heart_nodes(f, path, heart, min_nodes=1, with_segment=True):
+    """(nodes N x 3, segment N or None) of /hearts/<heart> in results.h5 (cardiobo.experiment);
+    segment is None where absent or not asked for."""
+    nodes = dataset(f, path, f"/hearts/{heart}/nodes", (None, 3)).astype(float)
+    n = len(nodes)
+    if n < min_nodes:
+        raise PlotError(path, f"/hearts/{heart}/nodes: {n} nodes, need at least {min_nodes}")
+    if not np.all(np.isfinite(nodes)):
+        raise PlotError(path, f"/hearts/{heart}/nodes holds NaN or Inf")
+    segment = (dataset(f, path, f"/hearts/{heart}/segment", (n,)).astype(int)
+               if with_segment and f"hearts/{heart}/segment" in f else None)
+    return nodes, segment
 
 
 def save_png(fig, output, dpi):

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Plots a per-node quantity of a cardiobo heart or simulation file on the node cloud.
+"""Plots a per-node quantity of a cardiobo heart, simulation or study file on the node cloud.
 
 The nodes are drawn as a scatter seen from one or more directions, coloured by the quantity,
 with a colour bar. Nodes are drawn far-to-near (painter's order), so each view shows the surface
@@ -12,6 +12,13 @@ Quantities and where they come from:
   segment         /heart/segment               heart or simulation file, AHA 1-17 + 18 RV
   depth           /heart/depth                 heart file        0 endocardium .. 1 epicardium
 
+A study's results.h5 (cardiobo.experiment, from `cardiobo experiment`) holds every case x method
+run of every method alike: with --case ID --method NAME, theta is that run's best estimate
+(/cases/ID/methods/NAME/theta), with --method truth the case's truth (/cases/ID/truth_theta),
+on the case's heart (/hearts/<heart>/nodes); segment is /hearts/<heart>/segment. --quantity
+defaults to theta there. (A run file runs/<case>/<method>.h5 holds no node coordinates: draw its
+θ from results.h5.)
+
 Views, in the torso frame RAS (x right, y anterior, z superior); the name is where the viewer
 stands: anterior (from +y, the patient's right on the left of the image, as in an anatomical
 atlas), posterior (from -y), left (from -x), right (from +x), base (from the base, looking down
@@ -23,6 +30,8 @@ each view give the anatomical direction (R L A P S I).
 Usage:
   /usr/bin/python3 tools/plot_field.py sim.h5 --quantity activation --field 0 -o act.png
   /usr/bin/python3 tools/plot_field.py heart.h5 --quantity segment --views anterior,base -o seg.png
+  /usr/bin/python3 tools/plot_field.py study/results.h5 --case small-g1 --method fs -o fs.png
+  /usr/bin/python3 tools/plot_field.py study/results.h5 --case small-g1 --method truth -o truth.png
 
 Errors are one line "plot_field.py: FILE: problem" on stderr and exit code 1. The PNG is written
 to NAME.tmp.png first and renamed onto NAME.png, so a failed run leaves no partial figure.
@@ -50,6 +59,8 @@ except ImportError as error:
 PROG = "plot_field.py"
 HEART_SCHEMA = "cardiobo.heart"
 SIMULATION_SCHEMA = "cardiobo.simulation"
+EXPERIMENT_SCHEMA = "cardiobo.experiment"
+TRUTH = "truth"  # --method truth: the case's own theta
 
 # Per quantity: dataset path ({b} = field index), the schemas that hold it, colour-bar label,
 # colormap, and what a NaN means (for the legend).
@@ -58,9 +69,9 @@ QUANTITIES = {
                    "activation time (ms)", "turbo_r", "not activated"),
     "repolarisation": ("/fields/{b}/repolarisation_ms", (SIMULATION_SCHEMA,),
                        "repolarisation time (ms)", "turbo_r", "not repolarised"),
-    "theta": ("/fields/{b}/theta", (SIMULATION_SCHEMA,),
+    "theta": ("/fields/{b}/theta", (SIMULATION_SCHEMA, EXPERIMENT_SCHEMA),
               "θ (dimensionless; 0.15 healthy)", "magma_r", "no value"),
-    "segment": ("/heart/segment", (HEART_SCHEMA, SIMULATION_SCHEMA),
+    "segment": ("/heart/segment", (HEART_SCHEMA, SIMULATION_SCHEMA, EXPERIMENT_SCHEMA),
                 "segment (AHA 17 + RV)", None, "no value"),
     "depth": ("/heart/depth", (HEART_SCHEMA,),
               "depth (0 endocardium … 1 epicardium)", "cividis", "no value"),
@@ -75,7 +86,8 @@ SEGMENT_NAMES = [
     "RV free wall",
 ]
 
-from cardiobo_files import PlotError, dataset, open_cardiobo, save_png, text  # noqa: E402  (beside this script)
+from cardiobo_files import (STUDY_RUN_SCHEMA, PlotError, dataset, open_cardiobo,  # noqa: E402
+                           read_heart_nodes, read_run, save_png, text)  # (beside this script)
 
 VIEWS = ("anterior", "posterior", "left", "right", "base", "apex")
 NAN_GREY = "0.72"
@@ -92,12 +104,11 @@ def check_field(f, path, field):
         raise PlotError(path, f"field {field} out of range (the file has {count} fields: {last})")
 
 
-def long_axis(f, nodes, segment):
+def long_axis(heart_attrs, nodes, segment):
     """Unit vector apex -> base in torso coordinates (see the module docstring)."""
-    heart = f["heart"]
-    if "frame_axes" in heart.attrs and np.size(heart.attrs["frame_axes"]) == 9:
+    if "frame_axes" in heart_attrs and np.size(heart_attrs["frame_axes"]) == 9:
         # Column-major 3x3 A = [x y z]; the heart z axis runs apex -> base (file-formats.md).
-        axis = np.asarray(heart.attrs["frame_axes"], float).reshape(3, 3, order="F")[:, 2]
+        axis = np.asarray(heart_attrs["frame_axes"], float).reshape(3, 3, order="F")[:, 2]
     elif segment is not None and np.any(segment == 17) and np.any((segment >= 1) & (segment <= 6)):
         axis = nodes[(segment >= 1) & (segment <= 6)].mean(0) - nodes[segment == 17].mean(0)
     else:
@@ -131,9 +142,9 @@ def direction_letters(vector):
     return "".join(out) or letters[order[0]][0 if vector[order[0]] > 0 else 1]
 
 
-def node_spacing_mm(f, nodes):
+def node_spacing_mm(heart_attrs, nodes):
     """The lattice spacing (/heart@spacing_mm), else the median nearest-neighbour distance."""
-    spacing = f["heart"].attrs.get("spacing_mm")
+    spacing = heart_attrs.get("spacing_mm")
     if spacing is not None and np.size(spacing) == 1 and float(spacing) > 0:
         return float(spacing)
     if len(nodes) < 2:
@@ -154,11 +165,22 @@ def load(args):
     """Reads nodes and the quantity; returns a dict with everything the figure needs."""
     path = args.input
     dataset_name, schemas, label, cmap, nan_meaning = QUANTITIES[args.quantity]
-    f, schema = open_cardiobo(path, (HEART_SCHEMA, SIMULATION_SCHEMA))
+    f, schema = open_cardiobo(path, (HEART_SCHEMA, SIMULATION_SCHEMA, EXPERIMENT_SCHEMA,
+                                     STUDY_RUN_SCHEMA))
     with f:
+        if schema == STUDY_RUN_SCHEMA:
+            case = text(f.attrs.get("case", "CASE"))
+            method = text(f.attrs.get("method", "METHOD"))
+            raise PlotError(path, f"a '{schema}' file holds no heart nodes: draw its θ from the "
+                                  f"study's results.h5 --case {case} --method {method}")
         if schema not in schemas:
             raise PlotError(path, f"--quantity {args.quantity} needs a file with schema " +
                             " or ".join(f"'{s}'" for s in schemas) + f", this is '{schema}'")
+        if schema == EXPERIMENT_SCHEMA:
+            return load_experiment(args, f, path)
+        if args.case is not None or args.method is not None:
+            raise PlotError(path, f"--case and --method are for a study's results.h5 "
+                                  f"('{EXPERIMENT_SCHEMA}'), this is '{schema}'")
         nodes = dataset(f, path, "/heart/nodes", (None, 3)).astype(float)
         n = len(nodes)
         if n == 0:
@@ -178,11 +200,65 @@ def load(args):
             raise PlotError(path, f"/heart/segment: entry {bad} = {values[bad]:g} outside [1, 18]")
         name = text(f["meta"].attrs.get("name", f["meta"].attrs.get("heart", "")))
         return {
-            "nodes": nodes, "values": values, "axis": long_axis(f, nodes, segment),
-            "spacing_mm": node_spacing_mm(f, nodes), "label": label, "cmap": cmap,
+            "nodes": nodes, "values": values, "axis": long_axis(f["heart"].attrs, nodes, segment),
+            "spacing_mm": node_spacing_mm(f["heart"].attrs, nodes), "label": label, "cmap": cmap,
             "nan_meaning": nan_meaning, "dataset": dataset_name,
             "title": f"{os.path.basename(path)}" + (f" ({name})" if name else "") + title_field,
         }
+
+
+def load_experiment(args, f, path):
+    """load() for results.h5: --case's heart and, for theta, --method's estimate or the truth."""
+    _, _, label, cmap, nan_meaning = QUANTITIES[args.quantity]
+    cases = sorted(f["cases"]) if isinstance(f.get("cases"), h5py.Group) else []
+    if args.case is None:
+        raise PlotError(path, "a study's results.h5 needs --case ID (cases: " +
+                        (", ".join(cases) or "none") + ")")
+    if args.case not in cases:
+        raise PlotError(path, f"no case '{args.case}' (cases: {', '.join(cases) or 'none'})")
+    case_name = f"/cases/{args.case}"
+    case = f[case_name]
+    methods = sorted(case["methods"]) if isinstance(case.get("methods"), h5py.Group) else []
+    choices = ", ".join(methods + [TRUTH])
+    if args.method is None and args.quantity == "theta":
+        raise PlotError(path, f"--quantity theta of a study's results.h5 needs --method NAME "
+                              f"(case '{args.case}': {choices})")
+    if args.method is not None and args.method != TRUTH and args.method not in methods:
+        raise PlotError(path, f"case '{args.case}' has no method '{args.method}' ({choices})")
+    if "heart" not in case.attrs:
+        raise PlotError(path, f"{case_name}: missing attribute heart")
+    heart = text(case.attrs["heart"])
+    nodes, segment = read_heart_nodes(f, path, heart)
+    n = len(nodes)
+    title = f"{os.path.basename(path)} (case {args.case}, heart {heart}"
+    if args.quantity == "segment":
+        if segment is None:
+            raise PlotError(path, f"missing dataset /hearts/{heart}/segment")
+        values, dataset_name = segment.astype(float), f"/hearts/{heart}/segment"
+        if np.any((values < 1) | (values > 18)):
+            bad = int(np.flatnonzero((values < 1) | (values > 18))[0])
+            raise PlotError(path, f"{dataset_name}: entry {bad} = {values[bad]:g} outside [1, 18]")
+    elif args.method == TRUTH:
+        dataset_name = f"{case_name}/truth_theta"
+        values = dataset(f, path, dataset_name, (n,)).astype(float)
+        title += ", truth"
+    else:
+        run_name = f"{case_name}/methods/{args.method}"
+        run = read_run(f, path, run_name, method=args.method, nodes=n, evaluations=False)
+        if run["theta"] is None:
+            raise PlotError(path, f"{run_name} has no theta (the run made no evaluation)")
+        dataset_name, values = f"{run_name}/theta", run["theta"]
+        title += f", {run['method']}" + (f" ({run['kind']})" if run["kind"] and run["kind"] != run["method"] else "")
+        if run["dice"] is not None and np.isfinite(run["dice"]):
+            title += f", Dice {run['dice']:.2f}"
+        if run["finished"] == 0.0:
+            title += ", unfinished"
+    heart_attrs = f[f"hearts/{heart}"].attrs
+    return {
+        "nodes": nodes, "values": values, "axis": long_axis(heart_attrs, nodes, segment),
+        "spacing_mm": node_spacing_mm(heart_attrs, nodes), "label": label, "cmap": cmap,
+        "nan_meaning": nan_meaning, "dataset": dataset_name, "title": title + ")",
+    }
 
 
 def colour_scale(args, data):
@@ -293,12 +369,17 @@ def main(argv=None):
     parser = argparse.ArgumentParser(
         prog=PROG, description=__doc__.split("\n\n")[0],
         epilog="Views: " + ", ".join(VIEWS) + ". See the module docstring for the frame.")
-    parser.add_argument("input", metavar="HEART_OR_SIM.h5",
-                        help="heart file (cardiobo.heart) or simulation file (cardiobo.simulation)")
-    parser.add_argument("--quantity", required=True, choices=sorted(QUANTITIES),
-                        help="what to colour the nodes by")
+    parser.add_argument("input", metavar="FILE.h5",
+                        help="heart file (cardiobo.heart), simulation file (cardiobo.simulation) "
+                             "or a study's results.h5 (cardiobo.experiment)")
+    parser.add_argument("--quantity", choices=sorted(QUANTITIES),
+                        help="what to colour the nodes by (required, except with --case/--method: "
+                             "default theta)")
     parser.add_argument("--field", type=int, default=0, metavar="B",
                         help="field index B of /fields/B (simulation quantities; default 0)")
+    parser.add_argument("--case", metavar="ID", help="results.h5: the case (its heart and truth)")
+    parser.add_argument("--method", metavar="NAME",
+                        help=f"results.h5: the method whose best estimate θ to draw, or '{TRUTH}'")
     parser.add_argument("--views", default="anterior,posterior,left,right,base",
                         help="comma-separated list of views (default: %(default)s)")
     parser.add_argument("--vmin", type=float, help="colour-scale minimum (default: data minimum)")
@@ -306,6 +387,10 @@ def main(argv=None):
     parser.add_argument("--dpi", type=int, default=90, help="resolution (default: %(default)s)")
     parser.add_argument("-o", "--output", required=True, metavar="MAP.png", help="PNG to write")
     args = parser.parse_args(argv)
+    if args.quantity is None:
+        if args.case is None and args.method is None:
+            parser.error("the following arguments are required: --quantity")
+        args.quantity = "theta"
     try:
         views = parse_views(args.input, args.views)
         data = load(args)

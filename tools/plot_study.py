@@ -51,10 +51,10 @@ except ImportError as error:
     sys.exit(1)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cardiobo_files import PlotError, dataset, open_cardiobo, save_png, text  # noqa: E402
+from cardiobo_files import (EXPERIMENT_SCHEMA, PlotError, dataset, number_attribute,  # noqa: E402
+                           open_cardiobo, read_heart_nodes, read_run, save_png, text)
 
 PROG = "plot_study.py"
-EXPERIMENT_SCHEMA = "cardiobo.experiment"
 CSV_NAME, H5_NAME = "results.csv", "results.h5"
 CSV_COLUMNS = ("case", "heart", "segments", "method", "kind", "evaluations", "budget", "dice",
                "rmse", "truth_infarct_fraction", "estimate_infarct_fraction",
@@ -114,13 +114,6 @@ def first_appearance(values):
     return list(dict.fromkeys(values))
 
 
-def number_attribute(attrs, name):
-    """A float attribute, or None when absent."""
-    if name not in attrs:
-        return None
-    return float(np.asarray(attrs[name]).ravel()[0])
-
-
 def read_results(path, chosen_cases, method_order):
     """From results.h5: which runs finished, and for each chosen case what its figure needs."""
     f, _ = open_cardiobo(path, (EXPERIMENT_SCHEMA,))
@@ -146,49 +139,18 @@ def read_case(f, path, case, method_order):
     if "heart" not in group.attrs:
         raise PlotError(path, f"{group_name}: missing attribute heart")
     heart = text(group.attrs["heart"])
-    nodes = dataset(f, path, f"/hearts/{heart}/nodes", (None, 3)).astype(float)
+    nodes, _ = read_heart_nodes(f, path, heart, min_nodes=3, with_segment=False)
     n = len(nodes)
-    if n < 3:
-        raise PlotError(path, f"/hearts/{heart}/nodes: {n} nodes, need at least 3")
-    if not np.all(np.isfinite(nodes)):
-        raise PlotError(path, f"/hearts/{heart}/nodes holds NaN or Inf")
     truth = dataset(f, path, f"{group_name}/truth_theta", (n,)).astype(float)
     methods_group = group.get("methods")
     names = list(methods_group) if methods_group is not None else []
     names = [m for m in method_order if m in names] + [m for m in names if m not in method_order]
-    runs = []
-    for method in names:
-        run_name = f"{group_name}/methods/{method}"
-        attrs = f[run_name].attrs
-        run = {
-            "method": text(attrs["method"]) if "method" in attrs else method,
-            "kind": text(attrs["kind"]) if "kind" in attrs else "",
-            "dice": number_attribute(attrs, "dice"),
-            "rmse": number_attribute(attrs, "rmse"),
-            "evaluations": number_attribute(attrs, "evaluations"),
-            "theta": (dataset(f, path, f"{run_name}/theta", (n,)).astype(float)
-                      if f"{run_name}/theta".lstrip("/") in f else None),
-            "hierarchy": None,
-        }
-        if f"{run_name}/hierarchy".lstrip("/") in f:
-            run["hierarchy"] = read_hierarchy(f, path, f"{run_name}/hierarchy")
-        runs.append(run)
+    runs = [read_run(f, path, f"{group_name}/methods/{method}", method=method, nodes=n,
+                     evaluations=False) for method in names]
     return {
         "case": case, "heart": heart, "nodes": nodes, "truth": truth, "runs": runs,
         "segments": text(group.attrs.get("segments", "")),
         "vae_dice": number_attribute(group.attrs, "vae_reconstruction_dice"),
-    }
-
-
-def read_hierarchy(f, path, name):
-    level = dataset(f, path, f"{name}/level", (None,)).astype(int)
-    m = len(level)
-    return {
-        "level": level,
-        "partition": dataset(f, path, f"{name}/partition", (m,)).astype(int),
-        "nodes": dataset(f, path, f"{name}/nodes", (m,)).astype(float),
-        "split": dataset(f, path, f"{name}/split", (m,)).astype(int) != 0,
-        "theta": dataset(f, path, f"{name}/theta", (m,)).astype(float),
     }
 
 

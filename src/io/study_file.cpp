@@ -2,6 +2,7 @@
 
 #include "cardiobo/io/study_file.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -324,6 +325,14 @@ void write_study_summary(const std::string& path, const StudyConfig& study, cons
          << format(dice_ref.empty() ? NAN : rmse_mean, 4) << " | " << p_value(rmse_t.p_value) << " | "
          << p_value(rmse_w.p_value) << " |\n";
     }
+    md << "\n## Figures\n\nAfter `tools/plot_study.py DIR`: the paper's Fig. 2 (Dice, RMSE and evaluations per method) "
+          "and its Fig. 3 (θ maps of the truth and every method, FH's tree) for the first cases.\n\n"
+       << "![Dice, RMSE and evaluations per method](study_metrics.png)\n";
+    std::vector<std::string> drawn;  // the first two cases in study order, as plot_study.py draws them
+    for (const StudyRun& run : runs) {
+      if (drawn.size() < 2 && std::find(drawn.begin(), drawn.end(), run.case_id) == drawn.end()) drawn.push_back(run.case_id);
+    }
+    for (const std::string& id : drawn) md << "![θ maps of case " << id << "](study_theta_" << id << ".png)\n";
     md << "\nPer case: `results.csv`; estimates, traces and FH's tree: `results.h5`.\n";
     if (!md) throw FileError(path + ": cannot write");
   }

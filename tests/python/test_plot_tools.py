@@ -6,13 +6,22 @@ simulation file (cardiobo.simulation) with a few dozen nodes, 3 electrodes named
 12-lead data and two fields, filled from a fixed, printed seed. Making real ones needs the built
 program and ~40 s, so the layout here follows docs/file-formats.md and `cardiobo simulate`.
 
+A study's results.h5 (cardiobo.experiment, docs/file-formats.md "Study files") has one heart of
+N_NODES nodes, two cases and per case a bo-vae, an fs and an fh run (the fh with hierarchy/), in
+the second case an unfinished fs run without theta, and a run file (cardiobo.study-run).
+
 Checked: each tool writes a PNG (non-empty, PNG signature, no NAME.tmp.png left), and each bad
 input (missing file, not HDF5, wrong /meta schema, missing dataset, field index out of range)
 exits 1 with exactly one stderr line "TOOL: FILE: ..." naming the file and writes nothing.
+plot_field.py draws results.h5's θ of every method with --case --method (and --method truth, and
+the segments) as it draws a simulation's θ, the values the ones of the method's group; a missing
+case or method, a method without theta, --case without --method and the reverse, --case for a
+simulation file, a quantity results.h5 lacks and a run file exit 1 in the same way.
 
 Run: /usr/bin/python3 tests/python/test_plot_tools.py   (prints "N passed, N failed")
 """
 
+import argparse
 import os
 import subprocess
 import sys
@@ -29,6 +38,8 @@ except ImportError as error:
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PLOT_ECG = os.path.join(ROOT, "tools", "plot_ecg.py")
 PLOT_FIELD = os.path.join(ROOT, "tools", "plot_field.py")
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import plot_field  # noqa: E402
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SEED = 20261212
 LEADS12 = ["I", "II", "III", "aVR", "aVL", "aVF", "V1", "V2", "V3", "V4", "V5", "V6"]
@@ -112,6 +123,68 @@ def make_simulation(path, rng, schema="cardiobo.simulation", fields=2, drop=None
                     group.create_dataset(f"{b}/{name}", data=values)
 
 
+STUDY_CASES = {"small-g1": [4, 9, 10], "small-lateral": [5, 6, 11]}
+STUDY_METHODS = [("bo-ei-post1", "bo-vae"), ("fs", "fs"), ("fh", "fh")]
+_study_theta = {}  # (case, method or "truth") -> the θ written to results.h5
+
+
+def write_run(group, rng, method, kind, case, truth, unfinished=False):
+    """The attributes and datasets of one run (case x method), as in a run file or results.h5."""
+    n = 0 if unfinished else 12
+    for name, value in (("case", case), ("heart", "small"), ("method", method), ("kind", kind),
+                        ("segments", ",".join(map(str, STUDY_CASES[case]))),
+                        ("options", f"kind={kind}"), ("stop_reason", "checkpoint" if unfinished else "budget")):
+        group.attrs[name] = value
+    group.attrs["finished"] = np.int64(0 if unfinished else 1)
+    group.attrs["budget"] = np.int64(12)
+    group.attrs["evaluations"] = np.int64(n)
+    group.attrs["seconds"] = 0.5
+    group.create_dataset("values", data=-rng.uniform(1.0, 100.0, n))
+    group.create_dataset("stage", data=np.zeros(n, np.int64))
+    group.create_dataset("parameters", data=rng.uniform(-1.0, 1.0, 2 * n))
+    group.create_dataset("parameter_count", data=np.full(n, 2, np.int64))
+    group.create_dataset("truth_theta", data=truth)
+    if unfinished:
+        return None
+    group.attrs["dice"], group.attrs["rmse"] = float(rng.uniform(0.3, 0.9)), 0.1
+    theta = np.clip(truth + rng.normal(0.0, 0.05, len(truth)), 0.15, 0.5)
+    group.create_dataset("theta", data=theta)
+    if kind == "fh":
+        for name, data in (("level", [0, 0]), ("partition", [3, 4]), ("nodes", [25, 15]),
+                           ("split", [0, 0])):
+            group.create_dataset(f"hierarchy/{name}", data=np.array(data, np.int64))
+        group.create_dataset("hierarchy/theta", data=np.array([0.15, 0.5]))
+    return theta
+
+
+def make_experiment(path, rng):
+    """results.h5 of a study; the θ written go to _study_theta."""
+    nodes = rng.normal(0.0, 20.0, (N_NODES, 3)) + [-25.0, 35.0, 60.0]
+    segment = np.concatenate([np.arange(1, 19), rng.integers(1, 19, N_NODES - 18)]).astype(np.int64)
+    with h5py.File(path, "w") as f:
+        write_meta(f, "cardiobo.experiment")
+        f.attrs["study"] = "synthetic"
+        f.create_dataset("hearts/small/nodes", data=nodes)
+        f.create_dataset("hearts/small/segment", data=segment)
+        for c, (case, segments) in enumerate(STUDY_CASES.items()):
+            truth = np.where(np.isin(segment, segments), 0.5, 0.15)
+            group = f.create_group(f"cases/{case}")
+            group.attrs["heart"] = np.bytes_("small") if c else "small"
+            group.attrs["segments"] = ",".join(map(str, segments))
+            group.create_dataset("truth_theta", data=truth)
+            _study_theta[(case, "truth")] = truth
+            for method, kind in STUDY_METHODS:
+                _study_theta[(case, method)] = write_run(
+                    group.create_group(f"methods/{method}"), rng, method, kind, case, truth,
+                    unfinished=(c == 1 and kind == "fs"))
+
+
+def make_study_run(path, rng):
+    with h5py.File(path, "w") as f:
+        write_meta(f, "cardiobo.study-run")
+        write_run(f, rng, "fs", "fs", "small-g1", np.full(N_NODES, 0.15))
+
+
 def setUpModule():
     global _folder
     _folder = tempfile.TemporaryDirectory(prefix="cardiobo_plot_test_")
@@ -124,6 +197,8 @@ def setUpModule():
     make_simulation(path("no_ecg12.h5"), rng, drop="/fields/0/ecg12")
     make_simulation(path("no_activation.h5"), rng, drop="/fields/0/activation_ms")
     make_simulation(path("theta_schema.h5"), rng, schema="cardiobo.theta")
+    make_experiment(path("results.h5"), rng)
+    make_study_run(path("run_fs.h5"), rng)
     with open(path("not_hdf5.h5"), "w") as f:
         f.write("this is text, not HDF5\n")
 
@@ -251,6 +326,83 @@ class PlotFieldTests(ToolCase):
         line = self.assert_error(PLOT_FIELD, path("sim.h5"), path("sim.h5"),
                                  "--quantity", "theta", "--field", "7")
         self.assertIn("out of range", line)
+
+
+class PlotFieldStudyTests(ToolCase):
+    def test_every_method_and_the_truth(self):
+        for case in STUDY_CASES:
+            for method in [m for m, _ in STUDY_METHODS] + ["truth"]:
+                if _study_theta[(case, method)] is None:
+                    continue
+                with self.subTest(case=case, method=method):
+                    self.assert_png(PLOT_FIELD, path(f"study_{case}_{method}.png"),
+                                    path("results.h5"), "--case", case, "--method", method,
+                                    "--views", "anterior,base")
+
+    def test_quantity_theta_segment_and_scale(self):
+        self.assert_png(PLOT_FIELD, path("study_theta.png"), path("results.h5"), "--quantity",
+                        "theta", "--case", "small-g1", "--method", "fh", "--vmin", "0.15",
+                        "--vmax", "0.5")
+        self.assert_png(PLOT_FIELD, path("study_segment.png"), path("results.h5"), "--quantity",
+                        "segment", "--case", "small-lateral")
+
+    def test_values_are_the_runs_theta(self):
+        for (case, method), theta in _study_theta.items():
+            if theta is None:
+                continue
+            with self.subTest(case=case, method=method):
+                args = argparse.Namespace(input=path("results.h5"), quantity="theta", field=0,
+                                          case=case, method=method)
+                data = plot_field.load(args)
+                np.testing.assert_array_equal(data["values"], theta)
+                self.assertEqual(data["nodes"].shape, (N_NODES, 3))
+                self.assertIn(case, data["title"])
+                self.assertIn(method, data["title"])
+                want = (f"/cases/{case}/truth_theta" if method == "truth"
+                        else f"/cases/{case}/methods/{method}/theta")
+                self.assertEqual(data["dataset"], want)
+
+    def test_missing_case(self):
+        line = self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"),
+                                 "--case", "nope", "--method", "fs")
+        self.assertIn("'nope'", line)
+        self.assertIn("small-g1", line)  # the cases it has
+
+    def test_missing_method(self):
+        line = self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"),
+                                 "--case", "small-g1", "--method", "nope")
+        self.assertIn("'nope'", line)
+        self.assertIn("'small-g1'", line)
+        self.assertIn("truth", line)
+
+    def test_method_without_theta(self):
+        line = self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"),
+                                 "--case", "small-lateral", "--method", "fs")
+        self.assertIn("/cases/small-lateral/methods/fs", line)
+
+    def test_case_and_method_needed(self):
+        line = self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"),
+                                 "--method", "fs")
+        self.assertIn("--case", line)
+        line = self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"),
+                                 "--case", "small-g1")
+        self.assertIn("--method", line)
+        self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"),
+                          "--quantity", "activation", "--case", "small-g1", "--method", "fs")
+
+    def test_case_for_other_files(self):
+        line = self.assert_error(PLOT_FIELD, path("sim.h5"), path("sim.h5"), "--quantity", "theta",
+                                 "--case", "small-g1", "--method", "fs")
+        self.assertIn("results.h5", line)
+        line = self.assert_error(PLOT_FIELD, path("run_fs.h5"), path("run_fs.h5"),
+                                 "--quantity", "theta")
+        self.assertIn("--case small-g1 --method fs", line)
+
+    def test_quantity_still_required_for_heart_and_simulation_files(self):
+        result = run(PLOT_FIELD, path("sim.h5"), "-o", path("no_quantity.png"))
+        self.assertEqual(result.returncode, 2, result.stderr)
+        self.assertIn("--quantity", result.stderr)
+        self.assertFalse(os.path.exists(path("no_quantity.png")))
 
 
 def main():

@@ -1,0 +1,22 @@
+# A first comparison on the CI heart (docs/results.md, "Study on the CI heart"): 8 generated
+# infarcts, BO-VAE (ei, ei-post1) against FS and FH, 150 ms, on two CPU cores in ~4 minutes.
+# Inputs beside this file: small.h5 = `geometry --nodes 600` + `prepare --set
+# conductivity.calibrate=false`; small_vae_30k.h5 = `dataset small.h5 --samples 30000 --seed 2`
+# + `train --epochs 30 --hidden 256 --seed 3` (the VAE of docs/results.md).
+name: ci-heart-8
+snr_db: 20
+seed: 8
+batch: 1
+reference: bo-ei-post1
+simulation:
+  time:
+    duration_ms: 150
+hearts:
+  - {name: small, heart: small.h5, vae: small_vae_30k.h5}
+cases:
+  generate: {per_heart: 8, min_fraction: 0.02, max_fraction: 0.40, max_segments: 6, seed: 8}
+methods:
+  - {name: bo-ei, kind: bo-vae, acquisition: ei, budget: 105}
+  - {name: bo-ei-post1, kind: bo-vae, acquisition: ei-post1, budget: 105}
+  - {name: fs, kind: fs, budget: 1000}
+  - {name: fh, kind: fh, budget: 1000, initial_partitions: 8, per_partition: 15, max_active: 8}
