@@ -48,6 +48,12 @@ struct SimulationResult {
   std::vector<double> snapshot_times;   ///< S instants
   std::vector<float> snapshots;         ///< S × N × B
   long samples() const { return static_cast<long>(sample_times.size()); }
+  /// @brief The T × L ECG of field @p field, in double.
+  MatrixRM ecg_of(long field) const {
+    return Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+               ecg.data() + field * samples() * leads, samples(), leads)
+        .cast<double>();
+  }
 };
 
 /// @brief Arithmetic of the state.

@@ -11,6 +11,11 @@
 
 namespace cardiobo {
 
+/// @brief Wall seconds since @p start on the steady clock.
+inline double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 /// @brief Reports "label: 42% (420/1000 unit), 85 unit/s, ETA 7 s" through the logger.
 class Progress {
  public:

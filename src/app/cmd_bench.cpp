@@ -16,6 +16,7 @@
 #include "cardiobo/infarct.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/simulation_file.hpp"
+#include "cardiobo/progress.hpp"
 
 namespace cardiobo::app {
 
@@ -29,10 +30,6 @@ struct BenchOptions {
   std::string export_folder;
   std::string step_kernel = "auto";
 };
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 /// What a user would otherwise write with Eigen: a sparse × dense product per step, then the
 /// reaction update in a second pass over the state (two sweeps instead of one fused sweep).

@@ -15,6 +15,7 @@
 #include "cardiobo/counter_rng.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/vae.hpp"
+#include "cardiobo/progress.hpp"
 
 namespace cardiobo::app {
 
@@ -28,10 +29,6 @@ struct BenchTrainOptions {
   std::string export_folder;
   std::uint64_t seed = 1;
 };
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 /// Masks of the right shape: each sample one run of consecutive nodes covering 2–40% of the
 /// heart (the dataset's size range, docs/dataset.md). The values do not change the arithmetic of

@@ -24,6 +24,7 @@
 #include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
+#include "cardiobo/progress.hpp"
 
 namespace cardiobo::app {
 
@@ -39,10 +40,6 @@ struct EstimateCommandOptions {
   std::uint64_t seed = 1;
   bool resume = false;
 };
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 std::string checkpoint_path(const std::string& output) { return output + ".checkpoint.h5"; }
 

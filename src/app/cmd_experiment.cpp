@@ -119,13 +119,8 @@ void measure(std::vector<CaseContext*>& cases, const StudyConfig& study) {
   // As the estimations' runs, so that a case's measurement does not depend on which cases share
   // its rank.
   const SimulationResult result = simulate_batch_invariant(*on.simulator, theta);
-  const long samples = result.samples(), leads = result.leads;
   for (size_t c = 0; c < cases.size(); ++c) {
-    MatrixRM ecg(samples, leads);
-    const float* y = result.ecg.data() + static_cast<size_t>(static_cast<long>(c) * samples * leads);
-    for (long s = 0; s < samples; ++s) {
-      for (long l = 0; l < leads; ++l) ecg(s, l) = static_cast<double>(y[s * leads + l]);
-    }
+    MatrixRM ecg = result.ecg_of(static_cast<long>(c));
     add_measurement_noise(ecg, study.snr_db, derive_seed(study.seed, static_cast<std::uint64_t>(cases[c]->index)));
     cases[c]->measured = std::move(ecg);
   }

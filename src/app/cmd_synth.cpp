@@ -51,9 +51,7 @@ int run_synth(const SynthOptions& options, const Device& device) {
   const auto simulator = make_ensemble_simulator(device, problem, Precision::Float32);
   const SimulationResult result = simulator->run(theta);
   Measurement measurement;
-  measurement.ecg = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-                        result.ecg.data(), result.samples(), result.leads)
-                        .cast<double>();
+  measurement.ecg = result.ecg_of(0);
   for (double t : result.sample_times) measurement.times_ms.push_back(t * config.model.ms_per_unit);
   measurement.electrode_names = geometry.electrodes.names;
   measurement.heart = heart_identity(geometry.heart);

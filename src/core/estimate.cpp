@@ -10,14 +10,11 @@
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/estimator.hpp"
+#include "cardiobo/progress.hpp"
 
 namespace cardiobo {
 
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 /// Values per evaluation on the wire: f, infarct fraction, mean θ, Otsu threshold.
 constexpr long kWireValues = 4;

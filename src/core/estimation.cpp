@@ -11,14 +11,6 @@
 
 namespace cardiobo {
 
-namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-}  // namespace
-
 BatchEvaluator distributed_evaluator(DistributedObjective& distributed, LatentObjective& local) {
   return [&distributed, &local](const MatrixRM& points) {
     const double decode_before = local.times().decode_s;

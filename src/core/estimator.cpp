@@ -76,10 +76,6 @@ SimulationResult simulate_batch_invariant(EnsembleSimulator& simulator, const Ma
 
 namespace {
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
 /// Where a task's replay stands.
 struct ReplayCursor {
   size_t value = 0, parameter = 0;
@@ -107,11 +103,66 @@ bool answer_from_replay(const EstimationTask& task, ReplayCursor& cursor, const 
   return true;
 }
 
+/// Every unfinished estimator's proposal (GP fit, acquisition) at once on the OpenMP threads; the
+/// wall time shared evenly among them, since they ran side by side.
+void prepare_proposals(std::vector<EstimationTask>& tasks) {
+  std::vector<std::exception_ptr> failures(tasks.size());
+  const auto start = std::chrono::steady_clock::now();
+#pragma omp parallel for schedule(dynamic)
+  for (long t = 0; t < static_cast<long>(tasks.size()); ++t) {
+    try {
+      Estimator& estimator = *tasks[static_cast<size_t>(t)].estimator;
+      if (!estimator.finished()) estimator.prepare_ask();
+    } catch (...) {
+      failures[static_cast<size_t>(t)] = std::current_exception();
+    }
+  }
+  for (const std::exception_ptr& failure : failures) {
+    if (failure) std::rethrow_exception(failure);
+  }
+  long preparing = 0;
+  for (const EstimationTask& task : tasks) preparing += task.estimator->finished() ? 0 : 1;
+  const double share_s = seconds_since(start) / static_cast<double>(std::max(1L, preparing));
+  for (EstimationTask& task : tasks) task.seconds += task.estimator->finished() ? 0.0 : share_s;
+}
+
+/// The requests of @p members (task indices) simulated as one ensemble run, each task told its values.
+void simulate_together(std::vector<EstimationTask>& tasks, const std::vector<EstimatorRequest>& requests,
+                       const std::vector<long>& members, EnsembleSimulator& simulator,
+                       const EstimationRunOptions& options, const TaskObserver& after_tell, Progress& progress) {
+  long fields = 0;
+  for (long t : members) fields += requests[static_cast<size_t>(t)].fields();
+  MatrixRM theta(requests[static_cast<size_t>(members.front())].theta.rows(), fields);
+  long column = 0;
+  for (long t : members) {
+    const MatrixRM& block = requests[static_cast<size_t>(t)].theta;
+    theta.middleCols(column, block.cols()) = block;
+    column += block.cols();
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const SimulationResult result =
+      options.batch_invariant ? simulate_batch_invariant(simulator, theta) : simulator.run(theta);
+  const double per_field_s = seconds_since(start) / static_cast<double>(fields);
+  column = 0;
+  for (long t : members) {
+    EstimationTask& task = tasks[static_cast<size_t>(t)];
+    const long q = requests[static_cast<size_t>(t)].fields();
+    Eigen::VectorXd values(q);
+    for (long i = 0; i < q; ++i) values(i) = ecg_misfit(*task.measured, result, column + i);
+    column += q;
+    const auto told = std::chrono::steady_clock::now();
+    task.estimator->tell(values);
+    task.seconds += seconds_since(told) + per_field_s * static_cast<double>(q);
+    if (after_tell) after_tell(t);
+    progress.advance(q);
+  }
+  spdlog::debug("estimations: one ensemble run of {} fields for {} estimations", fields, members.size());
+}
+
 }  // namespace
 
 void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOptions& options,
                      const TaskObserver& after_tell) {
-  const long max_fields_per_run = options.max_fields_per_run;
   long total = 0, done = 0;
   for (const EstimationTask& task : tasks) {
     total += task.estimator->report().budget;
@@ -122,32 +173,13 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
   std::vector<ReplayCursor> cursors(tasks.size());
   std::vector<EstimatorRequest> requests(tasks.size());
   for (;;) {
-    // The proposals (GP fits, acquisition) of every unfinished estimator at once.
-    std::vector<std::exception_ptr> failures(tasks.size());
-    const auto prepare_start = std::chrono::steady_clock::now();
-#pragma omp parallel for schedule(dynamic)
-    for (long t = 0; t < static_cast<long>(tasks.size()); ++t) {
-      try {
-        if (!tasks[static_cast<size_t>(t)].estimator->finished()) tasks[static_cast<size_t>(t)].estimator->prepare_ask();
-      } catch (...) {
-        failures[static_cast<size_t>(t)] = std::current_exception();
-      }
-    }
-    for (const std::exception_ptr& failure : failures) {
-      if (failure) std::rethrow_exception(failure);
-    }
-    // Wall time shared evenly among the estimators that prepared: their proposals ran side by side.
-    long preparing = 0;
-    for (const EstimationTask& task : tasks) preparing += task.estimator->finished() ? 0 : 1;
-    const double prepare_share_s = seconds_since(prepare_start) / static_cast<double>(std::max(1L, preparing));
-    for (EstimationTask& task : tasks) task.seconds += task.estimator->finished() ? 0.0 : prepare_share_s;
+    prepare_proposals(tasks);
     // Ask everyone; replayed answers are told at once, so a resumed task catches up before any
     // simulation and its next request joins this round's ensemble.
     std::map<EnsembleSimulator*, std::vector<long>> pending;
     for (size_t t = 0; t < tasks.size(); ++t) {
       EstimationTask& task = tasks[t];
-      for (;;) {
-        if (task.estimator->finished()) break;
+      while (!task.estimator->finished()) {
         auto mark = std::chrono::steady_clock::now();
         requests[t] = task.estimator->ask();
         task.seconds += seconds_since(mark);
@@ -164,44 +196,21 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
       }
     }
     if (pending.empty()) break;
+    // Ensemble runs of at most max_fields_per_run fields, whole requests each.
     for (auto& [simulator, waiting] : pending) {
-      // Fill ensemble runs of at most max_fields_per_run fields, whole requests each.
-      size_t next = 0;
-      while (next < waiting.size()) {
-        std::vector<long> members;
-        long fields = 0;
-        while (next < waiting.size()) {
-          const long q = requests[static_cast<size_t>(waiting[next])].fields();
-          if (!members.empty() && max_fields_per_run > 0 && fields + q > max_fields_per_run) break;
-          members.push_back(waiting[next++]);
-          fields += q;
+      std::vector<long> members;
+      long fields = 0;
+      for (long t : waiting) {
+        const long q = requests[static_cast<size_t>(t)].fields();
+        if (!members.empty() && options.max_fields_per_run > 0 && fields + q > options.max_fields_per_run) {
+          simulate_together(tasks, requests, members, *simulator, options, after_tell, progress);
+          members.clear();
+          fields = 0;
         }
-        MatrixRM theta(requests[static_cast<size_t>(members.front())].theta.rows(), fields);
-        long column = 0;
-        for (long t : members) {
-          const MatrixRM& block = requests[static_cast<size_t>(t)].theta;
-          theta.middleCols(column, block.cols()) = block;
-          column += block.cols();
-        }
-        const auto mark = std::chrono::steady_clock::now();
-        const SimulationResult result =
-            options.batch_invariant ? simulate_batch_invariant(*simulator, theta) : simulator->run(theta);
-        const double per_field_s = seconds_since(mark) / static_cast<double>(fields);
-        column = 0;
-        for (long t : members) {
-          EstimationTask& task = tasks[static_cast<size_t>(t)];
-          const long q = requests[static_cast<size_t>(t)].fields();
-          Eigen::VectorXd values(q);
-          for (long i = 0; i < q; ++i) values(i) = ecg_misfit(*task.measured, result, column + i);
-          column += q;
-          const auto told = std::chrono::steady_clock::now();
-          task.estimator->tell(values);
-          task.seconds += seconds_since(told) + per_field_s * static_cast<double>(q);
-          if (after_tell) after_tell(t);
-          progress.advance(q);
-        }
-        spdlog::debug("estimations: one ensemble run of {} fields for {} estimations", fields, members.size());
+        members.push_back(t);
+        fields += q;
       }
+      simulate_together(tasks, requests, members, *simulator, options, after_tell, progress);
     }
   }
   progress.finish();

@@ -65,10 +65,7 @@ const PlantedInfarct& planted(int segment = 7) {
       for (long node : planted_cluster(p.geometry.heart)) p.truth(node) = kInfarctTheta;
     }
     const SimulationResult result = p.simulator->run(p.truth);
-    p.measured.resize(result.samples(), result.leads);
-    for (long s = 0; s < result.samples(); ++s) {
-      for (long l = 0; l < result.leads; ++l) p.measured(s, l) = result.ecg[static_cast<size_t>(s * result.leads + l)];
-    }
+    p.measured = result.ecg_of(0);
   }
   return p;
 }
