@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 
 #include "app/app.hpp"
 #include "cardiobo/cluster_tree.hpp"
@@ -216,7 +217,12 @@ std::vector<CaseContext> set_up(const StudyConfig& study, const ForwardConfig& c
     }
   }
   std::vector<CaseContext> contexts;
+  std::set<std::string> ids;
   for (size_t k = 0; k < cases.size(); ++k) {
+    if (!ids.insert(cases[k].id).second) {
+      throw InputError(study.source + ": cases: case id " + cases[k].id +
+                       " appears twice (a listed case has a generated case's id)");
+    }
     CaseContext c;
     c.spec = cases[k];
     c.index = static_cast<long>(k);
@@ -233,7 +239,7 @@ std::vector<CaseContext> set_up(const StudyConfig& study, const ForwardConfig& c
   return contexts;
 }
 
-/// The finished run of @p task: metrics against the truth, written, its checkpoint removed.
+/// The record of @p task so far, with the metrics against the truth once it has finished.
 StudyRun finished_run(const CaseContext& c, const StudyMethod& method, const EstimationTask& task) {
   StudyRun run;
   run.case_id = c.spec.id;

@@ -118,6 +118,7 @@ TEST_F(CliExperiment, RefusesABadStudyWithOneLineBeforeAnySimulation) {
       {replaced("{id: small-lateral, heart: small,", "{id: small-lateral, heart: big,"), {"ci.yaml", "cases.list[0].heart", "big"}},
       {replaced("segments: [5, 6, 11, 12]", "segments: [5, 19]"), {"ci.yaml", "cases.list[0].segments"}},
       {replaced("vae: small_vae.h5", "vae: other_vae.h5"), {"other_vae.h5", "another heart"}},
+      {replaced("{id: small-lateral,", "{id: small-g1,"), {"ci.yaml", "small-g1", "appears twice"}},
   };
   for (const Case& c : cases) {
     const std::string folder = study_folder(c.yaml);
