@@ -117,9 +117,10 @@ struct HierarchySearchOptions {
   std::uint64_t seed = 1;
 };
 /// @brief FH on the average-linkage tree @p tree of @p heart's nodes: the tree's cut into
-///        options.initial_partitions clusters first (undoing its last merges),
-///        a BO (EI, Halton design) over the active partitions per level with the others held at
-///        their estimates, then split the heterogeneous ones. Keeps a copy of the tree.
+///        options.initial_partitions clusters first (undoing its last merges), a BO per level
+///        over the active partitions (EI; its design: the current estimate and that estimate
+///        with one partition at a time at either level) with the others held at their
+///        estimates, then split the heterogeneous ones. Keeps a copy of the tree.
 std::unique_ptr<Estimator> make_hierarchy_estimator(const Heart& heart, ClusterTree tree,
                                                     const HierarchySearchOptions& options);
 

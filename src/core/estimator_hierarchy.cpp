@@ -17,6 +17,30 @@ namespace cardiobo {
 
 namespace {
 
+/// A level's initial design of @p count points: the current estimate first (each child at its
+/// parent's θ), so a level never ends worse than the one before; then that estimate with one
+/// partition at a time moved to each level of the box, which asks directly which child holds the
+/// infarct (a random design in 8 dimensions moves every partition at once and, from a good
+/// estimate, rarely improves on it); a randomised Halton design fills the rest.
+MatrixRM level_design(const Eigen::VectorXd& current, const SearchBox& box, long count, std::uint64_t seed) {
+  const long k = current.size();
+  MatrixRM design = scale_to_box(halton_points(count, k, seed, 0), box);
+  long row = 0;
+  const auto add = [&](const Eigen::VectorXd& point) {
+    if (row < count) design.row(row++) = point.transpose();
+  };
+  add(current);
+  for (long p = 0; p < k; ++p) {
+    for (const double level : {box.lower(p), box.upper(p)}) {
+      if (current(p) == level) continue;
+      Eigen::VectorXd moved = current;
+      moved(p) = level;
+      add(moved);
+    }
+  }
+  return design;
+}
+
 class HierarchyEstimator final : public BayesOptEstimator {
  public:
   HierarchyEstimator(const Heart& heart, ClusterTree tree, const HierarchySearchOptions& options)
@@ -84,19 +108,14 @@ class HierarchyEstimator final : public BayesOptEstimator {
     bo_ = BayesOptOptions{};
     bo_.box = SearchBox::cube(k, kHealthyTheta, kInfarctTheta);
     bo_.budget = level_budget;
-    bo_.initial_points = std::min(std::max<long>(5, 2 * k), level_budget);
+    bo_.initial_points = std::min(std::max<long>(5, 2 * k + 1), level_budget);
     bo_.batch_size = options_.batch_size;
     bo_.acquisition.kind = AcquisitionKind::Ei;
     bo_.seed = derive_seed(options_.seed, static_cast<std::uint64_t>(level_));
-    // The design starts at the current estimate (each child at its parent's θ), so a level never
-    // ends worse than the one before; the rest is a randomised Halton design.
     Eigen::VectorXd current(k);
     for (long p = 0; p < k; ++p) current(p) = theta_(members_[static_cast<size_t>(p)].front());
-    const SearchBox box = bo_.box;
-    bo_.initial_sampler = [current, box](long count, std::uint64_t seed) {
-      MatrixRM design = scale_to_box(halton_points(count, box.dimension(), seed, 0), box);
-      if (count > 0) design.row(0) = current.transpose();
-      return design;
+    bo_.initial_sampler = [current, box = bo_.box](long count, std::uint64_t seed) {
+      return level_design(current, box, count, seed);
     };
     state_ = BayesOptState{};
   }
@@ -127,9 +146,10 @@ class HierarchyEstimator final : public BayesOptEstimator {
       const long partition = waiting_[s];
       active_.push_back(tree_.nodes[partition].left);
       active_.push_back(tree_.nodes[partition].right);
-      for (HierarchyDecision& decision : report_.hierarchy) {
-        if (decision.level == level_ && decision.partition == partition) decision.split = true;
-      }
+      // A partition that waited was decided at an earlier level: its latest decision is the one.
+      const auto decided = std::find_if(report_.hierarchy.rbegin(), report_.hierarchy.rend(),
+                                        [partition](const HierarchyDecision& d) { return d.partition == partition; });
+      decided->split = true;
     }
     waiting_.erase(waiting_.begin(), waiting_.begin() + static_cast<long>(splits));
     ++level_;

@@ -39,7 +39,7 @@ TEST(MpiEstimate, TwoRanksFollowTheSerialTrace) {
 
 TEST(MpiExperiment, TwoRanksGiveTheSerialResults) {
   ASSERT_TRUE(test::estimate_inputs().ok) << test::estimate_inputs().log;
-  const std::string folder = test::study_folder();
+  const std::string folder = test::study_folder(test::kQuickStudy);
   const auto serial = test::run_cardiobo("experiment -q " + folder + "/ci.yaml -o " + folder + "/serial");
   ASSERT_EQ(serial.exit_code, 0) << serial.output;
   const std::string command = std::string(CARDIOBO_MPIRUN) + " " + CARDIOBO_EXECUTABLE + " experiment -q " + folder +

@@ -82,14 +82,11 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
 }
 
 TEST_F(CliExperiment, EnsembleAcrossEstimationsGivesTheResultsOfOneFieldPerRun) {
-  // The CI study cut to its listed case and three methods, one of each kind (the run of one field
-  // per ensemble is the slow one).
-  std::string yaml = read_text(test::source_path("configs/experiments/ci.yaml"));
-  for (const char* line : {"  generate: {per_heart: 1", "  - {name: bo-ei,", "  - {name: bo-ei-iso,", "  - {name: bo-ei-postK,"}) {
-    const size_t at = yaml.find(line);
-    ASSERT_NE(at, std::string::npos) << line;
-    yaml.erase(at, yaml.find('\n', at) + 1 - at);
-  }
+  // One case: three estimations of three kinds side by side are what is compared.
+  std::string yaml = test::kQuickStudy;
+  const size_t generated = yaml.find("  generate:");
+  ASSERT_NE(generated, std::string::npos);
+  yaml.erase(generated, yaml.find('\n', generated) + 1 - generated);
   const std::string folder = study_folder(yaml);
   const auto together = run_cardiobo("experiment " + folder + "/ci.yaml -o " + folder + "/together");
   ASSERT_EQ(together.exit_code, 0) << together.output;

@@ -45,18 +45,20 @@ std::vector<long> planted_cluster(const Heart& heart) {
   return tree.members(node);
 }
 
-/// One AHA segment infarcted (segment 7 unless told; 0: planted_cluster), its ECG without noise.
-const PlantedInfarct& planted(int segment = 7) {
-  static std::map<int, PlantedInfarct> cache;
-  const auto found = cache.find(segment);
+/// One AHA segment infarcted (segment 7 unless told; 0: planted_cluster), its ECG without noise,
+/// @p duration_ms simulated: 150 ms shows the infarct (estimate_fixture.hpp's kShort); the tests
+/// that compare two runs of one search need less.
+const PlantedInfarct& planted(int segment = 7, int duration_ms = 150) {
+  static std::map<std::pair<int, int>, PlantedInfarct> cache;
+  const auto found = cache.find({segment, duration_ms});
   if (found != cache.end()) return found->second;
-  PlantedInfarct& p = cache[segment];
+  PlantedInfarct& p = cache[{segment, duration_ms}];
   {
     const auto& shared = test::shared_prepared_heart();
     if (!shared.ok) return p;
     p.geometry = read_geometry(shared.prepared);
     const ForwardConfig config = read_forward_config(
-        ConfigNode::load(test::source_path("configs/simulation.yaml"), {parse_override("time.duration_ms=150")}));
+        ConfigNode::load(test::source_path("configs/simulation.yaml"), {parse_override("time.duration_ms=" + std::to_string(duration_ms))}));
     p.simulator = make_ensemble_simulator(cpu_device(), make_problem(p.geometry.heart, read_prepared(shared.prepared), config));
     if (segment > 0) {
       p.truth = infarct_theta(p.geometry.heart, "segments=" + std::to_string(segment) + " theta=0.5");
@@ -70,9 +72,12 @@ const PlantedInfarct& planted(int segment = 7) {
   return p;
 }
 
-/// One estimation on its own; @p batch_invariant pads its lone fields as an experiment does.
-EstimatorReport run_alone(Estimator& estimator, bool batch_invariant = false, int segment = 7) {
-  const PlantedInfarct& p = planted(segment);
+/// The planted infarct of the tests that compare two runs: 60 ms, the depolarisation's first part.
+const PlantedInfarct& quick_planted() { return planted(7, 60); }
+
+/// One estimation on its own against @p p; @p batch_invariant pads its lone fields as an
+/// experiment does.
+EstimatorReport run_alone(Estimator& estimator, const PlantedInfarct& p, bool batch_invariant = false) {
   std::vector<EstimationTask> tasks(1);
   tasks[0].estimator = &estimator;
   tasks[0].simulator = p.simulator.get();
@@ -92,7 +97,7 @@ TEST_F(Estimators, SegmentSearchRecoversAPlantedSingleSegmentInfarct) {
   SegmentSearchOptions options;
   options.budget = 160;
   const auto estimator = make_segment_estimator(planted().geometry.heart, options);
-  const EstimatorReport report = run_alone(*estimator);
+  const EstimatorReport report = run_alone(*estimator, planted());
   const EstimateMetrics metrics = compare_with_truth(report.best_theta, planted().truth);
   EXPECT_GE(metrics.dice, 0.8) << "after " << report.evaluations() << " evaluations (" << report.stop_reason << ")";
   EXPECT_LE(report.evaluations(), options.budget);
@@ -111,7 +116,7 @@ TEST_F(Estimators, HierarchySearchFindsAnInfarctItsTreeHoldsAndRecordsItsProgres
   const Heart& heart = planted(segment).geometry.heart;
   const ClusterTree tree = average_linkage_tree(heart.nodes);
   const auto estimator = make_hierarchy_estimator(heart, tree, options);
-  const EstimatorReport report = run_alone(*estimator, false, segment);
+  const EstimatorReport report = run_alone(*estimator, planted(segment));
   const EstimateMetrics metrics = compare_with_truth(report.best_theta, planted(segment).truth);
   std::string tree_progress;
   for (const HierarchyDecision& d : report.hierarchy) {
@@ -120,7 +125,7 @@ TEST_F(Estimators, HierarchySearchFindsAnInfarctItsTreeHoldsAndRecordsItsProgres
   }
   // Every node of the planted cluster ends in the estimated infarct. Dice ≥ 0.8, which the issue
   // asks, is not reached: a partition fitted at the infarct level before its neighbour was
-  // resolved keeps false positives (Dice 0.62 here; docs/study.md).
+  // resolved keeps false positives (Dice 0.66 here; docs/study.md).
   const std::vector<long> cluster = planted_cluster(heart);
   long found = 0;
   for (long node : cluster) found += report.best_theta(node) >= metrics.estimate_threshold ? 1 : 0;
@@ -155,15 +160,15 @@ TEST_F(Estimators, HierarchySearchFindsAnInfarctItsTreeHoldsAndRecordsItsProgres
 }
 
 TEST_F(Estimators, EstimationsRunTogetherGiveTheirResultsAlone) {
-  const Heart& heart = planted().geometry.heart;
+  const Heart& heart = quick_planted().geometry.heart;
   SegmentSearchOptions fs;
   fs.budget = 45;
   HierarchySearchOptions fh;
   fh.budget = 40;
   fh.batch_size = 3;
   const ClusterTree tree = average_linkage_tree(heart.nodes);
-  const EstimatorReport fs_alone = run_alone(*make_segment_estimator(heart, fs), true);
-  const EstimatorReport fh_alone = run_alone(*make_hierarchy_estimator(heart, tree, fh), true);
+  const EstimatorReport fs_alone = run_alone(*make_segment_estimator(heart, fs), quick_planted(), true);
+  const EstimatorReport fh_alone = run_alone(*make_hierarchy_estimator(heart, tree, fh), quick_planted(), true);
 
   auto fs_estimator = make_segment_estimator(heart, fs);
   auto fh_estimator = make_hierarchy_estimator(heart, tree, fh);
@@ -171,8 +176,8 @@ TEST_F(Estimators, EstimationsRunTogetherGiveTheirResultsAlone) {
   tasks[0].estimator = fs_estimator.get();
   tasks[1].estimator = fh_estimator.get();
   for (EstimationTask& task : tasks) {
-    task.simulator = planted().simulator.get();
-    task.measured = &planted().measured;
+    task.simulator = quick_planted().simulator.get();
+    task.measured = &quick_planted().measured;
   }
   run_estimations(tasks);
   EXPECT_EQ(fs_estimator->report().values, fs_alone.values);
@@ -181,7 +186,7 @@ TEST_F(Estimators, EstimationsRunTogetherGiveTheirResultsAlone) {
 }
 
 TEST_F(Estimators, ProposalsPreparedOnSeveralThreadsGiveTheResultsOfOne) {
-  const Heart& heart = planted().geometry.heart;
+  const Heart& heart = quick_planted().geometry.heart;
   const ClusterTree tree = average_linkage_tree(heart.nodes);
   const auto run = [&](int threads) {
     std::vector<std::unique_ptr<Estimator>> estimators;
@@ -193,8 +198,8 @@ TEST_F(Estimators, ProposalsPreparedOnSeveralThreadsGiveTheResultsOfOne) {
       estimators.push_back(make_hierarchy_estimator(heart, tree, fh));
       EstimationTask task;
       task.estimator = estimators.back().get();
-      task.simulator = planted().simulator.get();
-      task.measured = &planted().measured;
+      task.simulator = quick_planted().simulator.get();
+      task.measured = &quick_planted().measured;
       tasks.push_back(task);
     }
     const int before = omp_get_max_threads();
@@ -209,15 +214,15 @@ TEST_F(Estimators, ProposalsPreparedOnSeveralThreadsGiveTheResultsOfOne) {
 }
 
 TEST_F(Estimators, ReplayedValuesResumeARunToTheSameEnd) {
-  const Heart& heart = planted().geometry.heart;
+  const Heart& heart = quick_planted().geometry.heart;
   SegmentSearchOptions fs;
   fs.budget = 45;
-  const EstimatorReport whole = run_alone(*make_segment_estimator(heart, fs), true);
+  const EstimatorReport whole = run_alone(*make_segment_estimator(heart, fs), quick_planted(), true);
   auto resumed = make_segment_estimator(heart, fs);
   std::vector<EstimationTask> tasks(1);
   tasks[0].estimator = resumed.get();
-  tasks[0].simulator = planted().simulator.get();
-  tasks[0].measured = &planted().measured;
+  tasks[0].simulator = quick_planted().simulator.get();
+  tasks[0].measured = &quick_planted().measured;
   tasks[0].replay_values.assign(whole.values.data(), whole.values.data() + 30);
   tasks[0].replay_parameters.assign(whole.parameters.begin(), whole.parameters.begin() + 30 * whole.parameter_count[0]);
   run_estimations(tasks);

@@ -74,7 +74,30 @@ inline const EstimateInputs& estimate_inputs() {
   return inputs;
 }
 
-/// A folder with ci.yaml and its inputs beside it (the fixture's heart and VAE).
+/// The CI study cut for tests that compare two runs of it (ensemble against one field per run, MPI
+/// against serial): its listed and one generated case, one method of each kind at the smallest
+/// budgets that still leave each a search (FS needs 2p + 1 = 37 points), 60 ms simulated (the
+/// depolarisation's first part: enough to tell two runs apart).
+inline constexpr const char* kQuickStudy = R"(name: quick
+snr_db: 20
+seed: 7
+batch: 1
+reference: bo-ei-post1
+simulation: {time: {duration_ms: 60}}
+hearts:
+  - {name: small, heart: small.h5, vae: small_vae.h5}
+cases:
+  list:
+    - {id: small-lateral, heart: small, segments: [5, 6, 11, 12]}
+  generate: {per_heart: 1, min_fraction: 0.05, max_fraction: 0.25, max_segments: 3, seed: 3}
+methods:
+  - {name: bo-ei-post1, kind: bo-vae, acquisition: ei-post1, budget: 12}
+  - {name: fs, kind: fs, budget: 40}
+  - {name: fh, kind: fh, budget: 24, initial_partitions: 4, per_partition: 5, max_active: 4, min_partition_nodes: 20}
+)";
+
+/// A folder with ci.yaml (or @p yaml_text under that name) and its inputs beside it (the fixture's
+/// heart and VAE).
 inline std::string study_folder(const std::string& yaml_text = "") {
   namespace fs = std::filesystem;
   const EstimateInputs& in = estimate_inputs();
