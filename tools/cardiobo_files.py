@@ -104,7 +104,8 @@ def read_run(f, path, group="/", method=None, nodes=None, evaluations=True):
     cardiobo.study-run file (group "/") or /cases/<case>/methods/<method> of results.h5. Returns
     its attributes (metrics None where absent), theta (best estimate, None without an evaluation;
     length nodes where given) and hierarchy (FH, else None); with evaluations, also values (f per
-    evaluation) and stage (BO iteration, 0, or hierarchy level; None where absent). method is the
+    evaluation), stage (BO iteration, 0, or hierarchy level) and parameter_count (the
+    method's dimension at each evaluation; None where absent). method is the
     name to use when the run has no @method attribute."""
     prefix = "" if group.strip("/") == "" else "/" + group.strip("/")
     attrs = f[group].attrs
@@ -132,6 +133,8 @@ def read_run(f, path, group="/", method=None, nodes=None, evaluations=True):
         n = len(run["values"])
         run["stage"] = (dataset(f, path, f"{prefix}/stage", (n,)).astype(int)
                         if f"{prefix}/stage".lstrip("/") in f else None)
+        run["parameter_count"] = (dataset(f, path, f"{prefix}/parameter_count", (n,)).astype(int)
+                                  if f"{prefix}/parameter_count".lstrip("/") in f else None)
     return run
 
 

@@ -77,7 +77,8 @@ def study_run_trace(path, run):
     stage = run["stage"] if run["stage"] is not None else np.zeros(len(values), int)
     return {
         "schema": STUDY_RUN_SCHEMA, "values": values, "best": np.fmax.accumulate(values),
-        "stage": stage, "method": run["method"], "kind": run["kind"], "case": run["case"],
+        "stage": stage, "parameter_count": run["parameter_count"], "method": run["method"], "kind": run["kind"],
+        "case": run["case"],
         "dice": run["dice"], "finished": run["finished"],
     }
 
@@ -158,8 +159,12 @@ def evaluation_groups(trace):
         return [(initial, "initial design", "0.6", 1.0), (~initial, "BO proposals", "C0", 0.6)]
     stage = trace["stage"]
     if trace["kind"] == "bo-vae":
-        initial = stage == 0
-        return [(initial, "initial design", "0.6", 1.0), (~initial, "BO proposals", "C0", 0.6)]
+        # A refinement stage (`refine:`) has other parameters than z: one offset per segment.
+        counts = trace.get("parameter_count")
+        refined = (counts != counts[0]) if counts is not None and len(counts) else np.zeros(len(stage), bool)
+        initial = (stage == 0) & ~refined
+        groups = [(initial, "initial design", "0.6", 1.0), (~initial & ~refined, "BO proposals", "C0", 0.6)]
+        return groups + ([(refined, "refinement (per segment)", "C2", 0.6)] if refined.any() else [])
     if trace["kind"] == "fh" and 1 < len(np.unique(stage)) <= 8:
         levels = np.unique(stage)
         palette = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, len(levels)))

@@ -18,5 +18,8 @@ cases:
 methods:
   - {name: bo-ei, kind: bo-vae, acquisition: ei, budget: 105}
   - {name: bo-ei-post1, kind: bo-vae, acquisition: ei-post1, budget: 105}
+  # Issue 19's second stage: 50 more evaluations refining θ per segment from the decoded best.
+  - {name: bo-ei-refine, kind: bo-vae, acquisition: ei, budget: 105, refine: 50}
+  - {name: bo-ei-post1-refine, kind: bo-vae, acquisition: ei-post1, budget: 105, refine: 50}
   - {name: fs, kind: fs, budget: 1000}
   - {name: fh, kind: fh, budget: 1000, initial_partitions: 8, per_partition: 15, max_active: 8}

@@ -94,10 +94,22 @@ struct SegmentSearchOptions {
   double initial_step = 0.1;  ///< BOBYQA's initial trust-region radius in θ
   double x_tolerance = 1e-3;  ///< stop when a step changes every θ by less (NLopt xtol_abs)
   double f_tolerance = 1e-8;  ///< stop when a step changes f by less, relatively (NLopt ftol_rel)
+  /// Empty: FS, the segments' θ from the healthy start. Else the refinement stage: one offset per
+  /// segment in ±(θ_infarct − θ_healthy) added to this field (N values) from zero, each node
+  /// clamped to [min(θ_healthy, anchor), max(θ_infarct, anchor)], so the first point is the anchor.
+  Eigen::VectorXd anchor;
 };
-/// @brief Powell's BOBYQA (NLopt LN_BOBYQA) from the healthy start; its evaluations are asked one at
-///        a time. InputError when the heart has fewer than two segments.
+/// @brief Powell's BOBYQA (NLopt LN_BOBYQA) from the healthy start (or the anchor); its evaluations
+///        are asked one at a time. InputError when the heart has fewer than two segments.
 std::unique_ptr<Estimator> make_segment_estimator(const Heart& heart, const SegmentSearchOptions& options);
+
+/// @brief Two estimators one after the other: @p first to its end, then the estimator that
+///        @p make_second builds from @p first's report (a refinement anchored on its best θ). One
+///        report: the evaluations of both in order (the second's stages after the first's), the
+///        best of all, the stop reasons of both; its budget is the first's plus @p second_budget.
+std::unique_ptr<Estimator> make_two_stage_estimator(
+    std::unique_ptr<Estimator> first, long second_budget,
+    std::function<std::unique_ptr<Estimator>(const EstimatorReport&)> make_second);
 
 /// @brief FH's settings (the defaults are docs/study.md's).
 struct HierarchySearchOptions {

@@ -58,6 +58,9 @@ struct StudyMethod {
   long budget = 105;
   long initial_points = 0;      ///< 0: default_initial_points(d)
   std::string vae = "default";  ///< which of the heart's VAEs
+  /// > 0: after the latent search, this many evaluations refining θ itself — one offset per
+  /// segment added to the best decoded θ, BOBYQA (make_segment_estimator with an anchor).
+  long refine_budget = 0;
   // FS and FH
   SegmentSearchOptions segments;
   HierarchySearchOptions hierarchy;

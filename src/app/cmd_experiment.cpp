@@ -151,8 +151,19 @@ std::unique_ptr<Estimator> make_estimator(const StudyMethod& method, const Study
       options.seed = seed;
       const long d = vae.state.architecture.latent;
       options.initial_points = method.initial_points > 0 ? method.initial_points : default_initial_points(d);
-      return make_latent_bo_estimator(*heart.decoders.at(method.vae), vae.state.normalisation,
-                                      make_estimate_bayes_opt_options(options, *vae.priors, d));
+      auto latent = make_latent_bo_estimator(*heart.decoders.at(method.vae), vae.state.normalisation,
+                                             make_estimate_bayes_opt_options(options, *vae.priors, d));
+      if (method.refine_budget == 0) return latent;
+      const Heart& geometry = heart.model.geometry.heart;
+      const long budget = method.refine_budget;
+      return make_two_stage_estimator(std::move(latent), budget, [&geometry, budget](const EstimatorReport& found) {
+        SegmentSearchOptions refine;
+        refine.budget = budget;
+        // BOBYQA's design then moves each segment by the whole span: is it infarct or not.
+        refine.initial_step = kInfarctTheta - kHealthyTheta;
+        refine.anchor = found.best_theta;
+        return make_segment_estimator(geometry, refine);
+      });
     }
     case StudyMethodKind::Segments:
       return make_segment_estimator(heart.model.geometry.heart, method.segments);

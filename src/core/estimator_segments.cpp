@@ -1,11 +1,13 @@
 // FS as an ask/tell estimator (estimator.hpp): one θ per AHA segment, Powell's BOBYQA (NLopt
-// LN_BOBYQA, bounded, derivative-free) from the healthy start. NLopt calls its objective and owns
+// LN_BOBYQA, bounded, derivative-free) from the healthy start; or, given an anchor field, one
+// offset per segment added to it (the refinement stage after BO-VAE). NLopt calls its objective and owns
 // the loop, so the optimiser runs on a thread of its own, used as a coroutine: the objective hands
 // its θ to ask() and sleeps until tell() brings f. Only one side runs at a time, so the run is as
 // deterministic as a plain nlopt::opt::optimize.
 
 #include <nlopt.hpp>
 
+#include <algorithm>
 #include <condition_variable>
 #include <exception>
 #include <map>
@@ -52,7 +54,17 @@ class SegmentEstimator final : public Estimator {
     for (size_t s = 0; s < segments_.size(); ++s) column_of_segment_[segments_[s]] = static_cast<long>(s);
     node_segment_.resize(heart.segment.size());
     for (size_t i = 0; i < heart.segment.size(); ++i) node_segment_[i] = column_of_segment_[heart.segment[i]];
-    report_.method = "fs";
+    if (options_.anchor.size() > 0) {
+      if (options_.anchor.size() != static_cast<long>(node_segment_.size()) || !options_.anchor.allFinite()) {
+        throw InputError("refine: the anchor field has " + std::to_string(options_.anchor.size()) +
+                         " values (finite ones expected), the heart " + std::to_string(node_segment_.size()) + " nodes");
+      }
+      // A node may leave the levels' range only where the anchor already lies outside it, so that
+      // the zero offset, BOBYQA's first point, simulates the anchor itself.
+      low_ = options_.anchor.cwiseMin(kHealthyTheta);
+      high_ = options_.anchor.cwiseMax(kInfarctTheta);
+    }
+    report_.method = options_.anchor.size() > 0 ? "refine" : "fs";
     report_.budget = options_.budget;
     worker_ = std::thread([this] { optimise(); });
   }
@@ -78,7 +90,13 @@ class SegmentEstimator final : public Estimator {
     const Eigen::VectorXd& x = *wanted_;
     request.parameters = x.transpose();
     request.theta.resize(static_cast<long>(node_segment_.size()), 1);
-    for (size_t i = 0; i < node_segment_.size(); ++i) request.theta(static_cast<long>(i), 0) = x(node_segment_[i]);
+    for (size_t i = 0; i < node_segment_.size(); ++i) {
+      const long node = static_cast<long>(i);
+      const double segment_value = x(node_segment_[i]);
+      request.theta(node, 0) = options_.anchor.size() == 0
+                                   ? segment_value
+                                   : std::clamp(options_.anchor(node) + segment_value, low_(node), high_(node));
+    }
     asked_ = request;
     return request;
   }
@@ -113,8 +131,11 @@ class SegmentEstimator final : public Estimator {
     std::string reason;
     try {
       nlopt::opt opt(nlopt::LN_BOBYQA, static_cast<unsigned>(p));
-      opt.set_lower_bounds(kHealthyTheta);
-      opt.set_upper_bounds(kInfarctTheta);
+      // From the anchor, an offset can take any node of a segment to either level.
+      const bool anchored = options_.anchor.size() > 0;
+      const double span = kInfarctTheta - kHealthyTheta;
+      opt.set_lower_bounds(anchored ? -span : kHealthyTheta);
+      opt.set_upper_bounds(anchored ? span : kInfarctTheta);
       opt.set_maxeval(static_cast<int>(options_.budget));
       opt.set_xtol_abs(options_.x_tolerance);
       opt.set_ftol_rel(options_.f_tolerance);
@@ -125,7 +146,7 @@ class SegmentEstimator final : public Estimator {
             return estimator->objective(std::vector<double>(x, x + estimator->segments_.size()));
           },
           this);
-      std::vector<double> x(static_cast<size_t>(p), kHealthyTheta);
+      std::vector<double> x(static_cast<size_t>(p), anchored ? 0.0 : kHealthyTheta);
       double misfit = 0.0;
       reason = nlopt_reason(opt.optimize(x, misfit));
     } catch (const nlopt::roundoff_limited&) {
@@ -149,6 +170,7 @@ class SegmentEstimator final : public Estimator {
   std::vector<int> segments_;
   std::map<int, long> column_of_segment_;
   std::vector<long> node_segment_;
+  Eigen::VectorXd low_, high_;  ///< per node, with an anchor
   EstimatorRequest asked_;
   EstimatorReport report_;
 

@@ -99,6 +99,7 @@ std::string study_method_options(const StudyMethod& method) {
     case StudyMethodKind::BoVae:
       text << "kind=bo-vae acquisition=" << acquisition_kind_name(method.acquisition) << " budget=" << method.budget
            << " initial=" << method.initial_points << " vae=" << method.vae;
+      if (method.refine_budget > 0) text << " refine=" << method.refine_budget << " refine_optimiser=nlopt-bobyqa";
       break;
     case StudyMethodKind::Segments:
       text << "kind=fs optimiser=nlopt-bobyqa budget=" << method.segments.budget

@@ -55,6 +55,11 @@ StudyMethod read_method(ConfigNode& node) {
     method.budget = node.integer("budget", 105, 1, 1'000'000);
     method.initial_points = node.integer("initial", 0, 0, 1'000'000);
     method.vae = node.text("vae", "default");
+    // BOBYQA's first 2p + 1 points of the 18 segments (AHA 17 + RV) come before any model step.
+    method.refine_budget = node.integer("refine", 0, 0, 1'000'000);
+    if (method.refine_budget > 0 && method.refine_budget < 37) {
+      node.fail("refine", "is below the refinement's initial design of 37 evaluations (2 × 18 segments + 1)");
+    }
   } else if (kind == "fs") {
     method.kind = StudyMethodKind::Segments;
     SegmentSearchOptions& fs = method.segments;

@@ -104,6 +104,51 @@ TEST_F(Estimators, SegmentSearchRecoversAPlantedSingleSegmentInfarct) {
   EXPECT_FALSE(report.stop_reason.empty());
 }
 
+TEST_F(Estimators, RefinementStartsAtItsAnchorAndNeverEndsWorse) {
+  // The anchor: segments 7 and 8 infarcted where the truth has 7 alone — a neighbour too many, the
+  // kind of error a decoded blob makes.
+  const PlantedInfarct& p = planted();
+  SegmentSearchOptions options;
+  options.budget = 45;
+  options.initial_step = kInfarctTheta - kHealthyTheta;  // as the experiment's refinement
+  options.anchor = infarct_theta(p.geometry.heart, "segments=7,8 theta=0.5");
+  const auto estimator = make_segment_estimator(p.geometry.heart, options);
+  const EstimatorReport report = run_alone(*estimator, p);
+  ASSERT_EQ(report.evaluations(), options.budget);
+  EXPECT_EQ(report.method, "refine");
+  // Its first point is the zero offset, which simulates the anchor itself.
+  for (long j = 0; j < report.parameter_count[0]; ++j) EXPECT_EQ(report.parameters[static_cast<size_t>(j)], 0.0);
+  const SimulationResult anchor_run = p.simulator->run(options.anchor);
+  EXPECT_NEAR(report.values(0), ecg_misfit(p.measured, anchor_run, 0), 1e-9 * std::abs(report.values(0)));
+  EXPECT_GE(report.best_value, report.values(0));
+  EXPECT_GT(compare_with_truth(report.best_theta, p.truth).dice, compare_with_truth(options.anchor, p.truth).dice);
+}
+
+TEST_F(Estimators, TwoStagesRunAsTheirStagesDoOneAfterTheOther) {
+  const PlantedInfarct& p = quick_planted();
+  SegmentSearchOptions first;
+  first.budget = 40;
+  const auto refine_from = [&p](const EstimatorReport& found) {
+    SegmentSearchOptions second;
+    second.budget = 38;
+    second.anchor = found.best_theta;
+    return make_segment_estimator(p.geometry.heart, second);
+  };
+  const EstimatorReport first_alone = run_alone(*make_segment_estimator(p.geometry.heart, first), p, true);
+  const EstimatorReport second_alone = run_alone(*refine_from(first_alone), p, true);
+
+  const auto both = make_two_stage_estimator(make_segment_estimator(p.geometry.heart, first), 38, refine_from);
+  EXPECT_EQ(both->report().budget, 78);
+  const EstimatorReport report = run_alone(*both, p, true);
+  ASSERT_EQ(report.evaluations(), 78);
+  EXPECT_EQ(report.values.head(40), first_alone.values);
+  EXPECT_EQ(report.values.tail(38), second_alone.values);
+  EXPECT_EQ(report.method, "fs+refine");
+  EXPECT_EQ(report.stop_reason, first_alone.stop_reason + "; then " + second_alone.stop_reason);
+  EXPECT_GT(report.stage.back(), report.stage.front());
+  EXPECT_EQ(report.best_value, std::max(first_alone.best_value, second_alone.best_value));
+}
+
 // A cluster of the tree, not a segment: coarse to fine, FH can only find an infarct its hierarchy
 // holds. How it fares on AHA segments, which the clusters cut across (segment 7's best cluster of
 // the CI heart matches it with Dice 0.52), is the study's to measure (docs/study.md).
