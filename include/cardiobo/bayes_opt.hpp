@@ -38,6 +38,9 @@ struct BayesOptOptions {
   /// k-th GP iteration; in between a single L-BFGS-B run from the previous optimum (a warm refit).
   long full_refit_every = 5;
   long hyperparameter_random_starts = 4;
+  /// Lower bound of the GP's noise variance σ_n², in standardised-output units: the objective is
+  /// deterministic, so the default lets the GP interpolate; a larger floor smooths it.
+  double noise_variance_min = 1e-6;
   /// Stop when the best value has not improved by more than stall_tolerance·max(1, |f⁺|) for this
   /// many iterations (0: never stop early).
   long stall_iterations = 0;

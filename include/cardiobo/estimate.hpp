@@ -37,6 +37,11 @@ struct EstimateOptions {
   long initial_points = 0;   ///< n0; 0: default_initial_points(d)
   long batch_size = 1;       ///< q proposals per iteration (Kriging believer)
   std::uint64_t seed = 1;
+  /// The GP's hyperparameter fit (BayesOptOptions): a multi-start fit every this many iterations
+  /// (1: after every observation), with this many quasi-random starts, and σ_n²'s floor.
+  long gp_refit_every = 5;
+  long gp_random_starts = 4;
+  double gp_noise_min = 1e-6;
 };
 
 /// @brief n0 by latent dimension: 5 for d ≤ 2, else 10 (the seed authors' 5/10 for d = 2/3;

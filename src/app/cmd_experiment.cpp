@@ -149,6 +149,9 @@ std::unique_ptr<Estimator> make_estimator(const StudyMethod& method, const Study
       options.budget = method.budget;
       options.batch_size = study.batch_size;
       options.seed = seed;
+      options.gp_refit_every = method.gp_refit_every;
+      options.gp_random_starts = method.gp_random_starts;
+      options.gp_noise_min = method.gp_noise_min;
       const long d = vae.state.architecture.latent;
       options.initial_points = method.initial_points > 0 ? method.initial_points : default_initial_points(d);
       auto latent = make_latent_bo_estimator(*heart.decoders.at(method.vae), vae.state.normalisation,
@@ -250,6 +253,15 @@ std::vector<CaseContext> set_up(const StudyConfig& study, const ForwardConfig& c
   return contexts;
 }
 
+/// A run kept from an earlier start belongs to the study only if it ran the method as it stands.
+void require_same_method(const std::string& path, const StudyRun& earlier, const StudyMethod& method) {
+  const std::string now = study_method_options(method);
+  if (earlier.options != now) {
+    throw InputError(path + ": @options: ran as \"" + earlier.options + "\", the study now says \"" + now +
+                     "\"; delete the run (or name the method anew) to run it again");
+  }
+}
+
 /// The record of @p task so far, with the metrics against the truth once it has finished.
 StudyRun finished_run(const CaseContext& c, const StudyMethod& method, const EstimationTask& task) {
   StudyRun run;
@@ -307,7 +319,9 @@ int run_experiment(const ExperimentCommandOptions& command, const Device& device
   for (CaseContext* c : mine) {
     fs::create_directories(fs::path(command.output) / "runs" / c->spec.id);
     for (const StudyMethod& method : study.methods) {
-      if (fs::exists(run_path(command.output, c->spec.id, method.name))) {
+      const std::string done = run_path(command.output, c->spec.id, method.name);
+      if (fs::exists(done)) {
+        require_same_method(done, read_study_run(done), method);
         ++skipped;
         continue;
       }
@@ -319,6 +333,7 @@ int run_experiment(const ExperimentCommandOptions& command, const Device& device
       const std::string checkpoint = checkpoint_path(command.output, c->spec.id, method.name);
       if (fs::exists(checkpoint)) {
         const StudyRun earlier = read_study_run(checkpoint);
+        require_same_method(checkpoint, earlier, method);
         task.replay_values.assign(earlier.report.values.data(),
                                   earlier.report.values.data() + earlier.report.values.size());
         task.replay_parameters = earlier.report.parameters;

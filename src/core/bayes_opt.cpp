@@ -78,6 +78,10 @@ void check_bayes_opt_options(const BayesOptOptions& options, const char* context
                      std::to_string(options.initial_points) + " points (expected budget ≥ initial_points)");
   }
   if (options.batch_size < 1) throw InputError(where + ": batch_size = " + std::to_string(options.batch_size) + " (expected ≥ 1)");
+  if (!(options.noise_variance_min > 0.0 && options.noise_variance_min < default_hyperparameter_bounds(options.box).noise_variance_max)) {
+    throw InputError(where + ": noise_variance_min = " + std::to_string(options.noise_variance_min) +
+                     " (expected in (0, " + std::to_string(default_hyperparameter_bounds(options.box).noise_variance_max) + "))");
+  }
   if (options.full_refit_every < 1) {
     throw InputError(where + ": full_refit_every = " + std::to_string(options.full_refit_every) + " (expected ≥ 1)");
   }
@@ -145,6 +149,7 @@ BayesOptProposal propose(const BayesOptState& state, const BayesOptOptions& opti
   }
   GpFitOptions fit_options;
   fit_options.bounds = default_hyperparameter_bounds(options.box);
+  fit_options.bounds.noise_variance_min = options.noise_variance_min;
   fit_options.previous = previous;
   if (!previous || gp_rounds % options.full_refit_every == 0) {
     fit_options.default_start = default_hyperparameters(options.box);

@@ -42,6 +42,9 @@ BayesOptOptions make_estimate_bayes_opt_options(const EstimateOptions& options, 
   bo.budget = options.budget;
   bo.batch_size = options.batch_size;
   bo.seed = options.seed;
+  bo.full_refit_every = options.gp_refit_every;
+  bo.hyperparameter_random_starts = options.gp_random_starts;
+  bo.noise_variance_min = options.gp_noise_min;
   bo.acquisition.kind = options.acquisition;
   if (options.acquisition == AcquisitionKind::EiPost1) {
     bo.acquisition.prior = std::make_shared<const GaussianMixtureDensity>(priors.post1);

@@ -99,6 +99,13 @@ std::string study_method_options(const StudyMethod& method) {
     case StudyMethodKind::BoVae:
       text << "kind=bo-vae acquisition=" << acquisition_kind_name(method.acquisition) << " budget=" << method.budget
            << " initial=" << method.initial_points << " vae=" << method.vae;
+      // The GP fit's settings only where they differ from the defaults, so that runs written
+      // before they were options still match their method.
+      if (method.gp_refit_every != StudyMethod{}.gp_refit_every || method.gp_random_starts != StudyMethod{}.gp_random_starts ||
+          method.gp_noise_min != StudyMethod{}.gp_noise_min) {
+        text << " gp_refit_every=" << method.gp_refit_every << " gp_random_starts=" << method.gp_random_starts
+             << " gp_noise_min=" << method.gp_noise_min;
+      }
       if (method.refine_budget > 0) text << " refine=" << method.refine_budget << " refine_optimiser=nlopt-bobyqa";
       break;
     case StudyMethodKind::Segments:

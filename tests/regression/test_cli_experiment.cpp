@@ -79,6 +79,15 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   EXPECT_EQ(fs::last_write_time(kept), kept_time) << "a finished run was redone";
   EXPECT_FALSE(fs::exists(out + "/runs/small-lateral/fs.checkpoint.h5"));
   EXPECT_EQ(csv_without_seconds(out + "/results.csv"), csv);
+
+  // A method changed under its old name is not passed off as the runs kept from before.
+  std::string changed = read_text(folder + "/ci.yaml");
+  const size_t budget = changed.find("kind: fs, budget: 50");
+  ASSERT_NE(budget, std::string::npos);
+  changed.replace(budget, std::string("kind: fs, budget: 50").size(), "kind: fs, budget: 60");
+  std::ofstream(folder + "/changed.yaml") << changed;
+  test::expect_clean_failure("experiment " + folder + "/changed.yaml -o " + out,
+                             {"runs/small-lateral/fs.h5", "@options", "budget=50", "budget=60"});
 }
 
 TEST_F(CliExperiment, EnsembleAcrossEstimationsGivesTheResultsOfOneFieldPerRun) {

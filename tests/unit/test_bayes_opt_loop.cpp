@@ -95,6 +95,26 @@ TEST(BayesOptLoop, StopsEarlyWhenTheBestValueStalls) {
   EXPECT_LT(result.state.evaluations(), 60);
 }
 
+TEST(BayesOptLoop, GpFitSettingsReachTheFit) {
+  // A noise floor of 1e-2 (standardised units) holds in every fit; with the default floor of 1e-6
+  // the deterministic Branin drives σ_n² below 1e-2 at least once.
+  const auto noise_of = [](const BayesOptOptions& options) {
+    const BayesOptResult result = run_bayes_opt(negative_branin, options);
+    return Eigen::VectorXd(result.state.hyperparameters.col(result.state.hyperparameters.cols() - 1).array().exp());
+  };
+  BayesOptOptions floored = branin_options(20, 1, 5);
+  floored.noise_variance_min = 1e-2;
+  floored.full_refit_every = 1;
+  floored.hyperparameter_random_starts = 8;
+  const Eigen::VectorXd with_floor = noise_of(floored).tail(15);
+  EXPECT_GE(with_floor.minCoeff(), 1e-2 * (1.0 - 1e-9));
+  const Eigen::VectorXd without = noise_of(branin_options(20, 1, 5)).tail(15);
+  EXPECT_LT(without.minCoeff(), 1e-2);
+  // Settings change the fits, hence the trace.
+  EXPECT_FALSE(same_trace(run_bayes_opt(negative_branin, floored).state,
+                          run_bayes_opt(negative_branin, branin_options(20, 1, 5)).state));
+}
+
 TEST(BayesOptLoop, PriorSamplerMatchesTheMixtureMomentsAndStaysInTheBox) {
   GaussianMixture mixture;
   mixture.weights = {0.25, 0.75};

@@ -264,6 +264,39 @@ TEST(GpFit, IsDeterministicAndUsesEveryStart) {
   EXPECT_GE(c.log_marginal_likelihood, a.log_marginal_likelihood - 1e-9);
 }
 
+TEST(GpFit, MultiStartIsNeverWorseThanTheWarmStartAlone) {
+  // Issue 19's lever 1 refits from many starts after every observation; BO's default refits from
+  // the last optimum alone in between. On the same data the multi-start fit (which includes the
+  // warm start) must reach at least the warm start's likelihood, wherever that start lies.
+  std::mt19937_64 rng(announce_seed(1919));
+  const SearchBox box = SearchBox::cube(3, -4.0, 4.0);
+  const GpHyperparameterBounds bounds = default_hyperparameter_bounds(box);
+  long strictly_better = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    const MatrixRM z = random_points(25, 3, -4.0, 4.0, rng);
+    Eigen::VectorXd y(25);
+    for (long i = 0; i < 25; ++i) y(i) = -z.row(i).squaredNorm() + 2.0 * std::sin(1.7 * z(i, 1)) * std::cos(z(i, 2));
+    // A warm start anywhere in the log-bounds box, as a stale optimum of fewer points would be.
+    const Eigen::VectorXd lower = bounds.lower_log(), upper = bounds.upper_log();
+    Eigen::VectorXd start(lower.size());
+    for (long j = 0; j < start.size(); ++j) start(j) = std::uniform_real_distribution<double>(lower(j), upper(j))(rng);
+    GpFitOptions warm;
+    warm.bounds = bounds;
+    warm.previous = GpHyperparameters::from_vector(start);
+    warm.quasi_random_starts = 0;
+    GpFitOptions multi = warm;
+    multi.default_start = default_hyperparameters(box);
+    multi.quasi_random_starts = 20;
+    multi.seed = static_cast<std::uint64_t>(trial);
+    const GpFit a = fit_gaussian_process(z, y, warm), b = fit_gaussian_process(z, y, multi);
+    EXPECT_GE(b.log_marginal_likelihood, a.log_marginal_likelihood - 1e-9) << "trial " << trial;
+    EXPECT_EQ(b.starts, 22);
+    strictly_better += b.log_marginal_likelihood > a.log_marginal_likelihood + 1e-3 ? 1 : 0;
+  }
+  // Random warm starts are poor ones: the extra starts must matter somewhere, or this tests nothing.
+  EXPECT_GT(strictly_better, 0);
+}
+
 TEST(GaussianProcess, RankOneUpdateEqualsAFullRefactorisation) {
   std::mt19937_64 rng(announce_seed(4242));
   const long d = 3;
