@@ -14,6 +14,7 @@
 
 #include "cardiobo/acquisition.hpp"
 #include "cardiobo/estimator.hpp"
+#include "cardiobo/latent_posterior.hpp"
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/metrics.hpp"
 
@@ -97,6 +98,8 @@ struct StudyRun {
   /// Dice of the truth's own encode → decode through the case's default VAE (the share of the
   /// error the VAE's approximation alone accounts for); NaN without a VAE.
   double vae_reconstruction_dice = std::numeric_limits<double>::quiet_NaN();
+  /// BO-VAE runs once finished: the posterior of their latent search (latent_posterior.hpp).
+  std::optional<LatentUncertainty> uncertainty;
 };
 
 /// @brief "kind=fs budget=1000 initial_step=0.1 ..." — every option that shapes the run.

@@ -253,6 +253,69 @@ std::vector<CaseContext> set_up(const StudyConfig& study, const ForwardConfig& c
   return contexts;
 }
 
+/// The latent search of a BO-VAE run: its evaluations while they had the latent dimension @p d
+/// (a refinement stage's follow with 18 parameters each).
+std::pair<MatrixRM, Eigen::VectorXd> latent_evaluations(const EstimatorReport& report, long d) {
+  long count = 0;
+  while (count < report.evaluations() && report.parameter_count[static_cast<size_t>(count)] == d) ++count;
+  MatrixRM points(count, d);
+  for (long i = 0; i < count; ++i) {
+    for (long k = 0; k < d; ++k) points(i, k) = report.parameters[static_cast<size_t>(i * d + k)];
+  }
+  return {points, report.values.head(count)};
+}
+
+/// P(infarct) for every finished BO-VAE run of @p mine that lacks it (a run finished before a
+/// restart included): the best latent θ of each simulated together per heart for the residual
+/// that sets the likelihood's scale, then the posterior (latent_posterior.hpp).
+void add_uncertainty(const std::vector<CaseContext*>& mine, const StudyConfig& study, const std::string& output) {
+  struct Pending {
+    CaseContext* c;
+    const StudyMethod* method;
+    std::string path;
+    StudyRun run;
+    MatrixRM points;
+    Eigen::VectorXd values;
+  };
+  std::map<HeartContext*, std::vector<Pending>> by_heart;
+  for (CaseContext* c : mine) {
+    for (const StudyMethod& method : study.methods) {
+      if (method.kind != StudyMethodKind::BoVae) continue;
+      const std::string path = run_path(output, c->spec.id, method.name);
+      StudyRun run = read_study_run(path);
+      if (!run.finished || run.uncertainty) continue;
+      const long d = c->heart->vaes.at(method.vae).state.architecture.latent;
+      auto [points, values] = latent_evaluations(run.report, d);
+      if (points.rows() < 2) continue;
+      by_heart[c->heart].push_back({c, &method, path, std::move(run), std::move(points), std::move(values)});
+    }
+  }
+  for (auto& [heart, pending] : by_heart) {
+    MatrixRM best_theta(heart->model.geometry.heart.size(), static_cast<long>(pending.size()));
+    for (size_t p = 0; p < pending.size(); ++p) {
+      long best = 0;
+      pending[p].values.maxCoeff(&best);
+      const VaeFile& vae = heart->vaes.at(pending[p].method->vae);
+      best_theta.col(static_cast<long>(p)) =
+          decode_theta(*heart->decoders.at(pending[p].method->vae), vae.state.normalisation, pending[p].points.row(best)).col(0);
+    }
+    const SimulationResult result = simulate_batch_invariant(*heart->model.simulator, best_theta);
+    spdlog::info("uncertainty: the posterior of {} latent search(es) on {}", pending.size(), heart->spec.name);
+    for (size_t p = 0; p < pending.size(); ++p) {
+      Pending& item = pending[p];
+      const VaeFile& vae = heart->vaes.at(item.method->vae);
+      VaeEngine& decoder = *heart->decoders.at(item.method->vae);
+      const MatrixRM residual = item.c->measured - result.ecg_of(static_cast<long>(p));
+      LatentUncertaintyOptions options;
+      options.chain.seed = derive_seed(study.seed, 2000 + static_cast<std::uint64_t>(item.c->index));
+      item.run.uncertainty = latent_uncertainty(
+          item.points, item.values, residual,
+          [&](const MatrixRM& z) { return decode_theta(decoder, vae.state.normalisation, z); }, options);
+      write_study_run(item.path, item.run);
+    }
+  }
+}
+
 /// A run kept from an earlier start belongs to the study only if it ran the method as it stands.
 void require_same_method(const std::string& path, const StudyRun& earlier, const StudyMethod& method) {
   const std::string now = study_method_options(method);
@@ -368,6 +431,7 @@ int run_experiment(const ExperimentCommandOptions& command, const Device& device
   run_options.max_fields_per_run = command.max_fields_per_run >= 0 ? command.max_fields_per_run : study.max_fields_per_run;
   run_estimations(tasks, run_options, save);
   for (size_t t = 0; t < tasks.size(); ++t) save(static_cast<long>(t));
+  add_uncertainty(mine, study, command.output);
 
   comm.barrier();
   if (!comm.is_root()) return 0;

@@ -78,6 +78,18 @@ void write_run_body(h5::File& file, const std::string& group, const StudyRun& ru
     file.set_attribute(group + "/theta", "best_value", r.best_value);
   }
   if (!r.hierarchy.empty()) write_hierarchy(file, group + "/hierarchy", r.hierarchy);
+  if (run.uncertainty) {
+    const LatentUncertainty& u = *run.uncertainty;
+    const std::string at = group + "/uncertainty";
+    file.create_group(at);
+    file.write(at + "/infarct_probability", as_vector(u.infarct_probability));
+    file.set_attribute(at + "/infarct_probability", "definition",
+                       std::string("P(theta >= its Otsu threshold) over posterior samples of z, per node"));
+    file.set_attribute(at, "effective_samples", u.effective_samples);
+    file.set_attribute(at, "best_misfit", u.best_misfit);
+    file.set_attribute(at, "acceptance", u.acceptance);
+    file.set_attribute(at, "samples", static_cast<std::int64_t>(u.samples));
+  }
   if (run.metrics) {
     const EstimateMetrics& m = *run.metrics;
     file.set_attribute(group, "dice", m.dice);
@@ -156,6 +168,16 @@ StudyRun read_study_run(const std::string& path) {
       r.hierarchy.push_back({static_cast<long>(level[i]), static_cast<long>(partition[i]), static_cast<long>(nodes[i]),
                              theta[i], split[i] != 0});
     }
+  }
+  if (file.exists("/uncertainty")) {
+    LatentUncertainty u;
+    const std::vector<double> p = file.read_vector<double>("/uncertainty/infarct_probability", run.truth.size());
+    u.infarct_probability = Eigen::Map<const Eigen::VectorXd>(p.data(), static_cast<long>(p.size()));
+    u.effective_samples = file.attribute_double("/uncertainty", "effective_samples");
+    u.best_misfit = file.attribute_double("/uncertainty", "best_misfit");
+    u.acceptance = file.attribute_double("/uncertainty", "acceptance");
+    u.samples = file.attribute_int("/uncertainty", "samples");
+    run.uncertainty = u;
   }
   if (file.has_attribute("/", "dice")) {
     EstimateMetrics m;
@@ -251,6 +273,60 @@ std::string mean_sd(const SampleSummary& s, int digits) {
   return format(s.mean, digits) + " ± " + format(s.sd, digits) + " (median " + format(s.median, digits) + ")";
 }
 
+std::vector<bool> truth_mask(const Eigen::VectorXd& truth) {
+  std::vector<bool> mask(static_cast<size_t>(truth.size()));
+  for (long i = 0; i < truth.size(); ++i) mask[static_cast<size_t>(i)] = truth(i) >= kTruthInfarctThreshold;
+  return mask;
+}
+
+/// P(infarct) of the BO-VAE runs: the Dice of the P ≥ ½ map and the reliability table pooled over
+/// every case's nodes (issue 19: within 0.1 of the diagonal in each bin holding ≥ 1 % of them).
+void write_uncertainty_section(std::ostream& md, const std::vector<std::string>& methods,
+                               const std::vector<StudyRun>& runs) {
+  bool any = false;
+  for (const StudyRun& run : runs) any = any || (run.finished && run.uncertainty);
+  if (!any) return;
+  md << "\n## Uncertainty of the latent search\n\n"
+     << "P(infarct) per node from the posterior over z (docs/study.md, \"Uncertainty\"). Reliability: nodes "
+        "pooled over the cases by their P, with the fraction truly infarcted (truth θ ≥ "
+     << kTruthInfarctThreshold << ").\n\n"
+     << "| method | cases | Dice of P ≥ 0.5 | n_eff | bins: P range → nodes, fraction infarcted |\n"
+     << "|---|---|---|---|---|\n";
+  for (const std::string& method : methods) {
+    std::vector<double> dice, effective;
+    std::vector<ReliabilityBin> pooled;
+    for (const StudyRun& run : runs) {
+      if (run.method != method || !run.finished || !run.uncertainty) continue;
+      const std::vector<bool> truth = truth_mask(run.truth);
+      std::vector<bool> half(truth.size());
+      for (size_t i = 0; i < half.size(); ++i) half[i] = run.uncertainty->infarct_probability(static_cast<long>(i)) >= 0.5;
+      dice.push_back(dice_coefficient(half, truth));
+      effective.push_back(run.uncertainty->effective_samples);
+      const std::vector<ReliabilityBin> table = reliability_table(run.uncertainty->infarct_probability, truth);
+      if (pooled.empty()) {
+        pooled = table;
+        for (ReliabilityBin& bin : pooled) bin.mean_probability *= static_cast<double>(bin.nodes);
+        continue;
+      }
+      for (size_t k = 0; k < table.size(); ++k) {
+        pooled[k].nodes += table[k].nodes;
+        pooled[k].infarcted += table[k].infarcted;
+        pooled[k].mean_probability += table[k].mean_probability * static_cast<double>(table[k].nodes);
+      }
+    }
+    if (dice.empty()) continue;
+    md << "| " << method << " | " << dice.size() << " | " << mean_sd(summarise_sample(dice), 3) << " | "
+       << format(summarise_sample(effective).median, 0) << " |";
+    for (const ReliabilityBin& bin : pooled) {
+      if (bin.nodes == 0) continue;
+      md << " [" << format(bin.low, 1) << ", " << format(bin.high, 1) << "): " << bin.nodes << ", "
+         << format(static_cast<double>(bin.infarcted) / static_cast<double>(bin.nodes), 2) << " (P̄ "
+         << format(bin.mean_probability / static_cast<double>(bin.nodes), 2) << ");";
+    }
+    md << " |\n";
+  }
+}
+
 }  // namespace
 
 void write_study_summary(const std::string& path, const StudyConfig& study, const std::vector<StudyRun>& runs) {
@@ -325,6 +401,7 @@ void write_study_summary(const std::string& path, const StudyConfig& study, cons
          << format(dice_ref.empty() ? NAN : rmse_mean, 4) << " | " << p_value(rmse_t.p_value) << " | "
          << p_value(rmse_w.p_value) << " |\n";
     }
+    write_uncertainty_section(md, methods, runs);
     md << "\n## Figures\n\nAfter `tools/plot_study.py DIR`: the paper's Fig. 2 (Dice, RMSE and evaluations per method) "
           "and its Fig. 3 (θ maps of the truth and every method, FH's tree) for the first cases.\n\n"
        << "![Dice, RMSE and evaluations per method](study_metrics.png)\n";

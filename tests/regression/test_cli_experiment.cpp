@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -48,6 +49,14 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   const h5::File results = h5::File::open_read(out + "/results.h5");
   EXPECT_EQ(results.attribute_string("/meta", "schema"), kExperimentSchema);
   EXPECT_TRUE(results.exists("/cases/small-lateral/methods/fh/hierarchy/split"));
+  // Every BO-VAE run carries its P(infarct), a probability per node; the baselines have none.
+  const std::string probability = "/cases/small-lateral/methods/bo-ei-post1/uncertainty/infarct_probability";
+  ASSERT_TRUE(results.exists(probability));
+  const std::vector<double> p = results.read_vector<double>(probability, -1);
+  EXPECT_EQ(p.size(), results.read_vector<double>("/cases/small-lateral/truth_theta", -1).size());
+  EXPECT_TRUE(std::all_of(p.begin(), p.end(), [](double v) { return v >= 0.0 && v <= 1.0; }));
+  EXPECT_FALSE(results.exists("/cases/small-lateral/methods/fs/uncertainty"));
+  EXPECT_NE(summary.find("Uncertainty of the latent search"), std::string::npos) << summary;
 
   // A killed study: one run finished (kept), one half done (a checkpoint), the rest never started.
   const std::string fs_run = out + "/runs/small-lateral/fs.h5";

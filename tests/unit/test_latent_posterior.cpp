@@ -1,0 +1,161 @@
+// The posterior sampler, the residual's effective sample count and P(infarct)
+// (include/cardiobo/latent_posterior.hpp) against analytic answers.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <Eigen/LU>
+#include <random>
+
+#include "cardiobo/error.hpp"
+#include "cardiobo/latent_posterior.hpp"
+#include "cardiobo/metrics.hpp"
+
+namespace cardiobo {
+namespace {
+
+TEST(PosteriorSampler, MatchesAnAnalyticGaussianPosteriorIn2D) {
+  // A correlated Gaussian, N(m, C): the kept chain's mean and covariance within sampling error.
+  const Eigen::Vector2d mean(0.7, -1.2);
+  Eigen::Matrix2d covariance;
+  covariance << 0.30, 0.12, 0.12, 0.10;
+  const Eigen::Matrix2d precision = covariance.inverse();
+  const auto log_density = [&](const Eigen::VectorXd& z) {
+    const Eigen::Vector2d r = z - mean;
+    return -0.5 * r.dot(precision * r);
+  };
+  MetropolisOptions options;
+  options.samples = 20000;
+  options.thin = 10;
+  options.seed = 5;
+  const MetropolisChain chain = sample_metropolis(log_density, Eigen::Vector2d(3.0, 3.0), options);
+  EXPECT_GT(chain.acceptance, 0.2);
+  EXPECT_LT(chain.acceptance, 0.45);
+  const Eigen::RowVector2d sample_mean = chain.samples.colwise().mean();
+  const MatrixRM centred = chain.samples.rowwise() - sample_mean;
+  const Eigen::Matrix2d sample_covariance = centred.transpose() * centred / static_cast<double>(chain.samples.rows() - 1);
+  // Thinned by 10 at ~30 % acceptance the samples are nearly independent; allow an effective size
+  // of a quarter of the count: standard error of the mean √(C_kk / 5 000).
+  for (int k = 0; k < 2; ++k) {
+    const double standard_error = std::sqrt(covariance(k, k) / 5000.0);
+    EXPECT_NEAR(sample_mean(k), mean(k), 4.0 * standard_error) << "coordinate " << k;
+    // The variance's standard error: C_kk √(2 / n_eff).
+    EXPECT_NEAR(sample_covariance(k, k), covariance(k, k), 4.0 * covariance(k, k) * std::sqrt(2.0 / 5000.0));
+  }
+  const double correlation = sample_covariance(0, 1) / std::sqrt(sample_covariance(0, 0) * sample_covariance(1, 1));
+  EXPECT_NEAR(correlation, 0.12 / std::sqrt(0.30 * 0.10), 0.05);
+  // Deterministic for a seed.
+  EXPECT_EQ(sample_metropolis(log_density, Eigen::Vector2d(3.0, 3.0), options).samples, chain.samples);
+}
+
+TEST(PosteriorSampler, RefusesBadSettingsAndAnImpossibleStart) {
+  const auto flat = [](const Eigen::VectorXd&) { return 0.0; };
+  MetropolisOptions options;
+  options.thin = 0;
+  EXPECT_THROW(sample_metropolis(flat, Eigen::Vector2d::Zero(), options), InputError);
+  const auto nowhere = [](const Eigen::VectorXd&) { return -INFINITY; };
+  EXPECT_THROW(sample_metropolis(nowhere, Eigen::Vector2d::Zero(), MetropolisOptions{}), InputError);
+}
+
+TEST(EffectiveSampleCount, WhiteNoiseCountsEverySampleAndOneWaveformOnlyItsTime) {
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> normal;
+  const long t = 2000, leads = 10;
+  MatrixRM white(t, leads);
+  for (long i = 0; i < t; ++i) {
+    for (long l = 0; l < leads; ++l) white(i, l) = normal(rng);
+  }
+  // T·L/(1 + L/T) = 19 900 for independent samples, up to the sampling error of ρ_k and λ.
+  EXPECT_NEAR(effective_sample_count(white), 19900.0, 0.1 * 19900.0);
+
+  // An AR(1) series with φ = 0.8 has τ = (1 + φ)/(1 − φ) = 9; copied to every lead, L_eff = 1.
+  MatrixRM smooth(t, leads);
+  double x = 0.0;
+  for (long i = 0; i < t; ++i) {
+    x = 0.8 * x + normal(rng);
+    for (long l = 0; l < leads; ++l) smooth(i, l) = (1.0 + 0.1 * static_cast<double>(l)) * x;
+  }
+  const double count = effective_sample_count(smooth);
+  EXPECT_NEAR(count, 2000.0 / 9.0, 0.3 * 2000.0 / 9.0);
+}
+
+TEST(InfarctProbability, IsZeroOrOneForAPointMassAndTheFractionOtherwise) {
+  // Every sample the same field: P is that field's own Otsu mask.
+  Eigen::VectorXd field(6);
+  field << 0.15, 0.16, 0.5, 0.45, 0.2, 0.15;
+  const MatrixRM point_mass = field.replicate(1, 4);
+  const Eigen::VectorXd p = infarct_probability(point_mass);
+  const double threshold = otsu_threshold(std::vector<double>(field.data(), field.data() + field.size()));
+  for (long i = 0; i < field.size(); ++i) EXPECT_EQ(p(i), field(i) >= threshold ? 1.0 : 0.0) << i;
+  // Two fields whose infarcts overlap: P = ½ where one holds the node, 1 where both, 0 where neither.
+  MatrixRM two(4, 2);
+  two << 0.5, 0.15, 0.5, 0.5, 0.15, 0.5, 0.15, 0.15;
+  EXPECT_EQ(infarct_probability(two), Eigen::Vector4d(0.5, 1.0, 0.5, 0.0));
+}
+
+TEST(ReliabilityTable, CountsNodesAndInfarctsPerBin) {
+  const Eigen::VectorXd p = (Eigen::VectorXd(5) << 0.05, 0.07, 0.55, 0.95, 1.0).finished();
+  const std::vector<bool> truth = {false, true, true, true, true};
+  const std::vector<ReliabilityBin> table = reliability_table(p, truth, 10);
+  ASSERT_EQ(table.size(), 10u);
+  EXPECT_EQ(table[0].nodes, 2);
+  EXPECT_EQ(table[0].infarcted, 1);
+  EXPECT_NEAR(table[0].mean_probability, 0.06, 1e-12);
+  EXPECT_EQ(table[5].nodes, 1);
+  EXPECT_EQ(table[9].nodes, 2);  // 1.0 falls in the last, closed bin
+  EXPECT_EQ(table[9].infarcted, 2);
+  EXPECT_THROW(reliability_table(p, {true}, 10), InputError);
+}
+
+}  // namespace
+}  // namespace cardiobo
+
+namespace cardiobo {
+namespace {
+
+TEST(LatentUncertainty, RecoversTheAnalyticPosteriorOfAQuadraticMisfit) {
+  // f(z) = −M (1 + ‖z − c‖²/ρ²) and a white-noise residual: the posterior is Gaussian with
+  // precision a = n_eff/ρ² + 1 and mean (n_eff/ρ²) c / a per coordinate. The decoder infarcts node i
+  // when z₀ > c_i (two more nodes always healthy and always infarct keep Otsu's threshold between
+  // the levels), so P(infarct)_i = P(z₀ > c_i) = Φ((m₀ − c_i)√a).
+  const double misfit = 10.0, rho2 = 20000.0;
+  const Eigen::Vector2d centre(1.2, -0.8);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> uniform(-4.0, 4.0);
+  MatrixRM points(80, 2);
+  Eigen::VectorXd values(80);
+  for (long i = 0; i < 80; ++i) {
+    points(i, 0) = uniform(rng);
+    points(i, 1) = uniform(rng);
+    values(i) = -misfit * (1.0 + (points.row(i).transpose() - centre).squaredNorm() / rho2);
+  }
+  std::normal_distribution<double> normal;
+  MatrixRM residual(2000, 10);
+  for (long i = 0; i < residual.size(); ++i) residual.data()[i] = normal(rng);
+  const std::vector<double> cuts = {-1.0, -0.5, 0.0, 0.5, 1.0};
+  const auto decode = [&](const MatrixRM& z) {
+    MatrixRM theta(static_cast<long>(cuts.size()) + 2, z.rows());
+    for (long s = 0; s < z.rows(); ++s) {
+      for (size_t i = 0; i < cuts.size(); ++i) theta(static_cast<long>(i), s) = z(s, 0) > cuts[i] ? 0.5 : 0.15;
+      theta(static_cast<long>(cuts.size()), s) = 0.15;
+      theta(static_cast<long>(cuts.size()) + 1, s) = 0.5;
+    }
+    return theta;
+  };
+  LatentUncertaintyOptions options;
+  options.chain.samples = 4000;
+  const LatentUncertainty u = latent_uncertainty(points, values, residual, decode, options);
+  EXPECT_EQ(u.samples, 4000);
+  EXPECT_DOUBLE_EQ(u.best_misfit, -values.maxCoeff());
+  const double a = u.effective_samples / rho2 + 1.0;
+  const double mean0 = (u.effective_samples / rho2) * centre(0) / a;
+  for (size_t i = 0; i < cuts.size(); ++i) {
+    const double expected = 0.5 * std::erfc(-(mean0 - cuts[i]) * std::sqrt(a) / std::sqrt(2.0));
+    EXPECT_NEAR(u.infarct_probability(static_cast<long>(i)), expected, 0.04) << "cut " << cuts[i];
+  }
+  EXPECT_EQ(u.infarct_probability(static_cast<long>(cuts.size())), 0.0);
+  EXPECT_EQ(u.infarct_probability(static_cast<long>(cuts.size()) + 1), 1.0);
+}
+
+}  // namespace
+}  // namespace cardiobo
