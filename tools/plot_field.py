@@ -11,6 +11,8 @@ Quantities and where they come from:
   theta           /fields/B/theta              simulation file   dimensionless
   segment         /heart/segment               heart or simulation file, AHA 1-17 + 18 RV
   depth           /heart/depth                 heart file        0 endocardium .. 1 epicardium
+  infarct_probability  /uncertainty/infarct_probability  estimate file, or a BO-VAE run of a
+                  study's results.h5 (--case --method)  P(infarct) per node, 0 .. 1
 
 A study's results.h5 (cardiobo.experiment, from `cardiobo experiment`) holds every case x method
 run of every method alike: with --case ID --method NAME, theta is that run's best estimate
@@ -32,6 +34,7 @@ Usage:
   /usr/bin/python3 tools/plot_field.py heart.h5 --quantity segment --views anterior,base -o seg.png
   /usr/bin/python3 tools/plot_field.py study/results.h5 --case small-g1 --method fs -o fs.png
   /usr/bin/python3 tools/plot_field.py study/results.h5 --case small-g1 --method truth -o truth.png
+  /usr/bin/python3 tools/plot_field.py est.h5 --quantity infarct_probability -o p.png
 
 Errors are one line "plot_field.py: FILE: problem" on stderr and exit code 1. The PNG is written
 to NAME.tmp.png first and renamed onto NAME.png, so a failed run leaves no partial figure.
@@ -60,6 +63,7 @@ PROG = "plot_field.py"
 HEART_SCHEMA = "cardiobo.heart"
 SIMULATION_SCHEMA = "cardiobo.simulation"
 EXPERIMENT_SCHEMA = "cardiobo.experiment"
+ESTIMATE_SCHEMA = "cardiobo.estimate"
 TRUTH = "truth"  # --method truth: the case's own theta
 
 # Per quantity: dataset path ({b} = field index), the schemas that hold it, colour-bar label,
@@ -75,6 +79,8 @@ QUANTITIES = {
                 "segment (AHA 17 + RV)", None, "no value"),
     "depth": ("/heart/depth", (HEART_SCHEMA,),
               "depth (0 endocardium … 1 epicardium)", "cividis", "no value"),
+    "infarct_probability": ("/uncertainty/infarct_probability", (ESTIMATE_SCHEMA, EXPERIMENT_SCHEMA),
+                            "P(infarct) (posterior over z)", "viridis", "no value"),
 }
 
 # AHA 17-segment names (Cerqueira et al., Circulation 105:539-542, 2002); 18 is cardiobo's RV.
@@ -166,7 +172,7 @@ def load(args):
     path = args.input
     dataset_name, schemas, label, cmap, nan_meaning = QUANTITIES[args.quantity]
     f, schema = open_cardiobo(path, (HEART_SCHEMA, SIMULATION_SCHEMA, EXPERIMENT_SCHEMA,
-                                     STUDY_RUN_SCHEMA))
+                                     STUDY_RUN_SCHEMA, ESTIMATE_SCHEMA))
     with f:
         if schema == STUDY_RUN_SCHEMA:
             case = text(f.attrs.get("case", "CASE"))
@@ -220,9 +226,11 @@ def load_experiment(args, f, path):
     case = f[case_name]
     methods = sorted(case["methods"]) if isinstance(case.get("methods"), h5py.Group) else []
     choices = ", ".join(methods + [TRUTH])
-    if args.method is None and args.quantity == "theta":
-        raise PlotError(path, f"--quantity theta of a study's results.h5 needs --method NAME "
+    if args.method is None and args.quantity in ("theta", "infarct_probability"):
+        raise PlotError(path, f"--quantity {args.quantity} of a study's results.h5 needs --method NAME "
                               f"(case '{args.case}': {choices})")
+    if args.quantity == "infarct_probability" and args.method == TRUTH:
+        raise PlotError(path, "--quantity infarct_probability is a method's; the truth has none")
     if args.method is not None and args.method != TRUTH and args.method not in methods:
         raise PlotError(path, f"case '{args.case}' has no method '{args.method}' ({choices})")
     if "heart" not in case.attrs:
@@ -248,6 +256,12 @@ def load_experiment(args, f, path):
         if run["theta"] is None:
             raise PlotError(path, f"{run_name} has no theta (the run made no evaluation)")
         dataset_name, values = f"{run_name}/theta", run["theta"]
+        if args.quantity == "infarct_probability":
+            dataset_name = f"{run_name}/uncertainty/infarct_probability"
+            if dataset_name.lstrip("/") not in f:
+                raise PlotError(path, f"{run_name} has no uncertainty/infarct_probability (BO-VAE runs "
+                                      "have one once finished; FS and FH have none)")
+            values = dataset(f, path, dataset_name, (n,)).astype(float)
         title += f", {run['method']}" + (f" ({run['kind']})" if run["kind"] and run["kind"] != run["method"] else "")
         if run["dice"] is not None and np.isfinite(run["dice"]):
             title += f", Dice {run['dice']:.2f}"
@@ -280,6 +294,10 @@ def colour_scale(args, data):
     if vmax <= vmin:  # a constant field (e.g. healthy θ everywhere): centre it in a small range
         pad = max(abs(vmin) * 0.05, 1e-3)
         vmin, vmax = vmin - pad, vmax + pad
+    if args.quantity == "infarct_probability":
+        # A probability: the whole [0, 1], so that two maps compare by colour.
+        vmin = args.vmin if args.vmin is not None else 0.0
+        vmax = args.vmax if args.vmax is not None else 1.0
     cmap = plt.get_cmap(data["cmap"])
     if args.quantity == "theta":
         # magma's ends are near white and near black: keep the middle so both ends read on white.

@@ -17,6 +17,7 @@
 #include "cardiobo/backend.hpp"
 #include "cardiobo/bayes_opt.hpp"
 #include "cardiobo/comm.hpp"
+#include "cardiobo/latent_posterior.hpp"
 #include "cardiobo/hash.hpp"
 #include "cardiobo/heart_identity.hpp"
 #include "cardiobo/latent_prior.hpp"
@@ -98,6 +99,7 @@ class LatentObjective {
   double misfit(const SimulationResult& result, long field) const;
 
   const ObjectiveTimes& times() const { return times_; }
+  const MatrixRM& measured() const { return measured_; }  ///< T × L
   long samples() const { return measured_.rows(); }  ///< T
   long leads() const { return measured_.cols(); }    ///< L
 
@@ -183,6 +185,7 @@ struct EstimateResult {
   Eigen::VectorXd best_theta;             ///< N, the θ simulated for best_z (not decoded again)
   std::optional<Eigen::VectorXd> truth;   ///< N, when known
   std::optional<EstimateMetrics> metrics;  ///< when the truth is known
+  std::optional<LatentUncertainty> uncertainty;  ///< P(infarct) (latent_posterior.hpp), unless turned off
   EstimateTimes times;
   int ranks = 1;
   std::string simulator, decoder;  ///< the backends' descriptions

@@ -13,6 +13,7 @@
 
 #include "app/app.hpp"
 #include "cardiobo/comm.hpp"
+#include "cardiobo/counter_rng.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/estimate.hpp"
 #include "cardiobo/forward_model.hpp"
@@ -39,9 +40,13 @@ struct EstimateCommandOptions {
   long batch = 1;
   std::uint64_t seed = 1;
   bool resume = false;
+  bool uncertainty = true;
 };
 
 std::string checkpoint_path(const std::string& output) { return output + ".checkpoint.h5"; }
+
+/// derive_seed purpose of the posterior sampler's chain.
+constexpr std::uint64_t kUncertaintySeedPurpose = 0x554e43;
 
 /// Everything every rank reads and builds before the optimisation starts.
 struct Setup {
@@ -213,6 +218,19 @@ int run_estimate(const EstimateCommandOptions& command, const Device& device) {
     distributed.stop();
     throw;
   }
+  if (command.uncertainty && result.state.evaluations() >= 2) {
+    // The residual of the best fit sets the likelihood's scale and its effective sample count.
+    const auto began = std::chrono::steady_clock::now();
+    const SimulationResult best = setup->simulator->run(MatrixRM(result.best_theta));
+    LatentUncertaintyOptions uncertainty;
+    uncertainty.chain.seed = derive_seed(options.seed, kUncertaintySeedPurpose);
+    result.uncertainty = latent_uncertainty(result.state.points, result.state.values,
+                                            objective.measured() - best.ecg_of(0),
+                                            [&objective](const MatrixRM& z) { return objective.decode(z); }, uncertainty);
+    spdlog::info("uncertainty: P(infarct) from {} posterior samples (n_eff {:.0f}, acceptance {:.2f}) in {:.1f} s",
+                 result.uncertainty->samples, result.uncertainty->effective_samples, result.uncertainty->acceptance,
+                 seconds_since(began));
+  }
   result.ranks = comm.size();
   result.simulator = setup->simulator->description();
   result.decoder = setup->decoder->description();
@@ -265,6 +283,9 @@ Runner register_estimate(CLI::App& app) {
   command->add_option("--seed", options->seed, "Seed of the initial design and the optimiser")->capture_default_str();
   command->add_flag("--resume", options->resume,
                     "Continue from <output>.checkpoint.h5 (same inputs and options; --budget may grow)");
+  command->add_flag("--uncertainty,!--no-uncertainty", options->uncertainty,
+                    "P(infarct) per node from the posterior over z, written to /uncertainty (default: on; "
+                    "one more simulation and a few seconds of sampling)");
   command->footer("A checkpoint <output>.checkpoint.h5 is written after every iteration; docs/estimate.md has the\n"
                   "output schema. Under mpirun the batch's points are spread over the ranks.");
   return [options](const Device& device) { return run_estimate(*options, device); };

@@ -272,6 +272,20 @@ void write_estimate(const std::string& path, const Geometry& geometry, const Est
       xdmf.add_attribute("heart", "theta_truth", "/truth/theta", XdmfNumber::Float64);
     }
 
+    if (result.uncertainty) {
+      const LatentUncertainty& u = *result.uncertainty;
+      file.create_group("/uncertainty");
+      file.write("/uncertainty/infarct_probability",
+                 std::vector<double>(u.infarct_probability.data(), u.infarct_probability.data() + n));
+      file.set_attribute("/uncertainty/infarct_probability", "definition",
+                         std::string("P(theta >= its Otsu threshold) over posterior samples of z, per node"));
+      file.set_attribute("/uncertainty", "effective_samples", u.effective_samples);
+      file.set_attribute("/uncertainty", "best_misfit", u.best_misfit);
+      file.set_attribute("/uncertainty", "acceptance", u.acceptance);
+      file.set_attribute("/uncertainty", "samples", static_cast<std::int64_t>(u.samples));
+      xdmf.add_attribute("heart", "infarct_probability", "/uncertainty/infarct_probability", XdmfNumber::Float64);
+    }
+
     file.create_group("/metrics");
     file.set_attribute("/metrics", "evaluations", static_cast<std::int64_t>(result.state.evaluations()));
     file.set_attribute("/metrics", "iterations", static_cast<std::int64_t>(result.state.iterations));

@@ -149,6 +149,8 @@ def write_run(group, rng, method, kind, case, truth, unfinished=False):
     group.attrs["dice"], group.attrs["rmse"] = float(rng.uniform(0.3, 0.9)), 0.1
     theta = np.clip(truth + rng.normal(0.0, 0.05, len(truth)), 0.15, 0.5)
     group.create_dataset("theta", data=theta)
+    if kind == "bo-vae":
+        group.create_dataset("uncertainty/infarct_probability", data=rng.uniform(0.0, 1.0, len(truth)))
     if kind == "fh":
         for name, data in (("level", [0, 0]), ("partition", [3, 4]), ("nodes", [25, 15]),
                            ("split", [0, 0])):
@@ -326,6 +328,36 @@ class PlotFieldTests(ToolCase):
         line = self.assert_error(PLOT_FIELD, path("sim.h5"), path("sim.h5"),
                                  "--quantity", "theta", "--field", "7")
         self.assertIn("out of range", line)
+
+
+class PlotFieldUncertaintyTests(ToolCase):
+    def test_a_bo_vae_runs_probability(self):
+        self.assert_png(PLOT_FIELD, path("study_p.png"), path("results.h5"), "--quantity",
+                        "infarct_probability", "--case", "small-g1", "--method", "bo-ei-post1")
+        args = argparse.Namespace(input=path("results.h5"), quantity="infarct_probability", field=0,
+                                  case="small-g1", method="bo-ei-post1")
+        data = plot_field.load(args)
+        with h5py.File(path("results.h5"), "r") as f:
+            want = f["cases/small-g1/methods/bo-ei-post1/uncertainty/infarct_probability"][()]
+        np.testing.assert_array_equal(data["values"], want)
+
+    def test_an_estimate_files_probability(self):
+        rng = np.random.default_rng(SEED + 1)
+        with h5py.File(path("estimate.h5"), "w") as f:
+            write_meta(f, "cardiobo.estimate")
+            f.create_dataset("heart/nodes", data=rng.normal(0.0, 20.0, (N_NODES, 3)))
+            f.create_dataset("heart/segment", data=rng.integers(1, 19, N_NODES).astype(np.int64))
+            f.create_dataset("uncertainty/infarct_probability", data=rng.uniform(0.0, 1.0, N_NODES))
+        self.assert_png(PLOT_FIELD, path("estimate_p.png"), path("estimate.h5"), "--quantity",
+                        "infarct_probability")
+
+    def test_baselines_and_the_truth_have_none(self):
+        line = self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"), "--quantity",
+                                 "infarct_probability", "--case", "small-g1", "--method", "fh")
+        self.assertIn("no uncertainty", line)
+        line = self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"), "--quantity",
+                                 "infarct_probability", "--case", "small-g1", "--method", "truth")
+        self.assertIn("truth has none", line)
 
 
 class PlotFieldStudyTests(ToolCase):

@@ -106,6 +106,20 @@ TEST_F(CliEstimate, WritesAResultWithTraceBestThetaMetricsAndXdmf) {
   EXPECT_GT(file.attribute_double("/metrics", "seconds_propose"), 0.0);
   EXPECT_EQ(file.attribute_string("/options", "acquisition"), "ei-post1");
   std::printf("metrics: Dice %.3f, RMSE %.4f, best f %.4g\n", dice, rmse, trace.values.maxCoeff());
+  // P(infarct) per node, a probability, in the file and in the XDMF (docs/estimate.md).
+  const std::vector<double> p = file.read_vector<double>("/uncertainty/infarct_probability", n);
+  EXPECT_TRUE(std::all_of(p.begin(), p.end(), [](double v) { return v >= 0.0 && v <= 1.0; }));
+  EXPECT_GE(file.attribute_double("/uncertainty", "effective_samples"), 1.0);
+  EXPECT_NE(test::read_text(dir + "/est.xdmf").find("infarct_probability"), std::string::npos);
+  EXPECT_NE(run.output.find("uncertainty: P(infarct)"), std::string::npos) << run.output;
+}
+
+TEST_F(CliEstimate, NoUncertaintyLeavesItOut) {
+  const std::string out = dir + "/plain.h5";
+  const auto run = run_cardiobo(estimate(out, "--budget 6 --no-uncertainty"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_FALSE(h5::File::open_read(out).exists("/uncertainty"));
+  EXPECT_EQ(test::read_text(dir + "/plain.xdmf").find("infarct_probability"), std::string::npos);
 }
 
 TEST_F(CliEstimate, ResumedRunReproducesTheUninterruptedTrace) {
