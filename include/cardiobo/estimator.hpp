@@ -19,6 +19,7 @@
 #include "cardiobo/backend.hpp"
 #include "cardiobo/bayes_opt.hpp"
 #include "cardiobo/cluster_tree.hpp"
+#include "cardiobo/composite_model.hpp"
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/types.hpp"
 #include "cardiobo/vae.hpp"
@@ -71,6 +72,12 @@ class Estimator {
   /// @brief f of each field of the last ask, in order. InputError on a size mismatch or non-finite f.
   virtual void tell(const Eigen::VectorXd& values) = 0;
   virtual const EstimatorReport& report() const = 0;
+  /// @brief Whether tell() needs the simulated ECGs as well (tell_outputs comes first). The driver
+  ///        never answers such an estimator from a checkpoint's values: it simulates its points
+  ///        again, since the checkpoint holds no ECGs.
+  virtual bool wants_outputs() const { return false; }
+  /// @brief The ECG (T × L, mV) of each field of the last ask, in order; just before tell().
+  virtual void tell_outputs(const std::vector<MatrixRM>& ecgs) { (void)ecgs; }
   bool finished() const { return finished_; }
 
  protected:
@@ -87,6 +94,13 @@ MatrixRM decode_theta(VaeEngine& decoder, const VaeNormalisation& normalisation,
 ///        θ(z) decoded per batch; to @p bo.budget evaluations. Keeps a reference to @p decoder.
 std::unique_ptr<Estimator> make_latent_bo_estimator(VaeEngine& decoder, const VaeNormalisation& normalisation,
                                                     const BayesOptOptions& bo);
+
+/// @brief BO-VAE with a composite objective (composite_model.hpp; Astudillo & Frazier 2019): the
+///        design of @p bo, then per iteration one point, the maximiser of the misfit's EI under a
+///        PCA-GP model of the simulated ECGs; the target is @p measured (T × L). q = 1.
+std::unique_ptr<Estimator> make_composite_latent_estimator(VaeEngine& decoder, const VaeNormalisation& normalisation,
+                                                           const BayesOptOptions& bo, const MatrixRM& measured,
+                                                           const CompositeModelOptions& model);
 
 /// @brief FS: one θ per AHA segment present on the heart, in [θ_healthy, θ_infarct].
 struct SegmentSearchOptions {

@@ -62,6 +62,9 @@ struct StudyMethod {
   /// > 0: after the latent search, this many evaluations refining θ itself — one offset per
   /// segment added to the best decoded θ, BOBYQA (make_segment_estimator with an anchor).
   long refine_budget = 0;
+  /// The latent search's model: false, a GP of the misfit (the paper); true, the composite model
+  /// of the ECG (make_composite_latent_estimator; plain EI, q = 1).
+  bool composite = false;
   long gp_refit_every = 5;      ///< EstimateOptions::gp_refit_every
   long gp_random_starts = 4;    ///< EstimateOptions::gp_random_starts
   double gp_noise_min = 1e-6;   ///< EstimateOptions::gp_noise_min

@@ -154,8 +154,11 @@ std::unique_ptr<Estimator> make_estimator(const StudyMethod& method, const Study
       options.gp_noise_min = method.gp_noise_min;
       const long d = vae.state.architecture.latent;
       options.initial_points = method.initial_points > 0 ? method.initial_points : default_initial_points(d);
-      auto latent = make_latent_bo_estimator(*heart.decoders.at(method.vae), vae.state.normalisation,
-                                             make_estimate_bayes_opt_options(options, *vae.priors, d));
+      const BayesOptOptions bo = make_estimate_bayes_opt_options(options, *vae.priors, d);
+      auto latent = method.composite
+                        ? make_composite_latent_estimator(*heart.decoders.at(method.vae), vae.state.normalisation, bo,
+                                                          c.measured, CompositeModelOptions{})
+                        : make_latent_bo_estimator(*heart.decoders.at(method.vae), vae.state.normalisation, bo);
       if (method.refine_budget == 0) return latent;
       const Heart& geometry = heart.model.geometry.heart;
       const long budget = method.refine_budget;

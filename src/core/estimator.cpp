@@ -149,8 +149,13 @@ void simulate_together(std::vector<EstimationTask>& tasks, const std::vector<Est
     const long q = requests[static_cast<size_t>(t)].fields();
     Eigen::VectorXd values(q);
     for (long i = 0; i < q; ++i) values(i) = ecg_misfit(*task.measured, result, column + i);
-    column += q;
     const auto told = std::chrono::steady_clock::now();
+    if (task.estimator->wants_outputs()) {
+      std::vector<MatrixRM> ecgs;
+      for (long i = 0; i < q; ++i) ecgs.push_back(result.ecg_of(column + i));
+      task.estimator->tell_outputs(ecgs);
+    }
+    column += q;
     task.estimator->tell(values);
     task.seconds += seconds_since(told) + per_field_s * static_cast<double>(q);
     if (after_tell) after_tell(t);
@@ -185,7 +190,8 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
         task.seconds += seconds_since(mark);
         if (requests[t].fields() == 0) break;
         Eigen::VectorXd values;
-        if (!answer_from_replay(task, cursors[t], requests[t], values, static_cast<long>(t))) {
+        if (task.estimator->wants_outputs() ||
+            !answer_from_replay(task, cursors[t], requests[t], values, static_cast<long>(t))) {
           pending[task.simulator].push_back(static_cast<long>(t));
           break;
         }

@@ -106,6 +106,7 @@ std::string study_method_options(const StudyMethod& method) {
         text << " gp_refit_every=" << method.gp_refit_every << " gp_random_starts=" << method.gp_random_starts
              << " gp_noise_min=" << method.gp_noise_min;
       }
+      if (method.composite) text << " model=composite";
       if (method.refine_budget > 0) text << " refine=" << method.refine_budget << " refine_optimiser=nlopt-bobyqa";
       break;
     case StudyMethodKind::Segments:

@@ -57,6 +57,7 @@ StudyMethod read_method(ConfigNode& node) {
     method.vae = node.text("vae", "default");
     // BOBYQA's first 2p + 1 points of the 18 segments (AHA 17 + RV) come before any model step.
     method.refine_budget = node.integer("refine", 0, 0, 1'000'000);
+    method.composite = node.text("model", "scalar", {"scalar", "composite"}) == "composite";
     method.gp_refit_every = node.integer("gp_refit_every", method.gp_refit_every, 1, 1'000'000);
     method.gp_random_starts = node.integer("gp_random_starts", method.gp_random_starts, 0, 1000);
     method.gp_noise_min = node.number("gp_noise_min", method.gp_noise_min, 1e-12, 0.05);

@@ -111,7 +111,7 @@ TEST_F(CliExperiment, EnsembleAcrossEstimationsGivesTheResultsOfOneFieldPerRun) 
   const auto alone = run_cardiobo("experiment " + folder + "/ci.yaml --max-fields-per-run 1 -o " + folder + "/alone");
   ASSERT_EQ(alone.exit_code, 0) << alone.output;
   const std::string csv = csv_without_seconds(folder + "/together/results.csv");
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 3) << csv;
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 4) << csv;
   EXPECT_EQ(csv_without_seconds(folder + "/alone/results.csv"), csv);
 }
 

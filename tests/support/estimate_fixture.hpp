@@ -75,7 +75,7 @@ inline const EstimateInputs& estimate_inputs() {
 }
 
 /// The CI study cut for tests that compare two runs of it (ensemble against one field per run, MPI
-/// against serial): its listed and one generated case, one method of each kind (BO-VAE with its refinement) at the smallest
+/// against serial): its listed and one generated case, one method of each kind (BO-VAE with its refinement, and with the composite model) at the smallest
 /// budgets that still leave each a search (FS needs 2p + 1 = 37 points), 60 ms simulated (the
 /// depolarisation's first part: enough to tell two runs apart).
 inline constexpr const char* kQuickStudy = R"(name: quick
@@ -92,6 +92,7 @@ cases:
   generate: {per_heart: 1, min_fraction: 0.05, max_fraction: 0.25, max_segments: 3, seed: 3}
 methods:
   - {name: bo-ei-post1, kind: bo-vae, acquisition: ei-post1, budget: 12, refine: 37}
+  - {name: bo-composite, kind: bo-vae, model: composite, budget: 10}
   - {name: fs, kind: fs, budget: 40}
   - {name: fh, kind: fh, budget: 24, initial_partitions: 4, per_partition: 5, max_active: 4, min_partition_nodes: 20}
 )";
