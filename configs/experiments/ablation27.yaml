@@ -1,6 +1,6 @@
 # Issue 19's ablation on the paper's 27 cases (docs/results.md): BO-VAE ei-post1 as the paper runs
 # it against each lever alone — the GP fit refitted from 20 starts after every observation, a noise
-# floor, the refinement stage past the decoder — and FS as the bar to clear. Same cases, noise and
+# floor, the refinement stage past the decoder, the composite objective — and FS as the bar to clear. Same cases, noise and
 # inputs as synthetic27.yaml (tools/study_inputs.sh); run it again with `seed: 2019` and another
 # `cases.generate.seed` before a lever becomes the default (issue 19: two case seeds).
 #   build/bin/cardiobo experiment configs/experiments/ablation27.yaml -o out/ablation27 --device cuda
@@ -20,6 +20,7 @@ methods:
   - {name: bo-ei-post1-gpfull, kind: bo-vae, acquisition: ei-post1, budget: 105, gp_refit_every: 1, gp_random_starts: 20}
   - {name: bo-ei-post1-gpnoise, kind: bo-vae, acquisition: ei-post1, budget: 105, gp_noise_min: 1e-3}
   - {name: bo-ei-post1-refine, kind: bo-vae, acquisition: ei-post1, budget: 105, refine: 50}
+  - {name: bo-composite, kind: bo-vae, model: composite, budget: 105}
   - {name: bo-ei-post1-all, kind: bo-vae, acquisition: ei-post1, budget: 105, refine: 50, gp_refit_every: 1,
      gp_random_starts: 20, gp_noise_min: 1e-3}
   - {name: fs, kind: fs, budget: 1000}
