@@ -1,7 +1,8 @@
 #pragma once
-// What the BO-VAE and FH estimators share (estimator.hpp): one BO run (bayes_opt.hpp) driven by
-// ask/tell — propose a batch, map its points to θ fields, observe the values — with the point-to-θ
-// map and what happens when a run's budget is spent left to each.
+// What the BO-VAE estimators (scalar and composite) and FH share (estimator.hpp): one BO run
+// (bayes_opt.hpp) driven by ask/tell — propose a batch, map its points to θ fields, observe the
+// values — with the point-to-θ map, what happens when a run's budget is spent and, for a model
+// other than the scalar GP, the proposal left to each.
 
 #include "cardiobo/estimator.hpp"
 
@@ -11,7 +12,7 @@ class BayesOptEstimator : public Estimator {
  public:
   void prepare_ask() override {
     if (finished_ || prepared_) return;
-    proposal_ = propose(state_, bo_);
+    proposal_ = next_proposal();
     prepared_ = true;
   }
 
@@ -46,6 +47,11 @@ class BayesOptEstimator : public Estimator {
   virtual long stage() const = 0;
   /// Called when the current BO run has spent its budget: finish, or start another run (bo_, state_).
   virtual void budget_spent() = 0;
+  /// The next batch for state_ (empty when the budget is spent); bayes_opt.hpp's GP and EI by default.
+  virtual BayesOptProposal next_proposal() { return propose(state_, bo_); }
+
+  /// The request of the last ask, the one the next tell answers.
+  const EstimatorRequest& asked() const { return asked_; }
 
   void stop(const std::string& reason) {
     finished_ = true;
