@@ -57,14 +57,21 @@ Eigen::VectorXd infarct_probability(const MatrixRM& theta_samples);
 
 /// @brief A reliability table of probabilities against truth masks: bins [k/B, (k+1)/B) (the
 ///        last closed), each with its node count and the fraction of them truly infarcted.
+///        Sums, not means, so that tables of several cases pool by adding (pool_reliability).
 struct ReliabilityBin {
   double low = 0.0, high = 0.0;
   long nodes = 0;
   long infarcted = 0;
-  double mean_probability = 0.0;
+  double probability_sum = 0.0;
+
+  double mean_probability() const { return nodes > 0 ? probability_sum / static_cast<double>(nodes) : 0.0; }
+  double fraction_infarcted() const { return nodes > 0 ? static_cast<double>(infarcted) / static_cast<double>(nodes) : 0.0; }
 };
 std::vector<ReliabilityBin> reliability_table(const Eigen::VectorXd& probability, const std::vector<bool>& truth,
                                               long bins = 10);
+/// @brief Adds @p table's counts into @p pooled (which takes @p table as it is when empty).
+///        Throws InputError when the two have different bins.
+void pool_reliability(std::vector<ReliabilityBin>& pooled, const std::vector<ReliabilityBin>& table);
 
 /// @brief The uncertainty of a finished latent search.
 struct LatentUncertaintyOptions {

@@ -118,7 +118,6 @@ std::vector<ReliabilityBin> reliability_table(const Eigen::VectorXd& probability
                      std::to_string(truth.size()) + " truth values, " + std::to_string(bins) + " bins");
   }
   std::vector<ReliabilityBin> table(static_cast<size_t>(bins));
-  std::vector<double> sums(static_cast<size_t>(bins), 0.0);
   for (long k = 0; k < bins; ++k) {
     table[static_cast<size_t>(k)].low = static_cast<double>(k) / static_cast<double>(bins);
     table[static_cast<size_t>(k)].high = static_cast<double>(k + 1) / static_cast<double>(bins);
@@ -128,12 +127,25 @@ std::vector<ReliabilityBin> reliability_table(const Eigen::VectorXd& probability
     const auto k = static_cast<size_t>(std::min(bins - 1, static_cast<long>(p * static_cast<double>(bins))));
     ++table[k].nodes;
     table[k].infarcted += truth[static_cast<size_t>(i)] ? 1 : 0;
-    sums[k] += p;
-  }
-  for (size_t k = 0; k < table.size(); ++k) {
-    if (table[k].nodes > 0) table[k].mean_probability = sums[k] / static_cast<double>(table[k].nodes);
+    table[k].probability_sum += p;
   }
   return table;
+}
+
+void pool_reliability(std::vector<ReliabilityBin>& pooled, const std::vector<ReliabilityBin>& table) {
+  if (pooled.empty()) {
+    pooled = table;
+    return;
+  }
+  if (pooled.size() != table.size()) {
+    throw InputError("reliability: cannot pool a table of " + std::to_string(table.size()) + " bins into one of " +
+                     std::to_string(pooled.size()));
+  }
+  for (size_t k = 0; k < table.size(); ++k) {
+    pooled[k].nodes += table[k].nodes;
+    pooled[k].infarcted += table[k].infarcted;
+    pooled[k].probability_sum += table[k].probability_sum;
+  }
 }
 
 LatentUncertainty latent_uncertainty(const MatrixRM& points, const Eigen::VectorXd& values,

@@ -302,17 +302,7 @@ void write_uncertainty_section(std::ostream& md, const std::vector<std::string>&
       for (size_t i = 0; i < half.size(); ++i) half[i] = run.uncertainty->infarct_probability(static_cast<long>(i)) >= 0.5;
       dice.push_back(dice_coefficient(half, truth));
       effective.push_back(run.uncertainty->effective_samples);
-      const std::vector<ReliabilityBin> table = reliability_table(run.uncertainty->infarct_probability, truth);
-      if (pooled.empty()) {
-        pooled = table;
-        for (ReliabilityBin& bin : pooled) bin.mean_probability *= static_cast<double>(bin.nodes);
-        continue;
-      }
-      for (size_t k = 0; k < table.size(); ++k) {
-        pooled[k].nodes += table[k].nodes;
-        pooled[k].infarcted += table[k].infarcted;
-        pooled[k].mean_probability += table[k].mean_probability * static_cast<double>(table[k].nodes);
-      }
+      pool_reliability(pooled, reliability_table(run.uncertainty->infarct_probability, truth));
     }
     if (dice.empty()) continue;
     md << "| " << method << " | " << dice.size() << " | " << mean_sd(summarise_sample(dice), 3) << " | "
@@ -320,8 +310,7 @@ void write_uncertainty_section(std::ostream& md, const std::vector<std::string>&
     for (const ReliabilityBin& bin : pooled) {
       if (bin.nodes == 0) continue;
       md << " [" << format(bin.low, 1) << ", " << format(bin.high, 1) << "): " << bin.nodes << ", "
-         << format(static_cast<double>(bin.infarcted) / static_cast<double>(bin.nodes), 2) << " (P̄ "
-         << format(bin.mean_probability / static_cast<double>(bin.nodes), 2) << ");";
+         << format(bin.fraction_infarcted(), 2) << " (P̄ " << format(bin.mean_probability(), 2) << ");";
     }
     md << " |\n";
   }

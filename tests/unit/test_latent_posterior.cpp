@@ -100,11 +100,30 @@ TEST(ReliabilityTable, CountsNodesAndInfarctsPerBin) {
   ASSERT_EQ(table.size(), 10u);
   EXPECT_EQ(table[0].nodes, 2);
   EXPECT_EQ(table[0].infarcted, 1);
-  EXPECT_NEAR(table[0].mean_probability, 0.06, 1e-12);
+  EXPECT_NEAR(table[0].mean_probability(), 0.06, 1e-12);
   EXPECT_EQ(table[5].nodes, 1);
   EXPECT_EQ(table[9].nodes, 2);  // 1.0 falls in the last, closed bin
   EXPECT_EQ(table[9].infarcted, 2);
   EXPECT_THROW(reliability_table(p, {true}, 10), InputError);
+}
+
+TEST(ReliabilityTable, PoolsCasesAsOneTableOfAllTheirNodes) {
+  const Eigen::VectorXd p1 = (Eigen::VectorXd(3) << 0.05, 0.55, 0.95).finished();
+  const Eigen::VectorXd p2 = (Eigen::VectorXd(2) << 0.01, 0.52).finished();
+  const std::vector<bool> t1 = {false, true, true}, t2 = {true, false};
+  std::vector<ReliabilityBin> pooled;
+  pool_reliability(pooled, reliability_table(p1, t1, 10));
+  pool_reliability(pooled, reliability_table(p2, t2, 10));
+  const Eigen::VectorXd p = (Eigen::VectorXd(5) << 0.05, 0.55, 0.95, 0.01, 0.52).finished();
+  const std::vector<ReliabilityBin> all = reliability_table(p, {false, true, true, true, false}, 10);
+  ASSERT_EQ(pooled.size(), all.size());
+  for (size_t k = 0; k < all.size(); ++k) {
+    EXPECT_EQ(pooled[k].nodes, all[k].nodes) << k;
+    EXPECT_EQ(pooled[k].infarcted, all[k].infarcted) << k;
+    EXPECT_NEAR(pooled[k].mean_probability(), all[k].mean_probability(), 1e-15) << k;
+  }
+  EXPECT_NEAR(pooled[5].mean_probability(), 0.535, 1e-12);
+  EXPECT_THROW(pool_reliability(pooled, reliability_table(p1, t1, 5)), InputError);
 }
 
 }  // namespace
