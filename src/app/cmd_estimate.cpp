@@ -41,6 +41,9 @@ struct EstimateCommandOptions {
   std::uint64_t seed = 1;
   bool resume = false;
   bool uncertainty = true;
+  long gp_refit_every = EstimateOptions{}.gp_refit_every;
+  long gp_random_starts = EstimateOptions{}.gp_random_starts;
+  double gp_noise_min = EstimateOptions{}.gp_noise_min;
 };
 
 std::string checkpoint_path(const std::string& output) { return output + ".checkpoint.h5"; }
@@ -67,6 +70,9 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
   options.budget = command.budget;
   options.batch_size = command.batch;
   options.seed = command.seed;
+  options.gp_refit_every = command.gp_refit_every;
+  options.gp_random_starts = command.gp_random_starts;
+  options.gp_noise_min = command.gp_noise_min;
   if (command.budget < 1) throw InputError("--budget " + std::to_string(command.budget) + ": must be at least 1");
   if (command.batch < 1) throw InputError("--batch " + std::to_string(command.batch) + ": must be at least 1");
   if (command.initial < 0) throw InputError("--initial " + std::to_string(command.initial) + ": must be at least 1");
@@ -281,6 +287,19 @@ Runner register_estimate(CLI::App& app) {
   command->add_option("--batch", options->batch, "Proposals per iteration (Kriging believer), simulated together")
       ->capture_default_str();
   command->add_option("--seed", options->seed, "Seed of the initial design and the optimiser")->capture_default_str();
+  command->add_option("--gp-refit-every", options->gp_refit_every,
+                      "Fit the GP's hyperparameters from several starts every N iterations (1: after every "
+                      "observation); in between, one local step from the last fit")
+      ->check(CLI::Range(1L, 1'000'000L))
+      ->capture_default_str();
+  command->add_option("--gp-random-starts", options->gp_random_starts,
+                      "Quasi-random starts of each multi-start fit, besides the default and the last fit")
+      ->check(CLI::Range(0L, 1000L))
+      ->capture_default_str();
+  command->add_option("--gp-noise-min", options->gp_noise_min,
+                      "Lower bound of the GP's noise variance σ_n² (the misfit standardised)")
+      ->check(CLI::Range(1e-12, 0.05))
+      ->capture_default_str();
   command->add_flag("--resume", options->resume,
                     "Continue from <output>.checkpoint.h5 (same inputs and options; --budget may grow)");
   command->add_flag("--uncertainty,!--no-uncertainty", options->uncertainty,

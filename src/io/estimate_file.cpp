@@ -3,6 +3,8 @@
 
 #include "cardiobo/io/estimate_file.hpp"
 
+#include <fmt/format.h>
+
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -42,6 +44,9 @@ void write_options(h5::File& file, const EstimateOptions& options, long initial_
   file.set_attribute("/options", "seed", std::to_string(options.seed));
   file.set_attribute("/options", "initial_design", std::string("post1"));
   file.set_attribute("/options", "box_half_width", kLatentBoxHalfWidth);
+  file.set_attribute("/options", "gp_refit_every", static_cast<std::int64_t>(options.gp_refit_every));
+  file.set_attribute("/options", "gp_random_starts", static_cast<std::int64_t>(options.gp_random_starts));
+  file.set_attribute("/options", "gp_noise_min", options.gp_noise_min);
 }
 
 EstimateOptions read_options(const h5::File& file) {
@@ -50,6 +55,12 @@ EstimateOptions read_options(const h5::File& file) {
   options.budget = file.attribute_int("/options", "budget");
   options.initial_points = file.attribute_int("/options", "initial_points");
   options.batch_size = file.attribute_int("/options", "batch_size");
+  // Files written before the GP fit's options were recorded ran with the defaults.
+  if (file.has_attribute("/options", "gp_refit_every")) {
+    options.gp_refit_every = file.attribute_int("/options", "gp_refit_every");
+    options.gp_random_starts = file.attribute_int("/options", "gp_random_starts");
+    options.gp_noise_min = file.attribute_double("/options", "gp_noise_min");
+  }
   const std::string seed = file.attribute_string("/options", "seed");
   try {
     size_t used = 0;
@@ -213,6 +224,15 @@ void require_same_estimation(const std::string& path, const EstimateCheckpoint& 
     refuse("/options@batch_size", std::to_string(a.batch_size), std::to_string(options.batch_size));
   }
   if (a.seed != options.seed) refuse("/options@seed", std::to_string(a.seed), std::to_string(options.seed));
+  if (a.gp_refit_every != options.gp_refit_every) {
+    refuse("/options@gp_refit_every", std::to_string(a.gp_refit_every), std::to_string(options.gp_refit_every));
+  }
+  if (a.gp_random_starts != options.gp_random_starts) {
+    refuse("/options@gp_random_starts", std::to_string(a.gp_random_starts), std::to_string(options.gp_random_starts));
+  }
+  if (a.gp_noise_min != options.gp_noise_min) {
+    refuse("/options@gp_noise_min", fmt::format("{:g}", a.gp_noise_min), fmt::format("{:g}", options.gp_noise_min));
+  }
   if (found.state.evaluations() > options.budget) {
     refuse("/trace/values", std::to_string(found.state.evaluations()) + " evaluations done",
            "--budget " + std::to_string(options.budget));

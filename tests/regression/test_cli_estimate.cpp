@@ -23,6 +23,7 @@
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/estimate_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
@@ -220,8 +221,26 @@ TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
   expect_clean_failure(estimate(out, "--budget 8 --batch 2 --resume"), {checkpoint, "/options@batch_size"});
   expect_clean_failure(estimate(out, "--budget 8 --seed 2 --resume"), {checkpoint, "/options@seed"});
   expect_clean_failure(estimate(out, "--budget 8 --resume --set model.k=8.5"), {checkpoint, "/inputs@forward_config"});
+  expect_clean_failure(estimate(out, "--budget 8 --gp-noise-min 1e-3 --resume"), {checkpoint, "/options@gp_noise_min"});
+  expect_clean_failure(estimate(out, "--budget 8 --gp-refit-every 1 --resume"), {checkpoint, "/options@gp_refit_every"});
   EXPECT_EQ(file_bytes(checkpoint), saved);
   EXPECT_EQ(file_bytes(out), finished);
+
+  // The GP fit's options reach every fit of the run and are recorded with it.
+  const std::string floored = dir + "/floored.h5";
+  run = run_cardiobo(estimate(floored, "--budget 8 --gp-noise-min 1e-3 --gp-refit-every 1 --no-uncertainty"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const EstimateCheckpoint record = read_estimate_checkpoint(floored + ".checkpoint.h5");
+  EXPECT_EQ(record.options.gp_noise_min, 1e-3);
+  EXPECT_EQ(record.options.gp_refit_every, 1);
+  long fits = 0;
+  for (long r = 0; r < record.state.hyperparameters.rows(); ++r) {
+    const Eigen::VectorXd theta = record.state.hyperparameters.row(r).transpose();
+    if (!theta.allFinite()) continue;
+    ++fits;
+    EXPECT_GE(theta(theta.size() - 1), std::log(1e-3) - 1e-9) << "iteration " << r;
+  }
+  EXPECT_EQ(fits, 3);
 }
 
 }  // namespace
