@@ -289,7 +289,7 @@ Runner register_estimate(CLI::App& app) {
   command->add_option("--seed", options->seed, "Seed of the initial design and the optimiser")->capture_default_str();
   command->add_option("--gp-refit-every", options->gp_refit_every,
                       "Fit the GP's hyperparameters from several starts every N iterations (1: after every "
-                      "observation); in between, one local step from the last fit")
+                      "observation); in between, a local re-fit from the last optimum")
       ->check(CLI::Range(1L, 1'000'000L))
       ->capture_default_str();
   command->add_option("--gp-random-starts", options->gp_random_starts,
