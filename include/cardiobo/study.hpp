@@ -98,9 +98,11 @@ struct StudyRun {
   double seconds = 0.0;                      ///< its share of the wall time (EstimationTask::seconds)
   Eigen::VectorXd truth;                     ///< N
   std::optional<EstimateMetrics> metrics;    ///< finished runs
-  /// Dice of the truth's own encode → decode through the case's default VAE (the share of the
-  /// error the VAE's approximation alone accounts for); NaN without a VAE.
+  /// Dice of the truth's own encode → decode through the VAE named @p vae (the share of the error
+  /// the VAE's approximation alone accounts for): a BO-VAE run's own VAE, the heart's default
+  /// for FS and FH; NaN without a VAE.
   double vae_reconstruction_dice = std::numeric_limits<double>::quiet_NaN();
+  std::string vae = "default";
   /// BO-VAE runs once finished: the posterior of their latent search (latent_posterior.hpp).
   std::optional<LatentUncertainty> uncertainty;
 };

@@ -88,7 +88,7 @@ struct CaseContext {
   HeartContext* heart = nullptr;
   Eigen::VectorXd truth;
   MatrixRM measured;
-  double reconstruction_dice = std::numeric_limits<double>::quiet_NaN();
+  std::map<std::string, double> reconstruction_dice;  ///< by VAE name
 };
 
 std::string run_path(const std::string& output, const std::string& case_id, const std::string& method) {
@@ -127,15 +127,17 @@ void measure(std::vector<CaseContext*>& cases, const StudyConfig& study) {
   }
 }
 
-/// Dice of the truth's own encode → decode through @p heart's default VAE.
-double reconstruction_dice(HeartContext& heart, const Eigen::VectorXd& truth) {
-  const auto found = heart.decoders.find("default");
-  if (found == heart.decoders.end()) return std::numeric_limits<double>::quiet_NaN();
-  const VaeNormalisation& normalisation = heart.vaes.at("default").state.normalisation;
+/// Dice of the truth's own encode → decode through each of @p heart's VAEs, by name.
+std::map<std::string, double> reconstruction_dice(HeartContext& heart, const Eigen::VectorXd& truth) {
+  std::map<std::string, double> dice;
   const MatrixRM truth_row = truth.transpose();
-  const FloatMatrixRM z = found->second->encode(normalisation.to_x(truth_row)).mean;
-  const MatrixRM theta = decode_theta(*found->second, normalisation, z.cast<double>());
-  return compare_with_truth(theta.col(0), truth).dice;
+  for (auto& [name, engine] : heart.decoders) {
+    const VaeNormalisation& normalisation = heart.vaes.at(name).state.normalisation;
+    const FloatMatrixRM z = engine->encode(normalisation.to_x(truth_row)).mean;
+    const MatrixRM theta = decode_theta(*engine, normalisation, z.cast<double>());
+    dice[name] = compare_with_truth(theta.col(0), truth).dice;
+  }
+  return dice;
 }
 
 std::unique_ptr<Estimator> make_estimator(const StudyMethod& method, const StudyConfig& study, CaseContext& c) {
@@ -340,7 +342,9 @@ StudyRun finished_run(const CaseContext& c, const StudyMethod& method, const Est
   run.report = task.estimator->report();
   run.seconds = task.seconds;
   run.truth = c.truth;
-  run.vae_reconstruction_dice = c.reconstruction_dice;
+  run.vae = method.kind == StudyMethodKind::BoVae ? method.vae : "default";
+  const auto reconstruction = c.reconstruction_dice.find(run.vae);
+  if (reconstruction != c.reconstruction_dice.end()) run.vae_reconstruction_dice = reconstruction->second;
   run.finished = task.estimator->finished();
   if (run.finished && run.report.best_index >= 0) run.metrics = compare_with_truth(run.report.best_theta, c.truth);
   return run;

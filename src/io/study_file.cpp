@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -66,6 +67,7 @@ void write_run_body(h5::File& file, const std::string& group, const StudyRun& ru
   file.set_attribute(group, "evaluations", static_cast<std::int64_t>(r.evaluations()));
   file.set_attribute(group, "seconds", run.seconds);
   file.set_attribute(group, "vae_reconstruction_dice", run.vae_reconstruction_dice);
+  file.set_attribute(group, "vae", run.vae);
   file.write(group + "/values", as_vector(r.values));
   file.set_attribute(group + "/values", "definition", std::string("f = -||Y_meas - Y(theta)||_F^2, mV^2"));
   file.write(group + "/stage", as_int64(r.stage));
@@ -135,6 +137,8 @@ StudyRun read_study_run(const std::string& path) {
   run.finished = file.attribute_int("/", "finished") != 0;
   run.seconds = file.attribute_double("/", "seconds");
   run.vae_reconstruction_dice = file.attribute_double("/", "vae_reconstruction_dice");
+  // Runs written before @vae was recorded measured it through the default VAE.
+  if (file.has_attribute("/", "vae")) run.vae = file.attribute_string("/", "vae");
   EstimatorReport& r = run.report;
   r.method = run.kind;
   r.stop_reason = file.attribute_string("/", "stop_reason");
@@ -210,13 +214,19 @@ void write_study_results(const std::string& path, const StudyConfig& study,
     }
     file.create_group("/cases");
     std::set<std::string> cases;
+    std::map<std::string, double> default_reconstruction;  // case → through the default VAE
+    for (const StudyRun& run : runs) {
+      if (run.vae == "default") default_reconstruction.emplace(run.case_id, run.vae_reconstruction_dice);
+    }
     for (const StudyRun& run : runs) {
       const std::string case_group = "/cases/" + run.case_id;
       if (cases.insert(run.case_id).second) {
         file.create_group(case_group);
         file.set_attribute(case_group, "heart", run.heart);
         file.set_attribute(case_group, "segments", join(run.segments, ","));
-        file.set_attribute(case_group, "vae_reconstruction_dice", run.vae_reconstruction_dice);
+        const auto found = default_reconstruction.find(run.case_id);
+        file.set_attribute(case_group, "vae_reconstruction_dice",
+                           found != default_reconstruction.end() ? found->second : std::numeric_limits<double>::quiet_NaN());
         file.write(case_group + "/truth_theta", as_vector(run.truth));
         file.create_group(case_group + "/methods");
       }
@@ -335,12 +345,16 @@ void write_study_summary(const std::string& path, const StudyConfig& study, cons
     md << cases.size() << " cases on " << study.hearts.size() << " heart(s), " << methods.size()
        << " methods, measured ECG at " << study.snr_db << " dB SNR. Dice: truth θ ≥ " << kTruthInfarctThreshold
        << " against the estimate ≥ its Otsu threshold. Figures: `tools/plot_study.py` (docs/study.md).\n\n";
-    md << "| method | cases | Dice | RMSE | evaluations | seconds |\n|---|---|---|---|---|---|\n";
+    md << "| method | cases | Dice | RMSE | evaluations | seconds | truth through its VAE (Dice) |\n"
+          "|---|---|---|---|---|---|---|\n";
     for (const std::string& method : methods) {
-      std::vector<double> dice, rmse, evaluations, seconds;
+      std::vector<double> dice, rmse, evaluations, seconds, ceiling;
       for (const auto& [id, row] : table) {
         const auto found = row.find(method);
         if (found == row.end()) continue;
+        if (found->second->kind == "bo-vae" && std::isfinite(found->second->vae_reconstruction_dice)) {
+          ceiling.push_back(found->second->vae_reconstruction_dice);
+        }
         dice.push_back(found->second->metrics->dice);
         rmse.push_back(found->second->metrics->rmse);
         evaluations.push_back(static_cast<double>(found->second->report.evaluations()));
@@ -348,12 +362,15 @@ void write_study_summary(const std::string& path, const StudyConfig& study, cons
       }
       md << "| " << method << " | " << dice.size() << " | " << mean_sd(summarise_sample(dice), 3) << " | "
          << mean_sd(summarise_sample(rmse), 4) << " | " << mean_sd(summarise_sample(evaluations), 0) << " | "
-         << mean_sd(summarise_sample(seconds), 1) << " |\n";
+         << mean_sd(summarise_sample(seconds), 1) << " | "
+         << (ceiling.empty() ? std::string("—") : mean_sd(summarise_sample(ceiling), 3)) << " |\n";
     }
     std::vector<double> reconstruction;
     for (const auto& [id, row] : table) {
-      if (!row.empty() && std::isfinite(row.begin()->second->vae_reconstruction_dice)) {
-        reconstruction.push_back(row.begin()->second->vae_reconstruction_dice);
+      for (const auto& [name, run] : row) {
+        if (run->vae != "default" || !std::isfinite(run->vae_reconstruction_dice)) continue;
+        reconstruction.push_back(run->vae_reconstruction_dice);
+        break;
       }
     }
     if (!reconstruction.empty()) {

@@ -1,0 +1,90 @@
+// The study's result files (study_file.hpp): what they say about the VAE behind each run.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "cardiobo/geometry.hpp"
+#include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/study_file.hpp"
+
+namespace cardiobo {
+namespace {
+
+namespace fs = std::filesystem;
+
+StudyRun finished_run(const std::string& method, const std::string& kind, const std::string& vae, double reconstruction) {
+  StudyRun run;
+  run.case_id = "h-c1";
+  run.heart = "h";
+  run.method = method;
+  run.kind = kind;
+  run.segments = {7};
+  run.options = "kind=" + kind;
+  run.finished = true;
+  run.truth = Eigen::VectorXd::Constant(4, 0.15);
+  run.truth(0) = 0.5;
+  run.report.method = kind;
+  run.report.values = Eigen::VectorXd::Constant(1, -2.0);
+  run.report.stage = {0};
+  run.report.parameter_count = {1};
+  run.report.parameters = {0.0};
+  run.report.best_index = 0;
+  run.report.best_theta = run.truth;
+  run.metrics = EstimateMetrics{};
+  run.metrics->dice = 1.0;
+  run.vae = vae;
+  run.vae_reconstruction_dice = reconstruction;
+  return run;
+}
+
+TEST(StudyFiles, EachRunReportsTheTruthThroughItsOwnVae) {
+  const fs::path dir = fs::path(testing::TempDir()) / "study_file_vae";
+  fs::create_directories(dir);
+  const std::vector<StudyRun> runs = {finished_run("bo-d5", "bo-vae", "d5", 0.9),
+                                      finished_run("bo", "bo-vae", "default", 0.6),
+                                      finished_run("fs", "fs", "default", 0.6)};
+  StudyConfig study;
+  study.name = "vae-ceiling";
+  study.reference_method = "bo";
+  for (const StudyRun& run : runs) {
+    StudyMethod method;
+    method.name = run.method;
+    study.methods.push_back(method);
+  }
+  study.hearts.resize(1);
+
+  const std::string run_file = (dir / "run.h5").string();
+  write_study_run(run_file, runs[0]);
+  const StudyRun back = read_study_run(run_file);
+  EXPECT_EQ(back.vae, "d5");
+  EXPECT_EQ(back.vae_reconstruction_dice, 0.9);
+
+  Heart heart;
+  heart.nodes = Points::Zero(4, 3);
+  heart.segment = {7, 7, 8, 8};
+  write_study_results((dir / "results.h5").string(), study, {{"h", &heart}}, runs);
+  const h5::File results = h5::File::open_read((dir / "results.h5").string());
+  // The case's own figure is the default VAE's, whichever run came first.
+  EXPECT_EQ(results.attribute_double("/cases/h-c1", "vae_reconstruction_dice"), 0.6);
+  EXPECT_EQ(results.attribute_double("/cases/h-c1/methods/bo-d5", "vae_reconstruction_dice"), 0.9);
+
+  write_study_summary((dir / "summary.md").string(), study, runs);
+  std::ifstream in(dir / "summary.md");
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string summary = text.str();
+  const auto row = [&](const std::string& method) {
+    const size_t at = summary.find("| " + method + " | ");
+    return at == std::string::npos ? std::string() : summary.substr(at, summary.find('\n', at) - at);
+  };
+  EXPECT_NE(row("bo-d5").find("| 0.900"), std::string::npos) << row("bo-d5");
+  EXPECT_NE(row("bo").find("| 0.600"), std::string::npos) << row("bo");
+  EXPECT_NE(row("fs").find("| — |"), std::string::npos) << row("fs");
+  EXPECT_NE(summary.find("through the default VAE: Dice 0.600"), std::string::npos) << summary;
+}
+
+}  // namespace
+}  // namespace cardiobo
