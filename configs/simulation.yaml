@@ -28,7 +28,9 @@ time:
   duration_ms: 450
   dt_ms: 0                   # 0: automatic
   safety: 0.5
-  max_dt_ms: 0.032
+  max_dt_ms: 0.032           # accuracy limit of the reaction's (sub-)step
+  reaction_substeps: 4       # the reaction in 4 sub-steps under each step's diffusion term; 1: forward Euler
+  max_diffusion_dt_ms: 0.084 # accuracy limit of the step with sub-steps (docs/simulation.md, "Time integration")
   sample_interval_ms: 1.0
   snapshot_interval_ms: 0
 stimulus:

@@ -28,11 +28,14 @@ struct AlievPanfilovParameters {
   double ms_per_unit = 12.9;
 };
 
-/// @brief The constants of @p p in the scalar T of a computation (aliev_panfilov_math.hpp).
+/// @brief The constants of @p p in the scalar T of a computation, with @p reaction_substeps of
+///        the time integrator (aliev_panfilov_math.hpp, node_step).
 template <class T>
-inline aliev_panfilov_math::ReactionConstants<T> reaction_constants(const AlievPanfilovParameters& p) {
+inline aliev_panfilov_math::ReactionConstants<T> reaction_constants(const AlievPanfilovParameters& p,
+                                                                    long reaction_substeps = 1) {
   return {static_cast<T>(p.k),   static_cast<T>(p.epsilon0),         static_cast<T>(p.mu1),
-          static_cast<T>(p.mu2), static_cast<T>(p.epsilon_constant), p.constant_epsilon ? 1 : 0};
+          static_cast<T>(p.mu2), static_cast<T>(p.epsilon_constant), p.constant_epsilon ? 1 : 0,
+          static_cast<int>(reaction_substeps)};
 }
 
 /// @brief Reaction terms of one cell: (du/dt, dv/dt) without diffusion, for excitability θ and an

@@ -14,12 +14,13 @@
 namespace cardiobo::aliev_panfilov_math {
 
 /// @brief The model constants in the scalar of the computation, cast once from
-///        AlievPanfilovParameters (reaction_constants in aliev_panfilov.hpp). Plain data, so a
-///        CUDA kernel takes it by value.
+///        AlievPanfilovParameters (reaction_constants in aliev_panfilov.hpp), and the time
+///        integrator's reaction sub-steps. Plain data, so a CUDA kernel takes it by value.
 template <class T>
 struct ReactionConstants {
   T k, epsilon0, mu1, mu2, epsilon_constant;
   int constant_epsilon;  ///< non-zero: ε = epsilon_constant (the seed authors' variant), else ε(u, v)
+  int reaction_substeps;  ///< 1: forward Euler of the whole system; M > 1: node_step's splitting
 };
 
 /// @brief The reaction of one cell, without diffusion, for excitability θ and an applied current
@@ -34,15 +35,33 @@ CARDIOBO_HOST_DEVICE inline void reaction_rates(T u, T v, T theta, T current, co
   dv = epsilon * (-v - c.k * u * (u - theta - T(1)));
 }
 
-/// @brief One forward-Euler step of a node whose diffusion term (A u at the node) is
-///        @p diffusion: returns u + dt (diffusion + du/dt) and advances @p v by dt · dv/dt.
+/// @brief One step of a node whose diffusion term (A u at the node, from the state at the step's
+///        start) is @p diffusion; returns u at the step's end and advances @p v.
+///        With one reaction sub-step: forward Euler of the whole system, u + dt (diffusion + du/dt),
+///        v + dt dv/dt. With M > 1: a multirate step — the diffusion term held at its value from
+///        the step's start while the reaction takes M forward-Euler sub-steps of dt/M
+///        (w ← w + (dt/M)(diffusion + du/dt(w, v))). The diffusion step can then sit near its
+///        stability limit while the stiff upstroke keeps the small step its accuracy needs; the
+///        one sparse product per step is what costs. The diffusion term is held rather than applied
+///        at once (Godunov splitting) so that the reaction sees the inflow of current spread over
+///        the step, as it arrives at an upstroke, not as a jump of u.
 template <class T>
-CARDIOBO_HOST_DEVICE inline T euler_step(T u, T& v, T theta, T current, T diffusion, const ReactionConstants<T>& c,
-                                         T dt) {
+CARDIOBO_HOST_DEVICE inline T node_step(T u, T& v, T theta, T current, T diffusion, const ReactionConstants<T>& c,
+                                        T dt) {
   T du, dv;
-  reaction_rates(u, v, theta, current, c, du, dv);
-  v = v + dt * dv;
-  return u + dt * (diffusion + du);
+  if (c.reaction_substeps <= 1) {
+    reaction_rates(u, v, theta, current, c, du, dv);
+    v = v + dt * dv;
+    return u + dt * (diffusion + du);
+  }
+  const T h = dt / T(c.reaction_substeps);
+  T w = u;
+  for (int s = 0; s < c.reaction_substeps; ++s) {
+    reaction_rates(w, v, theta, current, c, du, dv);
+    v = v + h * dv;
+    w = w + h * (diffusion + du);
+  }
+  return w;
 }
 
 /// @brief Records the first upward crossing of u = 0.5 (activation) and the first downward one

@@ -29,6 +29,7 @@ struct SimulationProblem {
   Points coordinates;             ///< node positions (mm), for backends that order nodes for locality; may be empty
   AlievPanfilovParameters model;
   double dt = 0.0025;             ///< time step; divides sample_interval
+  long reaction_substeps = 1;     ///< 1: forward Euler; M > 1: splitting, the reaction in M steps of dt/M (aliev_panfilov_math.hpp)
   double duration = 31.0;         ///< simulated time
   double sample_interval = 0.0775;  ///< ECG sampling (1 ms at 12.9 ms per unit)
   double snapshot_interval = 0.0;   ///< u snapshots every this much (0: none)

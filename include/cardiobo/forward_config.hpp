@@ -43,6 +43,11 @@ struct TimeConfig {
   double dt_ms = 0.0;                  ///< 0: automatic (stability and accuracy limits)
   double safety = 0.5;                 ///< fraction of the explicit stability limit 2/ρ(A)
   double max_dt_ms = 0.032;            ///< accuracy limit of the reaction (docs/simulation.md)
+  /// 1: forward Euler of the whole system, dt ≤ max_dt_ms; M > 1: the reaction in M sub-steps
+  /// under the step's diffusion term, dt ≤ min(M · max_dt_ms, max_diffusion_dt_ms)
+  /// (docs/simulation.md, "Time integration").
+  long reaction_substeps = 4;
+  double max_diffusion_dt_ms = 0.084;  ///< accuracy limit of the diffusion step with sub-steps
   double sample_interval_ms = 1.0;     ///< ECG sampling
   double snapshot_interval_ms = 0.0;   ///< u snapshots (0: none)
 };

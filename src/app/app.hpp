@@ -58,6 +58,8 @@ Runner register_dataset(CLI::App& app);
 /// Adds `bench train` (src/app/cmd_bench_train.cpp) to @p bench; the runner it returns runs it
 /// when selected and @p others (the other bench subcommands) otherwise.
 Runner add_bench_train(CLI::App& bench, Runner others);
+/// Adds `bench integrator` (src/app/cmd_bench_integrator.cpp), chained as add_bench_train.
+Runner add_bench_integrator(CLI::App& bench, Runner others);
 Runner register_train(CLI::App& app);
 Runner register_encode(CLI::App& app);
 Runner register_decode(CLI::App& app);

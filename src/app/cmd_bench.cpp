@@ -32,13 +32,15 @@ struct BenchOptions {
 };
 
 /// What a user would otherwise write with Eigen: a sparse × dense product per step, then the
-/// reaction update in a second pass over the state (two sweeps instead of one fused sweep).
+/// reaction update (its sub-steps under the held diffusion term, aliev_panfilov_math.hpp) in a
+/// second pass over the state (two sweeps instead of one fused sweep).
 double reference_seconds(const SimulationProblem& problem, const MatrixRM& theta, long steps) {
   using State = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const Eigen::SparseMatrix<float, Eigen::RowMajor> a = problem.diffusion.cast<float>();
   const State th = theta.cast<float>();
   State u = State::Zero(theta.rows(), theta.cols()), v = u, diffusion = u;
   const float dt = static_cast<float>(problem.dt);
+  const float h = dt / static_cast<float>(problem.reaction_substeps);
   const auto start = std::chrono::steady_clock::now();
   for (long step = 0; step < steps; ++step) {
     const double t = step * problem.dt;
@@ -48,10 +50,12 @@ double reference_seconds(const SimulationProblem& problem, const MatrixRM& theta
       const bool on = t >= problem.stimulus.onset[static_cast<size_t>(i)] && t < problem.stimulus.end[static_cast<size_t>(i)];
       const float current = on ? static_cast<float>(problem.stimulus.amplitude[static_cast<size_t>(i)]) : 0.0f;
       for (long b = 0; b < u.cols(); ++b) {
-        float du, dv;
-        aliev_panfilov_rates(u(i, b), v(i, b), th(i, b), current, problem.model, du, dv);
-        u(i, b) += dt * (diffusion(i, b) + du);
-        v(i, b) += dt * dv;
+        for (long s = 0; s < problem.reaction_substeps; ++s) {
+          float du, dv;
+          aliev_panfilov_rates(u(i, b), v(i, b), th(i, b), current, problem.model, du, dv);
+          v(i, b) += h * dv;
+          u(i, b) += h * (diffusion(i, b) + du);
+        }
       }
     }
     if (step % problem.steps_per_sample() == 0) {
@@ -151,7 +155,8 @@ int run_bench_simulate(const BenchOptions& options, const Device& device) {
   }
   if (results) std::fclose(results);
   std::printf("node-steps/s = nodes × steps × fields / wall time (one run after a warm-up).\n");
-  std::printf("B/n-s, flop/n-s: DRAM bytes and flops per node-step: %s; 2 flops per non-zero + %.0f for the reaction.\n",
+  std::printf("B/n-s, flop/n-s: DRAM bytes and flops per node-step: %s; 2 flops per non-zero + %.0f for the reaction "
+              "(times its sub-steps).\n",
               last_cost.layout.c_str(), kReactionFlopsPerNodeStep);
   std::printf("roofline = min(bandwidth / B per n-s, FMA peak / flop per n-s); ratio = cardiobo speed / Eigen reference speed.\n");
   return 0;
@@ -175,7 +180,8 @@ Runner register_bench(CLI::App& app) {
   simulate->add_option("--export", options->export_folder,
                        "Write each case's problem (case_NxB.h5) and cardiobo's figures (cardiobo_results.tsv) here, "
                        "for tools/reference/ap_torch.py");
-  return add_bench_train(*bench, [options](const Device& device) { return run_bench_simulate(*options, device); });
+  return add_bench_integrator(
+      *bench, add_bench_train(*bench, [options](const Device& device) { return run_bench_simulate(*options, device); }));
 }
 
 }  // namespace cardiobo::app

@@ -216,6 +216,13 @@ double choose_time_step(const PreparedHeart& prepared, const ForwardConfig& conf
     }
   } else {
     dt = std::min(config.time.safety * stable, config.time.max_dt_ms * to_units);
+    if (config.time.reaction_substeps > 1) {
+      // The reaction's accuracy limit applies to its sub-step dt / M; the step itself is held by
+      // the diffusion's stability and by its own accuracy limit (docs/simulation.md).
+      dt = std::min({config.time.safety * stable,
+                     static_cast<double>(config.time.reaction_substeps) * config.time.max_dt_ms * to_units,
+                     config.time.max_diffusion_dt_ms * to_units});
+    }
   }
   const double per_sample = std::ceil(sample / dt - 1e-9);
   return sample / per_sample;
@@ -234,6 +241,7 @@ SimulationProblem make_problem(const Heart& heart, const PreparedHeart& prepared
   problem.model = config.model;
   problem.stimulus = make_stimulus(heart, config.stimulus, config.model);
   problem.dt = choose_time_step(prepared, config);
+  problem.reaction_substeps = config.time.reaction_substeps;
   problem.duration = config.time.duration_ms / config.model.ms_per_unit;
   problem.sample_interval = config.time.sample_interval_ms / config.model.ms_per_unit;
   problem.snapshot_interval = config.time.snapshot_interval_ms / config.model.ms_per_unit;

@@ -107,7 +107,7 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
   NodeStepCost cost_per_node_step(long fields) const override {
     const double per_row = static_cast<double>(value_.size()) / static_cast<double>(problem_.nodes());
     return {per_row * (sizeof(Scalar) + sizeof(std::int32_t)) / static_cast<double>(fields) + 7.0 * sizeof(Scalar),
-            2.0 * per_row + kReactionFlopsPerNodeStep,
+            2.0 * per_row + kReactionFlopsPerNodeStep * static_cast<double>(problem_.reaction_substeps),
             "CSR (value + 32-bit column) once per step for all fields; u, v read and written, θ, activation, "
             "repolarisation read"};
   }
@@ -140,7 +140,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       problem_.snapshot_interval > 0.0 ? std::max(1L, std::lround(problem_.snapshot_interval / problem_.dt)) : 0;
   const Scalar dt = static_cast<Scalar>(problem_.dt);
   const AlievPanfilovParameters& model = problem_.model;
-  const auto constants = reaction_constants<Scalar>(model);
+  const auto constants = reaction_constants<Scalar>(model, problem_.reaction_substeps);
   const auto& stimulus = problem_.stimulus;
   std::vector<std::vector<Scalar>> ecg_samples;  // per sample: L × B
 
@@ -202,7 +202,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
         for (long b = b0; b < b0 + width; ++b) {
           const Scalar ui = u(i, b);
           Scalar vi = v(i, b);
-          const Scalar un = aliev_panfilov_math::euler_step(ui, vi, theta(i, b), current, diffusion[b - b0], constants, dt);
+          const Scalar un = aliev_panfilov_math::node_step(ui, vi, theta(i, b), current, diffusion[b - b0], constants, dt);
           u_next(i, b) = un;
           v(i, b) = vi;
           aliev_panfilov_math::track_crossings(ui, un, static_cast<Scalar>(t), dt, activation(i, b), repolarisation(i, b));
@@ -238,6 +238,9 @@ std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProbl
       problem.stimulus.end.size() != static_cast<size_t>(problem.nodes()) ||
       problem.stimulus.amplitude.size() != static_cast<size_t>(problem.nodes())) {
     throw InputError("simulate: the stimulus schedule does not cover every node");
+  }
+  if (problem.reaction_substeps < 1 || problem.reaction_substeps > 64) {
+    throw InputError("simulate: time.reaction_substeps: " + std::to_string(problem.reaction_substeps) + " is not in [1, 64]");
   }
   if (problem.leads() > 0 && problem.transfer.cols() != problem.nodes()) {
     throw InputError("simulate: the ECG transfer matrix has " + std::to_string(problem.transfer.cols()) +

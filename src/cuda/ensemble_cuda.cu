@@ -153,7 +153,8 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
 
   NodeStepCost cost_per_node_step(long fields) const override {
     const double per_row = static_cast<double>(sliced_->host.nonzeros) / static_cast<double>(sliced_->host.nodes);
-    const double flops = 2.0 * per_row + kReactionFlopsPerNodeStep;
+    const double reaction = kReactionFlopsPerNodeStep * static_cast<double>(problem_.reaction_substeps);
+    const double flops = 2.0 * per_row + reaction;
     // The operator (4-byte value + 2-byte halo index per non-zero) is read once per launch and
     // shared by the fields; per node-field: u, v read and written, θ, activation, repolarisation read.
     const double per_launch = per_row * kSliceEntryBytes / static_cast<double>(fields) + 7.0 * sizeof(float);
@@ -161,7 +162,7 @@ class CudaEnsembleSimulator final : public EnsembleSimulator {
       // The tile (4 bytes per entry of 32 × K per slice) once per step for all fields.
       const double tile_per_row =
           4.0 * static_cast<double>(planner_->dense_tiles().host.values.size()) / static_cast<double>(problem_.nodes());
-      return {tile_per_row / static_cast<double>(fields) + 7.0 * sizeof(float), 2.0 * tile_per_row / 4.0 + kReactionFlopsPerNodeStep,
+      return {tile_per_row / static_cast<double>(fields) + 7.0 * sizeof(float), 2.0 * tile_per_row / 4.0 + reaction,
               "dense slice tiles (float, 32 × halo) once per step for all fields; u, v read and written, θ, activation, "
               "repolarisation read"};
     }
@@ -302,7 +303,7 @@ SimulationResult CudaEnsembleSimulator::run(const MatrixRM& theta_in) {
   launch_fill_values(run_.repolarisation.data(), total, std::numeric_limits<float>::quiet_NaN(), fill_blocks, stream_.get());
   phases.mark("state upload");
   const auto& p = problem_.model;
-  constants_ = reaction_constants<float>(p);
+  constants_ = reaction_constants<float>(p, problem_.reaction_substeps);
   float* const u_even = run_.u_even.data();
   float* const u_odd = run_.u_odd.data();
   float* const scratch = run_.scratch.data();

@@ -89,7 +89,7 @@ __device__ __forceinline__ void update_node_fields(const StateView& s, const flo
   bool crossed = false;
 #pragma unroll
   for (int p = 0; p < P; ++p) {
-    un[p] = aliev_panfilov_math::euler_step(ui[p], vi[p], th[p], current, diffusion[p], m, dt);
+    un[p] = aliev_panfilov_math::node_step(ui[p], vi[p], th[p], current, diffusion[p], m, dt);
     crossed |= aliev_panfilov_math::track_crossings(ui[p], un[p], t, dt, act[p], rep[p]);
   }
   store_fields<P>(u_next + index, un);

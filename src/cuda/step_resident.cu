@@ -113,7 +113,7 @@ __global__ void __launch_bounds__(resident_thread_limit(P))
     const float current = (step >= stimulus_first && step < stimulus_last) ? amplitude : 0.0f;
 #pragma unroll
     for (int p = 0; p < P; ++p) {
-      const float un = aliev_panfilov_math::euler_step(ui[p], vi[p], th[p], current, diffusion[p], m, clock.dt);
+      const float un = aliev_panfilov_math::node_step(ui[p], vi[p], th[p], current, diffusion[p], m, clock.dt);
       aliev_panfilov_math::track_crossings(ui[p], un, t, clock.dt, act[p], rep[p]);
       ui[p] = un;
     }

@@ -55,6 +55,8 @@ ForwardConfig read_forward_config(ConfigNode root) {
   t.dt_ms = time.number("dt_ms", t.dt_ms, 0.0, 10.0);
   t.safety = time.number("safety", t.safety, 0.01, 1.0);
   t.max_dt_ms = time.number("max_dt_ms", t.max_dt_ms, 1e-4, 10.0);
+  t.reaction_substeps = time.integer("reaction_substeps", t.reaction_substeps, 1, 64);
+  t.max_diffusion_dt_ms = time.number("max_diffusion_dt_ms", t.max_diffusion_dt_ms, 1e-4, 10.0);
   t.sample_interval_ms = time.number("sample_interval_ms", t.sample_interval_ms, 0.01, 100.0);
   t.snapshot_interval_ms = time.number("snapshot_interval_ms", t.snapshot_interval_ms, 0.0, 1e4);
   if (t.sample_interval_ms > t.duration_ms) time.fail("sample_interval_ms", "is longer than time.duration_ms");
@@ -117,6 +119,8 @@ std::string to_yaml(const ForwardConfig& config) {
   root["time"]["dt_ms"] = yaml_number(t.dt_ms);
   root["time"]["safety"] = yaml_number(t.safety);
   root["time"]["max_dt_ms"] = yaml_number(t.max_dt_ms);
+  root["time"]["reaction_substeps"] = t.reaction_substeps;
+  root["time"]["max_diffusion_dt_ms"] = yaml_number(t.max_diffusion_dt_ms);
   root["time"]["sample_interval_ms"] = yaml_number(t.sample_interval_ms);
   root["time"]["snapshot_interval_ms"] = yaml_number(t.snapshot_interval_ms);
   root["stimulus"]["amplitude"] = yaml_number(config.stimulus.amplitude);

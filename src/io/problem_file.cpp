@@ -22,6 +22,7 @@ void write_problem(const std::string& path, const SimulationProblem& problem, lo
     const AlievPanfilovParameters& m = problem.model;
     file.create_group("/problem");
     file.set_attribute("/problem", "dt", problem.dt);
+  file.set_attribute("/problem", "reaction_substeps", static_cast<std::int64_t>(problem.reaction_substeps));
     file.set_attribute("/problem", "steps", static_cast<std::int64_t>(problem.steps()));
     file.set_attribute("/problem", "steps_per_sample", static_cast<std::int64_t>(problem.steps_per_sample()));
     file.set_attribute("/problem", "fields", static_cast<std::int64_t>(fields));

@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <ostream>
 #include <random>
 #include <string>
@@ -129,6 +131,34 @@ TEST_P(EnsembleBackend, BadThetaIsAnInputErrorAndABlowUpANumericalError) {
   } catch (const NumericalError& e) {
     EXPECT_NE(std::string(e.what()).find("non-finite"), std::string::npos) << e.what();
   }
+}
+
+TEST_P(EnsembleBackend, ReactionSubStepsTrackAFineReferenceAtAStepNearTheStabilityLimit) {
+  // The cable at 0.6 of its stability limit 2/ρ = 2/(4·30): forward Euler there has the reaction's
+  // accuracy at a step 4× too long; four sub-steps give it back at the same one sparse product per
+  // step. Reference: forward Euler, float64, at a tenth of today's step.
+  SimulationProblem problem = chain_problem(80, 30.0, 1.0);
+  problem.duration = 12.0;
+  SimulationProblem reference = problem;
+  reference.dt = problem.sample_interval / 310.0;  // ≈ 2.5e-4, a tenth of the chain's default step
+  const SimulationResult fine =
+      make_ensemble_simulator(cpu_device(), reference, Precision::Float64)->run(MatrixRM::Constant(80, 1, 0.15));
+  problem.dt = problem.sample_interval / 8.0;  // ≈ 0.0097, 0.58 of 2/ρ
+  const auto largest_error = [&](long substeps) {
+    problem.reaction_substeps = substeps;
+    const SimulationResult run = simulator(problem)->run(MatrixRM::Constant(80, 1, 0.15));
+    double error = 0.0;
+    for (long i = 0; i < 80; ++i) {
+      EXPECT_FALSE(std::isnan(run.activation[static_cast<size_t>(i)])) << "node " << i << ", M " << substeps;
+      error = std::max(error, std::abs(double(run.activation[static_cast<size_t>(i)]) - fine.activation[static_cast<size_t>(i)]));
+    }
+    return error;
+  };
+  const double euler = largest_error(1), multirate = largest_error(4);
+  std::printf("largest activation error at dt = %.4g: forward Euler %.4g, 4 sub-steps %.4g (units; 1 ms = %.4g)\n",
+              problem.dt, euler, multirate, 1.0 / 12.9);
+  EXPECT_LT(multirate, 0.5 * euler);
+  EXPECT_LT(multirate, 1.0 / 12.9);  // within 1 ms, issue 20's bound
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, EnsembleBackend,

@@ -25,6 +25,7 @@ namespace {
 
 struct ParityCase {
   Heart heart;
+  PreparedHeart prepared;
   SimulationProblem problem;
 };
 
@@ -44,10 +45,13 @@ const ParityCase& parity_case() {
     prepared.transfer.resize(120, p.heart.size());
     for (long k = 0; k < prepared.transfer.size(); ++k) prepared.transfer.data()[k] = normal(rng);
     p.problem = make_problem(p.heart, prepared, config);
+    p.prepared = std::move(prepared);
     return p;
   }();
   return c;
 }
+
+const PreparedHeart& parity_prepared() { return parity_case().prepared; }
 
 MatrixRM random_infarcts(const Heart& heart, long fields, std::uint64_t seed) {
   // Healthy tissue with a random ball of infarct (θ = 0.5) and random jitter, per field.
@@ -85,18 +89,25 @@ std::string kernel_name(StepPath kernel) {
   }
 }
 
-class CudaParity : public ::testing::TestWithParam<std::tuple<long, StepPath>> {};
+class CudaParity : public ::testing::TestWithParam<std::tuple<long, StepPath, long>> {};
 
 TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
-  const ParityCase& c = parity_case();
-  const auto [fields, kernel] = GetParam();
+  const auto [fields, kernel, substeps] = GetParam();
   if (path_unavailable(kernel)) GTEST_SKIP() << "no thread-block clusters on this device";
+  // Both time integrators (docs/simulation.md, "Time integration"): forward Euler, and the
+  // reaction in sub-steps at the step the config then chooses.
+  ForwardConfig config = read_forward_config(ConfigNode::load(test::source_path("configs/simulation.yaml")));
+  config.time.reaction_substeps = substeps;
+  ParityCase c = parity_case();
+  c.problem.reaction_substeps = substeps;
+  c.problem.dt = choose_time_step(parity_prepared(), config);
   const MatrixRM theta = random_infarcts(c.heart, fields, 1000 + fields);
   const SimulationResult cpu_result = make_ensemble_simulator(cpu_device(), c.problem, Precision::Float32)->run(theta);
   const auto simulator = gpu_simulator(c.problem, kernel);
   const SimulationResult gpu_result = simulator->run(theta);
-  std::printf("B = %ld on %s\n", fields, simulator->description().c_str());
+  std::printf("B = %ld, %ld reaction sub-step(s), dt %.4g on %s\n", fields, substeps, c.problem.dt,
+              simulator->description().c_str());
   ASSERT_EQ(cpu_result.ecg.size(), gpu_result.ecg.size());
   ASSERT_EQ(cpu_result.samples(), gpu_result.samples());
   for (long b = 0; b < fields; ++b) {
@@ -127,9 +138,11 @@ TEST_P(CudaParity, EcgAndActivationMatchTheCpuBackend) {
 // 32 fields per block; the resident plans of these sizes are printed.
 INSTANTIATE_TEST_SUITE_P(Fields, CudaParity,
                          ::testing::Combine(::testing::Values(1L, 2L, 3L, 7L, 64L, 105L),
-                                            ::testing::Values(StepPath::PerStep, StepPath::Resident, StepPath::DenseTiles, StepPath::Gather)),
+                                            ::testing::Values(StepPath::PerStep, StepPath::Resident, StepPath::DenseTiles, StepPath::Gather),
+                                            ::testing::Values(1L, 4L)),
                          [](const auto& info) {
-                           return std::to_string(std::get<0>(info.param)) + "_" + kernel_name(std::get<1>(info.param));
+                           return std::to_string(std::get<0>(info.param)) + "_" + kernel_name(std::get<1>(info.param)) +
+                                  "_substeps" + std::to_string(std::get<2>(info.param));
                          });
 
 // Snapshots at multiples of the graph's period are taken between graph replays; any other

@@ -1,5 +1,6 @@
-// `cardiobo bench simulate` through the command line: a small CPU case writes its result row;
-// --step-kernel is checked before any work (a bad value, or a kernel asked of the CPU backend).
+// `cardiobo bench simulate` and `bench integrator` through the command line: a small CPU case
+// writes its result row; --step-kernel is checked before any work (a bad value, or a kernel asked
+// of the CPU backend); the integrator's table has its rows and its schemes are checked.
 
 #include <gtest/gtest.h>
 
@@ -43,6 +44,18 @@ TEST(CliBench, StepKernelIsCheckedBeforeAnyWork) {
   const auto help = run_cardiobo("bench simulate --help");
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.output.find("--step-kernel"), std::string::npos);
+}
+
+TEST(CliBench, IntegratorPrintsARowPerSchemeAndPrecisionAgainstItsReference) {
+  const std::string heart = test::shared_prepared_heart().prepared;
+  const auto run = run_cardiobo("bench integrator " + heart +
+                                " --device cpu --schemes 1@0.5 4@0.5 --reference-factor 4 --set time.duration_ms=40");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  for (const char* row : {"\n1\t0.50\tfloat64\t", "\n1\t0.50\tfloat32\t", "\n4\t0.50\tfloat64\t", "\n4\t0.50\tfloat32\t"}) {
+    EXPECT_NE(run.output.find(row), std::string::npos) << row << " in\n" << run.output;
+  }
+  expect_clean_failure("bench integrator " + heart + " --schemes 4x0.5", {"--schemes", "4x0.5", "SUBSTEPS@SAFETY"});
+  expect_clean_failure("bench integrator " + heart + " --schemes 0@0.5", {"--schemes", "0@0.5"});
 }
 
 }  // namespace

@@ -491,9 +491,10 @@ TEST_F(CliForward, FailedSimulateLeavesAnExistingOutputUnchanged) {
   const std::string bad = theta_file("bad.h5", theta);
   test::expect_clean_failure(simulate("--theta " + bad + " -o " + out), {"outside [0, 1]"});
   test::expect_clean_failure(simulate("--infarct \"segments=7\" --dt 5 -o " + out), {"stability limit"});
-  // A failure late in the run, after the stepping has started: a stiff reaction (k = 100) at a
-  // step just inside the diffusion limit overflows within a few ms.
-  test::expect_clean_failure(simulate("--infarct \"segments=7\" --dt 0.49 --set model.k=100 -o " + out),
+  // A failure late in the run, after the stepping has started: a stiff reaction (k = 100) under
+  // forward Euler (no sub-steps) at a step just inside the diffusion limit overflows within a few ms.
+  test::expect_clean_failure(
+      simulate("--infarct \"segments=7\" --dt 0.49 --set model.k=100 --set time.reaction_substeps=1 -o " + out),
                          {"became non-finite", "reduce the time step"});
   EXPECT_TRUE(unchanged(out, bytes)) << out << " was changed";
   EXPECT_TRUE(unchanged(dir + "/S.xdmf", xdmf)) << dir + "/S.xdmf" << " was changed";

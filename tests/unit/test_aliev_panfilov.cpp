@@ -78,3 +78,27 @@ TEST(AlievPanfilov, RatesMatchTheClosedForm) {
 
 }  // namespace
 }  // namespace cardiobo
+
+namespace cardiobo {
+namespace {
+
+TEST(AlievPanfilovNodeStep, SubStepsAreForwardEulerAtTheSubStepUnderAHeldDiffusionTerm) {
+  // One node step of dt with M sub-steps under a held diffusion term D equals M forward-Euler
+  // steps of dt/M of du/dt = D + reaction, bit for bit; with M = 1 it is the whole step's Euler.
+  const AlievPanfilovParameters parameters;
+  for (const long substeps : {1L, 4L}) {
+    const auto constants = reaction_constants<double>(parameters, substeps);
+    const auto single = reaction_constants<double>(parameters, 1);
+    const double dt = 0.008, h = dt / static_cast<double>(substeps), held = 0.37;
+    double u = 0.2, v = 0.05, u_euler = u, v_euler = v;
+    for (int step = 0; step < 50; ++step) {
+      u = aliev_panfilov_math::node_step(u, v, 0.15, 0.0, held, constants, dt);
+      for (long s = 0; s < substeps; ++s) u_euler = aliev_panfilov_math::node_step(u_euler, v_euler, 0.15, 0.0, held, single, h);
+      ASSERT_EQ(u, u_euler) << "M " << substeps << " step " << step;
+      ASSERT_EQ(v, v_euler) << "M " << substeps << " step " << step;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace cardiobo

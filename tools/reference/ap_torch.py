@@ -39,10 +39,13 @@ def load_problem(path):
 
 
 def simulate(p, operator, device):
-    """Forward Euler of du = ∇·D∇u + f(u, v), dv = g(u, v) (Aliev & Panfilov 1996), as
-    cardiobo/aliev_panfilov.hpp states it; returns seconds of the timed run."""
+    """du = ∇·D∇u + f(u, v), dv = g(u, v) (Aliev & Panfilov 1996) as cardiobo/aliev_panfilov_math.hpp
+    steps it: per step the diffusion term once, then M forward-Euler sub-steps of dt/M of the
+    reaction under it (M = 1: forward Euler); returns seconds of the timed run."""
     n, fields = len(p["onset"]), int(p["fields"])
     dt, steps, per_sample = float(p["dt"]), int(p["steps"]), int(p["steps_per_sample"])
+    substeps = int(p.get("reaction_substeps", 1))  # problems exported before sub-steps: forward Euler
+    h = dt / substeps
     k, e0, mu1, mu2 = (float(p[key]) for key in ("k", "epsilon0", "mu1", "mu2"))
     constant_epsilon, epsilon_constant = bool(p["constant_epsilon"]), float(p["epsilon_constant"])
     f32 = dict(dtype=torch.float32, device=device)
@@ -61,11 +64,13 @@ def simulate(p, operator, device):
         t = step * dt
         current = torch.where((onset <= t) & (end > t), amplitude, torch.zeros_like(amplitude))
         diffusion = operator @ u
-        du = -k * u * (u - theta) * (u - 1.0) - u * v + current
-        epsilon = epsilon_constant if constant_epsilon else e0 + mu1 * v / (u + mu2)
-        dv = epsilon * (-v - k * u * (u - theta - 1.0))
-        u_next = u + dt * (diffusion + du)
-        v = v + dt * dv
+        u_next = u
+        for _ in range(substeps):
+            du = -k * u_next * (u_next - theta) * (u_next - 1.0) - u_next * v + current
+            epsilon = epsilon_constant if constant_epsilon else e0 + mu1 * v / (u_next + mu2)
+            dv = epsilon * (-v - k * u_next * (u_next - theta - 1.0))
+            v = v + h * dv
+            u_next = u_next + h * (diffusion + du)
         up = (u < 0.5) & (u_next >= 0.5) & torch.isnan(activation)
         activation = torch.where(up, t + dt * (0.5 - u) / (u_next - u), activation)
         down = (u >= 0.5) & (u_next < 0.5) & ~torch.isnan(activation) & torch.isnan(repolarisation)
