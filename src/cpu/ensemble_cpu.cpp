@@ -6,6 +6,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -16,6 +17,85 @@
 namespace cardiobo::cpu {
 
 namespace {
+
+/// Whether a step's sweep runs on the OpenMP threads, for runs too small to be sure it pays. A
+/// step of a small run is tens of µs, the threads' fork and join a few µs on idle cores — and a
+/// time slice (milliseconds) when another process holds a core, which makes every step hundreds
+/// of times slower. So such a run times a stretch of steps on one thread, then on all, takes the
+/// faster, and asks again every kRecheckSteps (the choice carries over from one run to the next);
+/// a threaded trial step slower than twice the serial step ends its trial at once, except the
+/// first, which may wake the threads. Either way every node's arithmetic is the same, so the
+/// result does not depend on the choice.
+class ThreadingChoice {
+ public:
+  /// A run of @p fields fields on @p threads threads; @p large: big enough for the threads always
+  /// to pay. The choice so far is kept when the run is like the last.
+  void reset(bool large, int threads, long fields) {
+    if (large == large_ && threads == threads_ && fields == fields_) return;
+    large_ = large;
+    threads_ = threads;
+    fields_ = fields;
+    fixed_ = large || threads < 2;
+    start(Phase::SerialTrial, large && threads >= 2);
+  }
+
+  bool threaded() const { return threaded_; }
+
+  /// Records the wall time of the step that just ran (with threaded()) and sets the next one's.
+  void measured(double seconds) {
+    if (fixed_) return;
+    ++steps_;
+    switch (phase_) {
+      case Phase::SerialTrial:
+        serial_ += seconds;
+        if (steps_ == kTrialSteps) start(Phase::ThreadedTrial, true);
+        break;
+      case Phase::ThreadedTrial:
+        if (steps_ == 1) break;  // the threads' wake-up, not their pace
+        threaded_time_ += seconds;
+        if (seconds > 2.0 * serial_ / kTrialSteps) {
+          start(Phase::Chosen, false);
+        } else if (steps_ == kTrialSteps + 1) {
+          start(Phase::Chosen, threaded_time_ < 0.9 * serial_);
+        }
+        break;
+      case Phase::Chosen:
+        if (threaded_) {
+          // Another process can take a core after the trial: threaded stretches slower than the
+          // serial pace go back to one thread until the next trial.
+          watched_ += seconds;
+          if (steps_ % kWatchSteps == 0) {
+            if (watched_ > kWatchSteps * serial_ / kTrialSteps) threaded_ = false;
+            watched_ = 0.0;
+          }
+        }
+        if (steps_ == kRecheckSteps) start(Phase::SerialTrial, false);
+        break;
+    }
+  }
+
+ private:
+  enum class Phase { SerialTrial, ThreadedTrial, Chosen };
+  static constexpr long kTrialSteps = 32, kWatchSteps = 256, kRecheckSteps = 8192;
+
+  void start(Phase phase, bool threaded) {
+    if (phase == Phase::SerialTrial) serial_ = 0.0;
+    if (phase == Phase::ThreadedTrial) threaded_time_ = 0.0;
+    phase_ = phase;
+    threaded_ = threaded;
+    steps_ = 0;
+    watched_ = 0.0;
+  }
+
+  bool large_ = false;
+  int threads_ = 0;
+  long fields_ = 0;
+  bool fixed_ = true;
+  bool threaded_ = false;
+  Phase phase_ = Phase::SerialTrial;
+  long steps_ = 0;
+  double serial_ = 0.0, threaded_time_ = 0.0, watched_ = 0.0;
+};
 
 /// Fields per register block: 16 floats are two AVX2 (one AVX-512) registers of accumulators.
 constexpr long kChunk = 16;
@@ -117,6 +197,7 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
   std::vector<std::int32_t> row_start_, column_;
   std::vector<Scalar> value_;
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> transfer_t_;  ///< N × L
+  ThreadingChoice threading_;
 };
 
 template <class Scalar>
@@ -175,12 +256,14 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
   const std::int32_t* row_start = row_start_.data();
   const std::int32_t* column = column_.data();
   const Scalar* value = value_.data();
-  // Threads pay off only above a few hundred thousand multiply-adds per step; below that the
-  // fork–join of every step costs more than it saves, and far more when the cores are shared.
-  const bool threaded = static_cast<double>(value_.size()) * static_cast<double>(fields) > 1e6;
+  // Above a million multiply-adds a step the threads always pay; below, ThreadingChoice measures.
+  ThreadingChoice& threading = threading_;
+  threading.reset(static_cast<double>(value_.size()) * static_cast<double>(fields) > 1e6, omp_get_max_threads(), fields);
   for (long step = 0; step < steps; ++step) {
+    const auto step_start = std::chrono::steady_clock::now();
     const double t = step * problem_.dt;
     const Scalar* u_data = u.data();
+    const bool threaded = threading.threaded();
 #pragma omp parallel for schedule(static) if (threaded)
     for (long i = 0; i < n; ++i) {
       const bool stimulated = t >= stimulus.onset[static_cast<size_t>(i)] && t < stimulus.end[static_cast<size_t>(i)];
@@ -210,6 +293,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       }
     }
     u.swap(u_next);
+    threading.measured(std::chrono::duration<double>(std::chrono::steady_clock::now() - step_start).count());
     record(step + 1);
     progress.advance();
   }
