@@ -69,8 +69,9 @@ struct NodeStepCost {
   std::string layout;       ///< what the bytes assume, for the benchmark's legend
 };
 
-/// @brief Flops of one reaction update and Euler step per node-step, counted in
-///        aliev_panfilov_rates (du 8, ε 4, dv 6) and the update u += dt (D + du), v += dt dv (5).
+/// @brief Flops of one reaction evaluation and its update, per node-step and reaction sub-step,
+///        counted in aliev_panfilov_rates (du 8, ε 4, dv 6) and the update u += h (D + du),
+///        v += h dv (5).
 inline constexpr double kReactionFlopsPerNodeStep = 23.0;
 
 /// @brief Advances B fields θ (N×B) from rest and records ECG and activation.

@@ -72,7 +72,7 @@ __device__ __forceinline__ void stage_halo(const float* __restrict__ u, int padd
   __syncthreads();
 }
 
-/// The Euler step of P consecutive node-fields of @p row at @p index, given their diffusion terms
+/// The time step (aliev_panfilov_math.hpp, node_step) of P consecutive node-fields of @p row at @p index, given their diffusion terms
 /// (the rows' products with u): reaction, stimulus, and the activation/repolarisation record.
 template <int P>
 __device__ __forceinline__ void update_node_fields(const StateView& s, const float* __restrict__ u, float* __restrict__ u_next,

@@ -29,7 +29,7 @@ __device__ __forceinline__ void mma_tf32(float (&d)[4], const unsigned (&a)[4], 
       : "r"(a[0]), "r"(a[1]), "r"(a[2]), "r"(a[3]), "r"(b0), "r"(b1));
 }
 
-/// One forward-Euler step of F = 8·NT·NG fields of one slice with the operator as a dense tile
+/// One time step (node_step) of F = 8·NT·NG fields of one slice with the operator as a dense tile
 /// on the tensor cores (cardiobo/sliced_operator.hpp, DenseSliceTiles): the block stages the
 /// halo's state (K × F, zero beyond the halo) in shared memory; warp w multiplies m-tile w % 2 of
 /// the 32 × K tile by NT n-tiles of 8 fields in k-steps of 8, with 3×TF32 products; then each

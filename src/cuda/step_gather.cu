@@ -10,7 +10,7 @@ namespace cardiobo::cuda::detail {
 
 namespace {
 
-/// One forward-Euler step as sliced_euler_step with S = 1, but the halo's state read where it
+/// One time step as sliced_euler_step with S = 1, but the halo's state read where it
 /// lies, through L1, instead of staged in shared memory. Without shared memory the blocks an SM
 /// runs are bounded by registers alone, and L1 (≈ 200 KB free of staging) holds a slice's halo:
 /// the remedy for halos too wide to stage many blocks (250 k nodes × 16 fields: up to 1 572

@@ -1,4 +1,4 @@
-// The per-step kernel: one forward-Euler step of F fields of one slice per block, its halo staged
+// The per-step kernel: one time step (node_step) of F fields of one slice per block, its halo staged
 // in shared memory (step_per_step.cuh has the launch side).
 
 #include "cuda/cuda_check.hpp"

@@ -1,5 +1,5 @@
 #pragma once
-// The per-step kernel (sliced_euler_step, step_per_step.cu): one forward-Euler step of the
+// The per-step kernel (sliced_euler_step, step_per_step.cu): one time step (node_step) of the
 // ensemble per launch, each block staging its slice's halo in shared memory. Its shape, the
 // dispatch of a shape to the kernel's template arguments, and its launch.
 
