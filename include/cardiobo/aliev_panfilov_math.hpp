@@ -2,9 +2,10 @@
 /// @file aliev_panfilov_math.hpp
 /// @brief The Aliev–Panfilov reaction (Aliev & Panfilov 1996, Chaos Solitons Fractals 7:293), the
 ///        time step of one node (node_step: forward Euler, or the reaction in sub-steps) and the
-///        activation/repolarisation record, written once for every backend: header-only, no Eigen, templated on the scalar and __host__ __device__
-///        under nvcc, so that the CPU simulator (float and double) and the CUDA kernels apply
-///        exactly these formulas in this order of operations. The model and its units:
+///        activation/repolarisation record, written once for every backend: header-only, no
+///        Eigen, templated on the scalar and __host__ __device__ under nvcc, so that the CPU
+///        simulator (float and double) and the CUDA kernels apply exactly these formulas in this
+///        order of operations. The model and its units:
 ///        docs/simulation.md; the parameters: cardiobo/aliev_panfilov.hpp.
 
 #include <math.h>
