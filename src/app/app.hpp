@@ -27,7 +27,12 @@ void add_device_option(CLI::App& command, std::string& request);
 /// Adds --config, --set and --device to @p command, storing into @p options; @p config_help
 /// says what --config defaults to.
 void add_common_options(CLI::App& command, CommonOptions& options,
-                        const std::string& config_help = "YAML config (default: the embedded patient1 config)");
+                        const std::string& config_help = "YAML config (default: the embedded patient1 config)",
+                        const std::string& set_example = "heart.lv.wall_mm=12");
+
+/// add_common_options for the commands that read the forward-model config (configs/simulation.yaml);
+/// @p config_note follows the --config help.
+void add_forward_model_options(CLI::App& command, CommonOptions& options, const std::string& config_note = "");
 
 /// --set values as overrides (ConfigError for a malformed one).
 std::vector<ConfigOverride> overrides_of(const CommonOptions& options);

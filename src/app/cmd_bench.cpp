@@ -169,7 +169,7 @@ Runner register_bench(CLI::App& app) {
   CLI::App* bench = app.add_subcommand("bench", "Throughput benchmarks (figures and ratios to a reference)");
   bench->require_subcommand(1);
   CLI::App* simulate = bench->add_subcommand("simulate", "Ensemble simulation: node-steps per second per heart size and field count");
-  add_common_options(*simulate, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
+  add_forward_model_options(*simulate, options->common);
   simulate->add_option("--cases", options->cases, "NODESxFIELDS cases")->capture_default_str();
   simulate->add_option("--simulated-ms", options->simulated_ms, "Simulated time per case in ms")->capture_default_str();
   simulate->add_flag("--no-reference", options->no_reference, "Skip the Eigen CPU reference run (slow for large hearts)");

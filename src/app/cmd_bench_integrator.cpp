@@ -189,7 +189,7 @@ Runner add_bench_integrator(CLI::App& bench, Runner others) {
   auto options = std::make_shared<BenchIntegratorOptions>();
   CLI::App* command = bench.add_subcommand(
       "integrator", "Time integrator: accuracy against a fine reference and wall time per scheme, on a prepared heart");
-  add_common_options(*command, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
+  add_forward_model_options(*command, options->common);
   command->add_option("heart", options->heart_file, "Prepared heart file (`cardiobo prepare`)")->required();
   command->add_option("--infarct", options->infarcts, "θ fields, as for simulate (default: healthy and two infarcts)")
       ->capture_default_str();

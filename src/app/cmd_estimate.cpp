@@ -269,7 +269,7 @@ Runner register_estimate(CLI::App& app) {
   auto options = std::make_shared<EstimateCommandOptions>();
   CLI::App* command = app.add_subcommand(
       "estimate", "Estimate θ at every heart node from a measured ECG by Bayesian optimisation in a VAE's latent space");
-  add_common_options(*command, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
+  add_forward_model_options(*command, options->common);
   command->add_option("heart", options->heart_file, "Prepared heart file (`cardiobo prepare`)")->required();
   command->add_option("vae", options->vae_file, "VAE file of this heart (`cardiobo train`)")->required();
   command->add_option("--ecg", options->ecg_file, "Measured ECG (schema cardiobo.ecg, e.g. from `cardiobo synth`)")

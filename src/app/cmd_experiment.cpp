@@ -467,9 +467,7 @@ Runner register_experiment(CLI::App& app) {
   auto options = std::make_shared<ExperimentCommandOptions>();
   CLI::App* command = app.add_subcommand(
       "experiment", "Run a study: every case × method (BO-VAE, FS, FH) with metrics, paired tests and figures' data");
-  add_common_options(*command, options->common,
-                     "Forward-model config (default: the embedded configs/simulation.yaml); the study's "
-                     "`simulation:` keys and --set apply on top");
+  add_forward_model_options(*command, options->common, "; the study's `simulation:` keys and --set apply on top");
   command->add_option("study", options->study_file, "Study YAML (docs/study.md), e.g. configs/experiments/ci.yaml")
       ->required();
   command->add_option("-o,--output", options->output, "Folder for runs/, results.h5, results.csv and summary.md")

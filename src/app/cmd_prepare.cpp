@@ -42,7 +42,7 @@ Runner register_prepare(CLI::App& app) {
   auto options = std::make_shared<PrepareOptions>();
   CLI::App* command = app.add_subcommand(
       "prepare", "Compute the meshfree operators (K, M, A = -M^-1 K) and the BEM ECG transfer matrix into a heart file");
-  add_common_options(*command, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
+  add_forward_model_options(*command, options->common);
   command->add_option("heart", options->heart_file, "Heart file from `cardiobo geometry` (updated in place, atomically)")
       ->required();
   return [options](const Device& device) { return run_prepare(*options, device); };

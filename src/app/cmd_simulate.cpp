@@ -86,7 +86,7 @@ Runner register_simulate(CLI::App& app) {
   auto options = std::make_shared<SimulateOptions>();
   CLI::App* command = app.add_subcommand(
       "simulate", "Simulate Aliev-Panfilov electrophysiology and the 120-lead ECG for θ fields on a prepared heart");
-  add_common_options(*command, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
+  add_forward_model_options(*command, options->common);
   command->add_option("heart", options->heart_file, "Prepared heart file (`cardiobo prepare`)")->required();
   command->add_option("--theta", options->theta_file, "θ file (schema cardiobo.theta: /theta of N or B×N values)");
   command->add_option("--infarct", options->infarcts,

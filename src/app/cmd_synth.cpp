@@ -73,7 +73,7 @@ Runner register_synth(CLI::App& app) {
   auto options = std::make_shared<SynthOptions>();
   CLI::App* command = app.add_subcommand(
       "synth", "Make a synthetic ECG measurement: simulate a planted infarct and add white noise at an SNR");
-  add_common_options(*command, options->common, "Forward-model config (default: the embedded configs/simulation.yaml)");
+  add_forward_model_options(*command, options->common);
   command->add_option("heart", options->heart_file, "Prepared heart file (`cardiobo prepare`)")->required();
   command->add_option("--infarct", options->infarct, "Planted infarct, e.g. \"segments=7,8 theta=0.5\"");
   command->add_option("--theta", options->theta_file, "Or a θ file with one field");

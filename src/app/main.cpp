@@ -18,12 +18,19 @@
 
 namespace cardiobo::app {
 
-void add_common_options(CLI::App& command, CommonOptions& options, const std::string& config_help) {
+void add_common_options(CLI::App& command, CommonOptions& options, const std::string& config_help,
+                        const std::string& set_example) {
   command.add_option("-c,--config", options.config_path, config_help)
       ->check(CLI::ExistingFile);
-  command.add_option("--set", options.set_options, "Override a config key: --set heart.lv.wall_mm=12 (repeatable)")
+  command.add_option("--set", options.set_options, "Override a config key: --set " + set_example + " (repeatable)")
       ->take_all();
   add_device_option(command, options.device);
+}
+
+void add_forward_model_options(CLI::App& command, CommonOptions& options, const std::string& config_note) {
+  add_common_options(command, options,
+                     "Forward-model config (default: the embedded configs/simulation.yaml)" + config_note,
+                     "time.duration_ms=150");
 }
 
 void add_device_option(CLI::App& command, std::string& request) {

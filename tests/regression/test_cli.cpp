@@ -44,6 +44,13 @@ TEST(Cli, VersionAndHelpOfEverySubcommand) {
   }
   EXPECT_NE(run_cardiobo("").exit_code, 0);
   EXPECT_NE(run_cardiobo("frobnicate").exit_code, 0);
+  // --set's example is a key of the config the command reads, so that it works as shown.
+  EXPECT_NE(run_cardiobo("geometry --help").output.find("--set heart.lv.wall_mm=12"), std::string::npos);
+  for (const std::string command : {"prepare", "simulate", "synth", "estimate", "experiment", "bench simulate", "bench integrator"}) {
+    const auto help = run_cardiobo(command + " --help");
+    EXPECT_NE(help.output.find("--set time.duration_ms=150"), std::string::npos) << command << "\n" << help.output;
+    EXPECT_EQ(help.output.find("heart.lv"), std::string::npos) << command;
+  }
 }
 
 TEST(Cli, GeometryOfEachPatientIsDescribedByInfo) {
