@@ -18,6 +18,22 @@
 
 namespace cardiobo::app {
 
+namespace {
+
+/// CLI11 calls a first word that names no subcommand "A subcommand is required"; say what it is.
+std::string unknown_subcommand_or(const CLI::App& app, int argc, char** argv, const std::string& message) {
+  if (argc < 2 || argv[1][0] == '-') return message;
+  const std::string word = argv[1];
+  std::string names;
+  for (const CLI::App* command : app.get_subcommands({})) {
+    if (command->get_name() == word) return message;
+    names += (names.empty() ? "" : ", ") + command->get_name();
+  }
+  return "unknown subcommand '" + word + "'; one of " + names;
+}
+
+}  // namespace
+
 void add_common_options(CLI::App& command, CommonOptions& options, const std::string& config_help,
                         const std::string& set_example) {
   command.add_option("-c,--config", options.config_path, config_help)
@@ -138,7 +154,7 @@ int main(int argc, char** argv) {
     return world.is_root() ? app.exit(e) : 0;
   } catch (const CLI::ParseError& e) {
     // The same one-line form as every other error; --help says what is accepted.
-    if (world.is_root()) std::cerr << "cardiobo: error: " << e.what() << " (see --help)\n";
+    if (world.is_root()) std::cerr << "cardiobo: error: " << app::unknown_subcommand_or(app, argc, argv, e.what()) << " (see --help)\n";
     return 2;
   }
   configure_logging(quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal), world.rank());

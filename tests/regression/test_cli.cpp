@@ -43,7 +43,10 @@ TEST(Cli, VersionAndHelpOfEverySubcommand) {
     EXPECT_NE(help.output.find("Usage"), std::string::npos) << command;
   }
   EXPECT_NE(run_cardiobo("").exit_code, 0);
-  EXPECT_NE(run_cardiobo("frobnicate").exit_code, 0);
+  const auto unknown = run_cardiobo("frobnicate");
+  EXPECT_NE(unknown.exit_code, 0);
+  EXPECT_NE(unknown.output.find("unknown subcommand 'frobnicate'; one of geometry, info"), std::string::npos) << unknown.output;
+  EXPECT_NE(run_cardiobo("").output.find("A subcommand is required"), std::string::npos);
   // --set's example is a key of the config the command reads, so that it works as shown.
   EXPECT_NE(run_cardiobo("geometry --help").output.find("--set heart.lv.wall_mm=12"), std::string::npos);
   for (const std::string command : {"prepare", "simulate", "synth", "estimate", "experiment", "bench simulate", "bench integrator"}) {
