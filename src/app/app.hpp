@@ -60,6 +60,9 @@ Runner register_bench(CLI::App& app);
 Runner register_synth(CLI::App& app);
 Runner register_dataset(CLI::App& app);
 
+/// The runner of a subcommand beside others: @p mine when @p command was parsed, else @p others.
+Runner when_parsed(const CLI::App* command, Runner mine, Runner others);
+
 /// Adds `bench train` (src/app/cmd_bench_train.cpp) to @p bench; the runner it returns runs it
 /// when selected and @p others (the other bench subcommands) otherwise.
 Runner add_bench_train(CLI::App& bench, Runner others);

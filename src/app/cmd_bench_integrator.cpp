@@ -200,9 +200,8 @@ Runner add_bench_integrator(CLI::App& bench, Runner others) {
   command->add_option("--reference-factor", options->reference_factor,
                       "The reference's step is the default forward-Euler step divided by this")
       ->capture_default_str();
-  return [options, command, others = std::move(others)](const Device& device) {
-    return command->parsed() ? run_bench_integrator(*options, device) : others(device);
-  };
+  return when_parsed(command, [options](const Device& device) { return run_bench_integrator(*options, device); },
+                     std::move(others));
 }
 
 }  // namespace cardiobo::app

@@ -166,9 +166,8 @@ Runner add_bench_train(CLI::App& bench, Runner others) {
   train->add_option("--seed", options->seed, "Seed of the masks, the initialisation and the epoch order")->capture_default_str();
   train->add_option("--export", options->export_folder,
                     "Write cardiobo's figures (cardiobo_train.tsv) here, for tools/reference/vae_torch.py");
-  return [options, train, others = std::move(others)](const Device& device) {
-    return train->parsed() ? run_bench_train(*options, device) : others(device);
-  };
+  return when_parsed(train, [options](const Device& device) { return run_bench_train(*options, device); },
+                     std::move(others));
 }
 
 }  // namespace cardiobo::app

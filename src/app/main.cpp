@@ -49,6 +49,12 @@ void add_forward_model_options(CLI::App& command, CommonOptions& options, const 
                      "time.duration_ms=150");
 }
 
+Runner when_parsed(const CLI::App* command, Runner mine, Runner others) {
+  return [command, mine = std::move(mine), others = std::move(others)](const Device& device) {
+    return command->parsed() ? mine(device) : others(device);
+  };
+}
+
 void add_device_option(CLI::App& command, std::string& request) {
   command.add_option("--device", request, "Compute device: auto, cpu or cuda")->capture_default_str();
 }

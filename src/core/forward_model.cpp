@@ -215,14 +215,11 @@ double choose_time_step(const PreparedHeart& prepared, const ForwardConfig& conf
                        std::to_string(stable * config.model.ms_per_unit) + " ms of this heart's diffusion operator");
     }
   } else {
-    dt = std::min(config.time.safety * stable, config.time.max_dt_ms * to_units);
-    if (config.time.reaction_substeps > 1) {
-      // The reaction's accuracy limit applies to its sub-step dt / M; the step itself is held by
-      // the diffusion's stability and by its own accuracy limit (docs/simulation.md).
-      dt = std::min({config.time.safety * stable,
-                     static_cast<double>(config.time.reaction_substeps) * config.time.max_dt_ms * to_units,
-                     config.time.max_diffusion_dt_ms * to_units});
-    }
+    // The reaction's accuracy limit applies to its sub-step dt / M; with sub-steps the step itself
+    // is also held by its own accuracy limit (docs/simulation.md).
+    double accurate = static_cast<double>(config.time.reaction_substeps) * config.time.max_dt_ms * to_units;
+    if (config.time.reaction_substeps > 1) accurate = std::min(accurate, config.time.max_diffusion_dt_ms * to_units);
+    dt = std::min(config.time.safety * stable, accurate);
   }
   const double per_sample = std::ceil(sample / dt - 1e-9);
   return sample / per_sample;
