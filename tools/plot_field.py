@@ -9,6 +9,7 @@ Quantities and where they come from:
   activation      /fields/B/activation_ms      simulation file   ms
   repolarisation  /fields/B/repolarisation_ms  simulation file   ms
   theta           /fields/B/theta              simulation file   dimensionless
+                  /best/theta                  estimate file (its best θ)
   segment         /heart/segment               heart or simulation file, AHA 1-17 + 18 RV
   depth           /heart/depth                 heart file        0 endocardium .. 1 epicardium
   infarct_probability  /uncertainty/infarct_probability  estimate file, or a BO-VAE run of a
@@ -34,6 +35,7 @@ Usage:
   /usr/bin/python3 tools/plot_field.py heart.h5 --quantity segment --views anterior,base -o seg.png
   /usr/bin/python3 tools/plot_field.py study/results.h5 --case small-g1 --method fs -o fs.png
   /usr/bin/python3 tools/plot_field.py study/results.h5 --case small-g1 --method truth -o truth.png
+  /usr/bin/python3 tools/plot_field.py est.h5 --quantity theta -o est.png
   /usr/bin/python3 tools/plot_field.py est.h5 --quantity infarct_probability -o p.png
 
 Errors are one line "plot_field.py: FILE: problem" on stderr and exit code 1. The PNG is written
@@ -73,15 +75,17 @@ QUANTITIES = {
                    "activation time (ms)", "turbo_r", "not activated"),
     "repolarisation": ("/fields/{b}/repolarisation_ms", (SIMULATION_SCHEMA,),
                        "repolarisation time (ms)", "turbo_r", "not repolarised"),
-    "theta": ("/fields/{b}/theta", (SIMULATION_SCHEMA, EXPERIMENT_SCHEMA),
+    "theta": ("/fields/{b}/theta", (SIMULATION_SCHEMA, EXPERIMENT_SCHEMA, ESTIMATE_SCHEMA),
               "θ (dimensionless; 0.15 healthy)", "magma_r", "no value"),
-    "segment": ("/heart/segment", (HEART_SCHEMA, SIMULATION_SCHEMA, EXPERIMENT_SCHEMA),
+    "segment": ("/heart/segment", (HEART_SCHEMA, SIMULATION_SCHEMA, EXPERIMENT_SCHEMA, ESTIMATE_SCHEMA),
                 "segment (AHA 17 + RV)", None, "no value"),
     "depth": ("/heart/depth", (HEART_SCHEMA,),
               "depth (0 endocardium … 1 epicardium)", "cividis", "no value"),
     "infarct_probability": ("/uncertainty/infarct_probability", (ESTIMATE_SCHEMA, EXPERIMENT_SCHEMA),
                             "P(infarct) (posterior over z)", "viridis", "no value"),
 }
+# An estimate file holds one θ, its best: /best/theta in place of a simulation's /fields/B/theta.
+ESTIMATE_DATASETS = {"theta": "/best/theta"}
 
 # AHA 17-segment names (Cerqueira et al., Circulation 105:539-542, 2002); 18 is cardiobo's RV.
 SEGMENT_NAMES = [
@@ -196,6 +200,9 @@ def load(args):
         segment = (dataset(f, path, "/heart/segment", (n,)).astype(int)
                    if "heart/segment" in f else None)
         title_field = ""
+        if schema == ESTIMATE_SCHEMA:
+            dataset_name = ESTIMATE_DATASETS.get(args.quantity, dataset_name)
+            title_field = ", best estimate" if args.quantity == "theta" else ""
         if dataset_name.startswith("/fields/"):
             check_field(f, path, args.field)
             dataset_name = dataset_name.format(b=args.field)

@@ -22,6 +22,7 @@
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/dataset_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"
+#include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
 
@@ -152,10 +153,9 @@ int run_encode(const EncodeCommandOptions& options, const Device& device) {
       codes.log_variance.middleRows(first, rows) = part.log_variance;
     }
   } else {
-    // A θ file carries no heart identity: its node count is all that can be checked.
-    const MatrixRM theta = read_theta(options.theta_file, nodes);
+    const MatrixRM theta = read_theta(options.theta_file, vae.heart);
     validate_theta(theta, nodes, options.theta_file);
-    codes.source_schema = kThetaSchema;
+    codes.source_schema = h5::read_meta(h5::File::open_read(options.theta_file)).schema;
     const VaeEncoding encoding = engine->encode(normalisation.to_x(MatrixRM(theta.transpose())));
     codes.mean = encoding.mean;
     codes.log_variance = encoding.log_variance;
@@ -205,7 +205,7 @@ Runner register_encode(CLI::App& app) {
       app.add_subcommand("encode", "Encode a dataset's masks (or θ fields) with a trained VAE: μ and log σ² per sample");
   command->add_option("vae", options->vae_file, "VAE file (`cardiobo train`)")->required();
   command->add_option("dataset", options->dataset_file, "Dataset file (`cardiobo dataset`) of the VAE's heart");
-  command->add_option("--theta", options->theta_file, "θ file (cardiobo.theta) instead of a dataset");
+  command->add_option("--theta", options->theta_file, "θ fields instead of a dataset: a θ, estimate, simulation or synthesised-ECG file (see simulate --theta)");
   command->add_option("-o,--output", options->output, "Codes file to write (HDF5), e.g. codes.h5")->required();
   add_device_option(*command, options->device);
   command->footer("The codes file holds /codes/mean and /codes/log_variance (samples × d) and, for a dataset, its\n"

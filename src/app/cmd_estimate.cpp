@@ -115,7 +115,7 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
   check_measurement_sampling(measurement, command.ecg_file, problem.leads(), sample_times_ms);
 
   if (!command.truth_file.empty()) {
-    const MatrixRM theta = read_theta(command.truth_file, geometry.heart.size());
+    const MatrixRM theta = read_theta(command.truth_file, heart);
     if (theta.cols() != 1) {
       throw InputError(command.truth_file + ": /theta: one field expected, found " + std::to_string(theta.cols()));
     }

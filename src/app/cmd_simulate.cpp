@@ -12,6 +12,7 @@
 #include "cardiobo/comm.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/forward_model.hpp"
+#include "cardiobo/heart_identity.hpp"
 #include "cardiobo/infarct.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
@@ -28,6 +29,7 @@ struct SimulateOptions {
   std::string heart_file;
   std::string theta_file;
   std::vector<std::string> infarcts;
+  bool healthy = false;
   std::string output;
   std::string precision = "float32";
   std::optional<double> duration_ms, dt_ms, snapshot_ms;
@@ -41,8 +43,9 @@ int run_simulate(const SimulateOptions& options, const Device& device) {
   if (options.snapshot_ms) overrides.push_back({"time.snapshot_interval_ms", fmt::format("{:.17g}", *options.snapshot_ms)});
   const ForwardConfig config = read_forward_config(load_config(options.common, overrides, DefaultConfig::Simulation));
   if (!Communicator::world().is_root()) return 0;
-  if (options.theta_file.empty() == options.infarcts.empty()) {
-    throw InputError("simulate: give either --theta FILE or --infarct SPEC (repeatable)");
+  const bool by_spec = options.healthy || !options.infarcts.empty();
+  if (options.theta_file.empty() == !by_spec) {
+    throw InputError("simulate: give either --theta FILE, or --healthy and/or --infarct SPEC (repeatable)");
   }
   std::error_code ec;
   for (const std::string& input : {options.heart_file, options.theta_file}) {
@@ -55,11 +58,15 @@ int run_simulate(const SimulateOptions& options, const Device& device) {
   const PreparedHeart prepared = read_prepared(options.heart_file);
   MatrixRM theta;
   if (!options.theta_file.empty()) {
-    theta = read_theta(options.theta_file, geometry.heart.size());
+    theta = read_theta(options.theta_file, heart_identity(geometry.heart));
     validate_theta(theta, geometry.heart.size(), options.theta_file);
   } else {
-    theta.resize(geometry.heart.size(), static_cast<long>(options.infarcts.size()));
-    for (size_t b = 0; b < options.infarcts.size(); ++b) theta.col(static_cast<long>(b)) = infarct_theta(geometry.heart, options.infarcts[b]);
+    const long first_infarct = options.healthy ? 1 : 0;
+    theta.resize(geometry.heart.size(), first_infarct + static_cast<long>(options.infarcts.size()));
+    if (options.healthy) theta.col(0).setConstant(kHealthyTheta);
+    for (size_t b = 0; b < options.infarcts.size(); ++b) {
+      theta.col(first_infarct + static_cast<long>(b)) = infarct_theta(geometry.heart, options.infarcts[b]);
+    }
   }
   const SimulationProblem problem = make_problem(geometry.heart, prepared, config);
   const auto simulator =
@@ -88,7 +95,10 @@ Runner register_simulate(CLI::App& app) {
       "simulate", "Simulate Aliev-Panfilov electrophysiology and the 120-lead ECG for θ fields on a prepared heart");
   add_forward_model_options(*command, options->common);
   command->add_option("heart", options->heart_file, "Prepared heart file (`cardiobo prepare`)")->required();
-  command->add_option("--theta", options->theta_file, "θ file (schema cardiobo.theta: /theta of N or B×N values)");
+  command->add_option("--theta", options->theta_file,
+                      "θ from a file: a θ file (/theta, N or B×N values), an estimate (its best θ), a simulation "
+                      "(its fields' θ) or a synthesised ECG (its truth)");
+  command->add_flag("--healthy", options->healthy, "A healthy field (θ = 0.15 everywhere), first, before any --infarct");
   command->add_option("--infarct", options->infarcts,
                       "Infarct θ field, e.g. \"segments=7,8 theta=0.5\" (healthy 0.15 elsewhere); repeat for more fields")
       ->take_all();

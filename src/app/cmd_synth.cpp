@@ -41,7 +41,7 @@ int run_synth(const SynthOptions& options, const Device& device) {
   const PreparedHeart prepared = read_prepared(options.heart_file);
   Eigen::VectorXd theta;
   if (!options.theta_file.empty()) {
-    const MatrixRM fields = read_theta(options.theta_file, geometry.heart.size());
+    const MatrixRM fields = read_theta(options.theta_file, heart_identity(geometry.heart));
     if (fields.cols() != 1) throw InputError(options.theta_file + ": /theta: synth takes one field, found " + std::to_string(fields.cols()));
     theta = fields.col(0);
   } else {
@@ -76,7 +76,7 @@ Runner register_synth(CLI::App& app) {
   add_forward_model_options(*command, options->common);
   command->add_option("heart", options->heart_file, "Prepared heart file (`cardiobo prepare`)")->required();
   command->add_option("--infarct", options->infarct, "Planted infarct, e.g. \"segments=7,8 theta=0.5\"");
-  command->add_option("--theta", options->theta_file, "Or a θ file with one field");
+  command->add_option("--theta", options->theta_file, "Or θ from a file with one field: a θ file, an estimate (its best θ), a simulation or a synthesised ECG");
   command->add_option("--snr-db", options->snr_db, "Signal-to-noise ratio of the added white noise in dB")->capture_default_str();
   command->add_option("--seed", options->seed, "Seed of the noise")->capture_default_str();
   command->add_option("-o,--output", options->output, "Measurement file to write (HDF5, schema cardiobo.ecg)")->required();

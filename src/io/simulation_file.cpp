@@ -4,16 +4,20 @@
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/estimate_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/heart_identity.hpp"
+#include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/xdmf.hpp"
 
 namespace cardiobo {
 
-MatrixRM read_theta(const std::string& path, long nodes) {
-  h5::File file = h5::File::open_read(path);
-  h5::require_schema(file, kThetaSchema, 1);
+namespace {
+
+/// θ of B fields (N×B) from a dataset of shape N or B×N; FileError naming the dataset otherwise.
+MatrixRM theta_of_dataset(const h5::File& file, const std::string& dataset, long nodes) {
   std::vector<std::uint64_t> dims;
-  const auto values = file.read<double>("/theta", &dims);
+  const auto values = file.read<double>(dataset, &dims);
   long fields = 0;
   if (dims.size() == 1 && static_cast<long>(dims[0]) == nodes) {
     fields = 1;
@@ -22,14 +26,51 @@ MatrixRM read_theta(const std::string& path, long nodes) {
   } else {
     std::string shape;
     for (size_t d = 0; d < dims.size(); ++d) shape += (d ? "×" : "") + std::to_string(dims[d]);
-    throw FileError(path + ": /theta: shape " + shape + ", expected " + std::to_string(nodes) + " or B×" +
-                    std::to_string(nodes) + " (one value per heart node)");
+    throw FileError(file.name() + ": " + dataset + ": shape " + shape + ", expected " + std::to_string(nodes) +
+                    " or B×" + std::to_string(nodes) + " (one value per heart node)");
   }
   MatrixRM theta(nodes, fields);
   for (long b = 0; b < fields; ++b) {
     for (long i = 0; i < nodes; ++i) theta(i, b) = values[static_cast<size_t>(b * nodes + i)];
   }
   return theta;
+}
+
+}  // namespace
+
+MatrixRM read_theta(const std::string& path, const HeartIdentity& heart) {
+  const h5::File file = h5::File::open_read(path);
+  const std::string schema = h5::read_meta(file).schema;
+  const long nodes = heart.nodes;
+  if (schema == kThetaSchema) {
+    h5::require_schema(file, kThetaSchema, 1);
+    return theta_of_dataset(file, "/theta", nodes);  // a θ file carries no heart identity
+  }
+  if (schema == kEstimateSchema) {
+    h5::require_schema(file, kEstimateSchema, kEstimateSchemaVersion);
+    require_same_heart(file, read_heart_identity(file), heart);
+    return theta_of_dataset(file, "/best/theta", nodes);
+  }
+  if (schema == kMeasurementSchema) {
+    h5::require_schema(file, kMeasurementSchema, 1);
+    require_same_heart(file, read_heart_identity(file), heart);
+    if (!file.exists("/truth/theta")) {
+      throw FileError(path + ": /truth/theta: missing; only a synthesised measurement knows its θ");
+    }
+    return theta_of_dataset(file, "/truth/theta", nodes);
+  }
+  if (schema == kSimulationSchema) {
+    h5::require_schema(file, kSimulationSchema, 1);
+    const long fields = file.attribute_int("/fields", "count");
+    MatrixRM theta(nodes, fields);
+    for (long b = 0; b < fields; ++b) {
+      theta.col(b) = theta_of_dataset(file, "/fields/" + std::to_string(b) + "/theta", nodes).col(0);
+    }
+    return theta;
+  }
+  throw FileError(path + ": /meta/schema: is '" + schema + "'; θ is read from a " + kThetaSchema + ", " +
+                  kEstimateSchema + " (its best θ), " + kSimulationSchema + " (every field's θ) or synthesised " +
+                  kMeasurementSchema + " (its truth) file");
 }
 
 void write_theta(const std::string& path, const MatrixRM& theta, const std::string& config_yaml, std::uint64_t seed) {

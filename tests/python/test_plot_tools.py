@@ -351,6 +351,19 @@ class PlotFieldUncertaintyTests(ToolCase):
         self.assert_png(PLOT_FIELD, path("estimate_p.png"), path("estimate.h5"), "--quantity",
                         "infarct_probability")
 
+    def test_an_estimate_files_best_theta(self):
+        rng = np.random.default_rng(SEED + 2)
+        best = rng.uniform(0.15, 0.5, N_NODES)
+        with h5py.File(path("estimate_theta.h5"), "w") as f:
+            write_meta(f, "cardiobo.estimate")
+            f.create_dataset("heart/nodes", data=rng.normal(0.0, 20.0, (N_NODES, 3)))
+            f.create_dataset("best/theta", data=best)
+        self.assert_png(PLOT_FIELD, path("estimate_theta.png"), path("estimate_theta.h5"),
+                        "--quantity", "theta")
+        args = argparse.Namespace(input=path("estimate_theta.h5"), quantity="theta", field=0,
+                                  case=None, method=None)
+        np.testing.assert_array_equal(plot_field.load(args)["values"], best)
+
     def test_baselines_and_the_truth_have_none(self):
         line = self.assert_error(PLOT_FIELD, path("results.h5"), path("results.h5"), "--quantity",
                                  "infarct_probability", "--case", "small-g1", "--method", "fh")

@@ -22,6 +22,7 @@
 #include "cardiobo/forward_config.hpp"
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cardiobo/heart_identity.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/estimate_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
@@ -29,6 +30,7 @@
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/measurement.hpp"
 #include "estimate_fixture.hpp"
 #include "test_support.hpp"
@@ -173,6 +175,13 @@ TEST_F(CliEstimate, WrittenThetaReproducesTheBestMisfitExactly) {
     }
   }
   EXPECT_EQ(-sum, trace.values(best)) << "best evaluation " << best;
+
+  // The estimate is a θ file wherever one is read: simulating it again gives that θ's field.
+  EXPECT_EQ(read_theta(out, heart_identity(geometry.heart)), MatrixRM(fields.col(0)));
+  const std::string again = dir + "/again.h5";
+  const auto rerun = run_cardiobo("simulate -q " + heart + " --theta " + out + " --duration 150 -o " + again);
+  ASSERT_EQ(rerun.exit_code, 0) << rerun.output;
+  EXPECT_EQ(h5::File::open_read(again).read_vector<double>("/fields/0/theta", -1), theta);
 }
 
 TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {

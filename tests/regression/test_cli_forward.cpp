@@ -20,7 +20,9 @@
 #include <unistd.h>
 
 #include "cardiobo/device.hpp"
+#include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cardiobo/heart_identity.hpp"
 #include "cardiobo/infarct.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
@@ -243,6 +245,33 @@ TEST_F(CliForward, ThetaFileFieldsMatchTheSameInfarcts) {
   }
 }
 
+TEST_F(CliForward, ResultsFlowOnAsThetaAndHealthyNeedsNoFile) {
+  // Reference: the θ the first run was given. --healthy puts θ = 0.15 first; a simulation file's
+  // fields are read back as θ (every field, in order), as is a synthesised measurement's truth.
+  const std::string first = dir + "/first.h5";
+  ASSERT_EQ(run_cardiobo(simulate("--healthy --infarct \"segments=7,8\" -o " + first)).exit_code, 0);
+  const Geometry geometry = read_geometry(heart);
+  const HeartIdentity identity = heart_identity(geometry.heart);
+  const MatrixRM given = read_theta(first, identity);
+  ASSERT_EQ(given.cols(), 2);
+  EXPECT_TRUE((given.col(0).array() == kHealthyTheta).all());
+  EXPECT_EQ(Eigen::VectorXd(given.col(1)), infarct_theta(geometry.heart, "segments=7,8"));
+
+  const std::string again = dir + "/again.h5";
+  const auto rerun = run_cardiobo(simulate("--theta " + first + " -o " + again));
+  ASSERT_EQ(rerun.exit_code, 0) << rerun.output;
+  EXPECT_EQ(read_theta(again, identity), given);
+
+  const std::string measured = dir + "/measured.h5";
+  const auto synth = run_cardiobo("synth -q " + heart + " --set time.duration_ms=60 --theta " + first + " -o " + measured);
+  EXPECT_NE(synth.exit_code, 0) << "synth takes one field";
+  const std::string one = theta_file("one.h5", MatrixRM(given.col(1)));
+  ASSERT_EQ(run_cardiobo("synth -q " + heart + " --set time.duration_ms=60 --theta " + one + " -o " + measured).exit_code, 0);
+  EXPECT_EQ(read_theta(measured, identity), MatrixRM(given.col(1)));
+  const HeartIdentity other{identity.nodes, identity.checksum ^ 1U};
+  EXPECT_THROW(read_theta(measured, other), FileError);
+}
+
 TEST_F(CliForward, CalibrationFitsTheDiffusionCoefficients) {
   // Reference: the config's first guess (2.4 mm²/ms along fibres, 0.6 across; embedded
   // simulation.yaml). The calibrated values differ from it by far more than rounding: at this
@@ -327,7 +356,7 @@ TEST_F(CliForward, ThetaFileMissingOrOfAnotherSchema) {
   write_bytes(dir + "/text.h5", "0.15 0.15 0.15\n");
   test::expect_clean_failure(simulate("--theta " + dir + "/text.h5 -o " + out), {dir + "/text.h5: not an HDF5 file"}, out);
   test::expect_clean_failure(simulate("--theta " + heart + " -o " + out),
-                         {heart + ": /meta/schema: is 'cardiobo.heart', expected 'cardiobo.theta'"}, out);
+                         {heart + ": /meta/schema: is 'cardiobo.heart'; θ is read from a cardiobo.theta"}, out);
 }
 
 TEST_F(CliForward, EitherThetaOrInfarct) {

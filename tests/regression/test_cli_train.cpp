@@ -242,7 +242,7 @@ TEST_F(CliTrain, EncodeAndDecodeRoundTrip) {
   }
   const auto decoded = run_cardiobo("decode " + *heart + " " + vae + " --z 0.3,-1.2 --z=-2,0.5 --z 0,0 -o " + theta);
   ASSERT_EQ(decoded.exit_code, 0) << decoded.output;
-  const MatrixRM fields = read_theta(theta, nodes);
+  const MatrixRM fields = read_theta(theta, heart_identity(read_geometry(*heart).heart));
   ASSERT_EQ(fields.cols(), 3);
   EXPECT_GE(fields.minCoeff(), 0.15);
   EXPECT_LE(fields.maxCoeff(), 0.5);
@@ -252,7 +252,7 @@ TEST_F(CliTrain, EncodeAndDecodeRoundTrip) {
     std::ofstream(points) << "# z1 z2\n0.3 -1.2\n\n-2,0.5   # second\n";
     const auto run = run_cardiobo("decode " + *heart + " " + vae + " --z-file " + points + " --z 0,0 -o " + from_file);
     ASSERT_EQ(run.exit_code, 0) << run.output;
-    const MatrixRM file_fields = read_theta(from_file, nodes);
+    const MatrixRM file_fields = read_theta(from_file, heart_identity(read_geometry(*heart).heart));
     ASSERT_EQ(file_fields.cols(), 3);
     EXPECT_EQ(file_fields.col(0), fields.col(2));  // the --z points come first
     EXPECT_EQ(file_fields.col(1), fields.col(0));

@@ -106,7 +106,7 @@ CaseResult EstimateQuality::estimate_case(const std::string& vae, const std::str
   z.precision(9);
   for (long k = 0; k < code.cols(); ++k) z << (k ? "," : "") << code(0, k);
   cardiobo("decode -q " + heart + " " + vae + " --z=" + z.str() + " -o " + base + "_encoded.h5");
-  const Eigen::VectorXd encoded = read_theta(base + "_encoded.h5", measured.truth_theta->size()).col(0);
+  const Eigen::VectorXd encoded = read_theta(base + "_encoded.h5", measured.heart).col(0);
   result.encoding_dice = compare_with_truth(encoded, *measured.truth_theta).dice;
   result.encoding_misfit = misfit(measured, base + "_encoded.h5");
   return result;

@@ -10,6 +10,7 @@
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/geometry.hpp"
+#include "cardiobo/heart_identity.hpp"
 
 namespace cardiobo {
 
@@ -17,8 +18,11 @@ constexpr const char* kThetaSchema = "cardiobo.theta";
 constexpr const char* kSimulationSchema = "cardiobo.simulation";
 constexpr const char* kProblemSchema = "cardiobo.problem";
 
-/// @brief Reads θ fields (N×B) from a θ file: /theta of shape N or B×N.
-MatrixRM read_theta(const std::string& path, long nodes);
+/// @brief Reads θ fields (N×B) for @p heart from any file that holds θ: a θ file (/theta of shape N
+///        or B×N), an estimate (/best/theta), a simulation (every field's /fields/B/theta) or a
+///        synthesised measurement (/truth/theta). Files that carry a heart identity (estimate,
+///        measurement) must be of @p heart; FileError naming the file and dataset otherwise.
+MatrixRM read_theta(const std::string& path, const HeartIdentity& heart);
 
 /// @brief Writes θ fields (N×B) as a θ file (B×N on disk), atomically.
 void write_theta(const std::string& path, const MatrixRM& theta, const std::string& config_yaml, std::uint64_t seed);
