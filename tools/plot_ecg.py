@@ -13,13 +13,16 @@ fit neither are laid out in a near-square grid.
 
 --compare SIM2.h5 (with --compare-field B2) overlays a second file's field, matched to the first
 by lead or electrode name; --compare-field alone compares two fields of the same file.
---measured M.h5 is --compare with the legend "measured" (measured files share the /fields
-layout). Each file is drawn against its own /ecg/times_ms.
+--measured M.h5 is --compare with the legend "measured": a measurement file (cardiobo.ecg, from
+`cardiobo synth` or `cardiobo ecg import`; --leads 12 needs its /ecg12) or a simulation. Each
+file is drawn against its own sampling instants; leads a measurement lacks are drawn for the
+first file alone.
 
 Usage:
   /usr/bin/python3 tools/plot_ecg.py sim.h5 --field 0 --compare-field 1 -o ecg12.png
   /usr/bin/python3 tools/plot_ecg.py sim.h5 --leads 120 -o ecg120.png
-  /usr/bin/python3 tools/plot_ecg.py sim.h5 --measured patient.h5 -o fit.png
+  /usr/bin/python3 tools/plot_ecg.py fit.h5 --measured measured.h5 -o fit.png
+  (fit.h5 from `cardiobo simulate heart.h5 --theta est.h5 -o fit.h5`)
 
 Errors are one line "plot_ecg.py: FILE: problem" on stderr and exit code 1. The PNG is written
 to NAME.tmp.png first and renamed onto NAME.png, so a failed run leaves no partial figure.
@@ -46,9 +49,11 @@ except ImportError as error:
     sys.exit(1)
 
 PROG = "plot_ecg.py"
-# Files with the /ecg + /fields layout. "cardiobo.measured" is the name planned for imported
-# measured ECGs; a measured file must have the same /fields/B/ecg12 and /fields/B/ecg datasets.
-ECG_SCHEMAS = ("cardiobo.simulation", "cardiobo.measured")
+SIMULATION_SCHEMA = "cardiobo.simulation"
+# A measurement (synth, ecg import) holds one ECG: /ecg, /ecg12, /times_ms and their names at the
+# top level, in place of a simulation's /fields/B/... and /ecg/... .
+MEASUREMENT_SCHEMA = "cardiobo.ecg"
+ECG_SCHEMAS = (SIMULATION_SCHEMA, MEASUREMENT_SCHEMA)
 HEART_SCHEMA = "cardiobo.heart"
 
 # Paper layout: 3 rows x 4 columns, read down each column.
@@ -77,30 +82,51 @@ class Trace:
 
     def __init__(self, path, field, leads, role, label):
         self.path, self.field, self.role = path, field, role
-        f, _ = open_cardiobo(path, ECG_SCHEMAS)
+        f, schema = open_cardiobo(path, ECG_SCHEMAS)
         with f:
-            if "fields" not in f:
-                raise PlotError(path, "missing group /fields")
-            count = int(f["fields"].attrs.get("count", len(f["fields"])))
-            if not 0 <= field < count or str(field) not in f["fields"]:
-                last = f"0..{count - 1}" if count > 0 else "none"
-                raise PlotError(path, f"field {field} out of range "
-                                      f"(the file has {count} fields: {last})")
-            self.times_ms = dataset(f, path, "/ecg/times_ms").astype(float)
-            if self.times_ms.ndim != 1 or len(self.times_ms) < 2:
-                raise PlotError(path, f"/ecg/times_ms: shape {list(self.times_ms.shape)}, "
-                                      "expected at least 2 times")
-            names_ds = "/ecg/leads12_names" if leads == 12 else "/ecg/electrode_names"
-            values_ds = f"/fields/{field}/" + ("ecg12" if leads == 12 else "ecg")
-            self.names = strings(f, path, names_ds)
-            self.values = dataset(f, path, values_ds).astype(float)
-            shape = (len(self.times_ms), len(self.names))
-            if self.values.shape != shape:
-                raise PlotError(path, f"{values_ds}: shape {list(self.values.shape)}, expected "
-                                      f"[{shape[0]} x {shape[1]}] (/ecg/times_ms x {names_ds})")
-            self.units = text(f["ecg"].attrs.get("units", "mV"))
+            if schema == MEASUREMENT_SCHEMA:
+                self.read_measurement(f, path, field, leads)
+            else:
+                self.read_simulation(f, path, field, leads)
         self.column = {name: k for k, name in enumerate(self.names)}
-        self.label = label or f"{os.path.basename(path)} field {field}"
+        self.label = label or (os.path.basename(path) if schema == MEASUREMENT_SCHEMA
+                               else f"{os.path.basename(path)} field {field}")
+
+    def read_measurement(self, f, path, field, leads):
+        if field != 0:
+            raise PlotError(path, f"field {field} out of range (a measurement holds one ECG: 0)")
+        if leads == 12 and "ecg12" not in f:
+            raise PlotError(path, "no /ecg12 (a limb or V electrode was not recorded); "
+                                  "draw --leads 120")
+        self.times_ms = dataset(f, path, "/times_ms").astype(float)
+        names_ds, values_ds = ("/leads12_names", "/ecg12") if leads == 12 else ("/electrode_names", "/ecg")
+        self.check_and_keep(f, path, names_ds, values_ds, "/times_ms")
+        self.units = text(f["ecg"].attrs.get("units", "mV"))
+
+    def check_and_keep(self, f, path, names_ds, values_ds, times_ds):
+        if self.times_ms.ndim != 1 or len(self.times_ms) < 2:
+            raise PlotError(path, f"{times_ds}: shape {list(self.times_ms.shape)}, "
+                                  "expected at least 2 times")
+        self.names = strings(f, path, names_ds)
+        self.values = dataset(f, path, values_ds).astype(float)
+        shape = (len(self.times_ms), len(self.names))
+        if self.values.shape != shape:
+            raise PlotError(path, f"{values_ds}: shape {list(self.values.shape)}, expected "
+                                  f"[{shape[0]} x {shape[1]}] ({times_ds} x {names_ds})")
+
+    def read_simulation(self, f, path, field, leads):
+        if "fields" not in f:
+            raise PlotError(path, "missing group /fields")
+        count = int(f["fields"].attrs.get("count", len(f["fields"])))
+        if not 0 <= field < count or str(field) not in f["fields"]:
+            last = f"0..{count - 1}" if count > 0 else "none"
+            raise PlotError(path, f"field {field} out of range "
+                                  f"(the file has {count} fields: {last})")
+        self.times_ms = dataset(f, path, "/ecg/times_ms").astype(float)
+        names_ds = "/ecg/leads12_names" if leads == 12 else "/ecg/electrode_names"
+        values_ds = f"/fields/{field}/" + ("ecg12" if leads == 12 else "ecg")
+        self.check_and_keep(f, path, names_ds, values_ds, "/ecg/times_ms")
+        self.units = text(f["ecg"].attrs.get("units", "mV"))
 
     def get(self, name):
         k = self.column.get(name)

@@ -59,4 +59,8 @@ double choose_time_step(const PreparedHeart& prepared, const ForwardConfig& conf
 /// @brief The ensemble problem for @p heart with its prepared operators.
 SimulationProblem make_problem(const Heart& heart, const PreparedHeart& prepared, const ForwardConfig& config);
 
+/// @brief The instants (ms) at which a run of @p problem records the ECG: every steps_per_sample
+///        steps from t = 0, as synth stores them and a measurement must be sampled.
+std::vector<double> recorded_times_ms(const SimulationProblem& problem);
+
 }  // namespace cardiobo

@@ -20,6 +20,8 @@ struct Measurement {
   MatrixRM ecg;                       ///< T × L, mV
   std::vector<double> times_ms;       ///< T, the first at 0
   std::vector<std::string> electrode_names;
+  MatrixRM ecg12;                     ///< T × 12 standard leads, mV; empty when an electrode they need is missing
+  std::vector<std::string> leads12_names;  ///< I … V6 when ecg12 is there
   HeartIdentity heart;                ///< the heart it was measured (synthesised) on
   std::optional<double> snr_db;       ///< synthetic: the noise level it was made with
   std::optional<Eigen::VectorXd> truth_theta;  ///< synthetic: the θ it was simulated from

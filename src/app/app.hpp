@@ -58,6 +58,7 @@ Runner register_prepare(CLI::App& app);
 Runner register_simulate(CLI::App& app);
 Runner register_bench(CLI::App& app);
 Runner register_synth(CLI::App& app);
+Runner register_ecg(CLI::App& app);
 Runner register_dataset(CLI::App& app);
 
 /// The runner of a subcommand beside others: @p mine when @p command was parsed, else @p others.

@@ -14,6 +14,7 @@
 #include "app/app.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/counter_rng.hpp"
+#include "cardiobo/ecg_import.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/estimate.hpp"
 #include "cardiobo/forward_model.hpp"
@@ -106,13 +107,15 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
                      std::to_string(options.initial_points) + " points (--initial)");
   }
   const Measurement measurement = read_measurement(command.ecg_file);
-  const SimulationProblem problem = make_problem(geometry.heart, prepared, config);
-  // The instants the simulator records (every steps_per_sample steps from t = 0), as synth stores them.
-  std::vector<double> sample_times_ms;
-  for (long step = 0; step <= problem.steps(); step += problem.steps_per_sample()) {
-    sample_times_ms.push_back(static_cast<double>(step) * problem.dt * config.model.ms_per_unit);
+  SimulationProblem problem = make_problem(geometry.heart, prepared, config);
+  // A recording of some of the electrodes (ecg import) is fitted by the model of those electrodes.
+  problem.transfer = restrict_transfer(
+      problem.transfer, measured_electrodes(measurement.electrode_names, geometry.electrodes.names, command.ecg_file));
+  if (problem.leads() < geometry.electrodes.size()) {
+    spdlog::info("{}: fitting {} of the torso's {} electrodes", command.ecg_file, problem.leads(),
+                 geometry.electrodes.size());
   }
-  check_measurement_sampling(measurement, command.ecg_file, problem.leads(), sample_times_ms);
+  check_measurement_sampling(measurement, command.ecg_file, problem.leads(), recorded_times_ms(problem));
 
   if (!command.truth_file.empty()) {
     const MatrixRM theta = read_theta(command.truth_file, heart);

@@ -58,6 +58,8 @@ int run_synth(const SynthOptions& options, const Device& device) {
   measurement.snr_db = options.snr_db;
   measurement.truth_theta = theta;
   const double sigma = add_measurement_noise(measurement.ecg, options.snr_db, options.seed);
+  measurement.ecg12 = measurement.ecg * geometry.leads12.matrix.transpose();
+  measurement.leads12_names = geometry.leads12.lead_names;
   write_measurement(options.output, measurement, to_yaml(config), options.seed);
   long infarcted = 0;
   for (long i = 0; i < theta.size(); ++i) infarcted += theta(i) > 0.5 * (kHealthyTheta + kInfarctTheta) ? 1 : 0;

@@ -147,6 +147,7 @@ int main(int argc, char** argv) {
   add(app::register_simulate);
   add(app::register_bench);
   add(app::register_synth);
+  add(app::register_ecg);
   add(app::register_dataset);
   add(app::register_train);
   add(app::register_encode);

@@ -245,4 +245,12 @@ SimulationProblem make_problem(const Heart& heart, const PreparedHeart& prepared
   return problem;
 }
 
+std::vector<double> recorded_times_ms(const SimulationProblem& problem) {
+  std::vector<double> times;
+  for (long step = 0; step <= problem.steps(); step += problem.steps_per_sample()) {
+    times.push_back(static_cast<double>(step) * problem.dt * problem.model.ms_per_unit);
+  }
+  return times;
+}
+
 }  // namespace cardiobo

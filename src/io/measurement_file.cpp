@@ -22,6 +22,11 @@ void write_measurement(const std::string& path, const Measurement& measurement, 
     file.set_attribute("/ecg", "units", std::string("mV, samples x electrodes, average-referenced"));
     file.write("/times_ms", measurement.times_ms);
     file.write_strings("/electrode_names", measurement.electrode_names);
+    if (measurement.ecg12.size() > 0) {
+      file.write_matrix("/ecg12", measurement.ecg12);
+      file.set_attribute("/ecg12", "units", std::string("mV, standard leads"));
+      file.write_strings("/leads12_names", measurement.leads12_names);
+    }
     if (measurement.snr_db) file.set_attribute("/meta", "snr_db", *measurement.snr_db);
     if (measurement.truth_theta) {
       const std::vector<double> theta(measurement.truth_theta->data(),
@@ -56,6 +61,10 @@ Measurement read_measurement(const std::string& path) {
   }
   for (size_t s = 1; s < m.times_ms.size(); ++s) {
     if (!(m.times_ms[s] > m.times_ms[s - 1])) throw FileError(path + ": /times_ms: not increasing at sample " + std::to_string(s));
+  }
+  if (file.exists("/ecg12")) {
+    m.ecg12 = file.read_matrix<double>("/ecg12", m.ecg.rows(), 12);
+    m.leads12_names = file.read_strings("/leads12_names");
   }
   if (file.has_attribute("/meta", "snr_db")) m.snr_db = file.attribute_double("/meta", "snr_db");
   if (file.exists("/truth/theta")) {

@@ -24,12 +24,19 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/surface_io.hpp"
+#include "io/text_fields.hpp"
 
 namespace cardiobo {
 
 namespace {
 
 namespace fs = std::filesystem;
+using text::is_space;
+using text::parse_double;
+using text::read_whole_file;
+using text::split_csv;
+using text::split_lines;
+using text::trim;
 
 constexpr const char* accepted_surface_extensions = ".obj, .ply, .vtk";
 constexpr long long max_vertices = std::numeric_limits<std::int32_t>::max();
@@ -38,16 +45,6 @@ std::string lowercase(std::string_view text) {
   std::string result(text);
   for (char& c : result) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return result;
-}
-
-bool is_space(char c) {
-  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
-}
-
-std::string_view trim(std::string_view text) {
-  while (!text.empty() && is_space(text.front())) text.remove_prefix(1);
-  while (!text.empty() && is_space(text.back())) text.remove_suffix(1);
-  return text;
 }
 
 std::vector<std::string_view> split_whitespace(std::string_view text) {
@@ -62,30 +59,6 @@ std::vector<std::string_view> split_whitespace(std::string_view text) {
   return tokens;
 }
 
-/// Splits @p text into lines without their '\n' or "\r\n" ending.
-std::vector<std::string_view> split_lines(std::string_view text) {
-  std::vector<std::string_view> lines;
-  std::size_t start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(start, end - start);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    lines.push_back(line);
-    start = end + 1;
-  }
-  return lines;
-}
-
-// std::from_chars is locale-independent (a "," decimal locale cannot change what a file means)
-// and accepts "nan"/"inf", which are then reported by validate_surface with the vertex number.
-bool parse_double(std::string_view token, double& value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  const char* end = token.data() + token.size();
-  const auto result = std::from_chars(token.data(), end, value);
-  return result.ec == std::errc() && result.ptr == end && !token.empty();
-}
-
 bool parse_integer(std::string_view token, long long& value) {
   if (!token.empty() && token.front() == '+') token.remove_prefix(1);
   const char* end = token.data() + token.size();
@@ -97,17 +70,6 @@ std::string in_quotes(std::string_view token) { return "'" + std::string(token) 
 
 std::string surface_extension(const std::string& path) {
   return lowercase(fs::path(path).extension().string());
-}
-
-std::string read_whole_file(const std::string& path) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw FileError(path + ": is a folder, expected a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw FileError(path + ": cannot open");
-  std::ostringstream content;
-  content << in.rdbuf();
-  if (in.bad()) throw FileError(path + ": read failed");
-  return content.str();
 }
 
 /// A stream for text output that writes doubles so that reading them back gives the same bits
@@ -889,18 +851,6 @@ std::string format_vtk(const TriangleMesh& mesh) {
 }
 
 // ---- electrodes CSV -------------------------------------------------------------------------
-
-std::vector<std::string_view> split_csv(std::string_view line) {
-  std::vector<std::string_view> fields;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', start);
-    fields.push_back(trim(line.substr(start, comma == std::string_view::npos ? line.npos
-                                                                           : comma - start)));
-    if (comma == std::string_view::npos) return fields;
-    start = comma + 1;
-  }
-}
 
 std::string default_electrode_name(std::size_t index) {
   std::ostringstream name;

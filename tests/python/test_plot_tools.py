@@ -40,6 +40,7 @@ PLOT_ECG = os.path.join(ROOT, "tools", "plot_ecg.py")
 PLOT_FIELD = os.path.join(ROOT, "tools", "plot_field.py")
 sys.path.insert(0, os.path.join(ROOT, "tools"))
 import plot_field  # noqa: E402
+import plot_ecg  # noqa: E402
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SEED = 20261212
 LEADS12 = ["I", "II", "III", "aVR", "aVL", "aVF", "V1", "V2", "V3", "V4", "V5", "V6"]
@@ -123,6 +124,21 @@ def make_simulation(path, rng, schema="cardiobo.simulation", fields=2, drop=None
                     group.create_dataset(f"{b}/{name}", data=values)
 
 
+def make_measurement(path, rng, with_ecg12=True):
+    """A measurement file (cardiobo.ecg) of all electrodes but the first, as an import
+    with missing leads writes it."""
+    kept = ELECTRODES[1:]
+    with h5py.File(path, "w") as f:
+        write_meta(f, "cardiobo.ecg")
+        f["times_ms"] = np.arange(T_SAMPLES, dtype=float) * 5.0
+        f["ecg"] = rng.normal(0.0, 0.5, (T_SAMPLES, len(kept)))
+        f["ecg"].attrs["units"] = "mV, samples x electrodes, average-referenced"
+        strings(f, "electrode_names", kept)
+        if with_ecg12:
+            f["ecg12"] = rng.normal(0.0, 0.5, (T_SAMPLES, 12))
+            strings(f, "leads12_names", LEADS12)
+
+
 STUDY_CASES = {"small-g1": [4, 9, 10], "small-lateral": [5, 6, 11]}
 STUDY_METHODS = [("bo-ei-post1", "bo-vae"), ("fs", "fs"), ("fh", "fh")]
 _study_theta = {}  # (case, method or "truth") -> the θ written to results.h5
@@ -195,7 +211,8 @@ def setUpModule():
     make_heart(path("heart.h5"), rng)
     make_heart(path("heart_no_depth.h5"), rng, with_depth=False)
     make_simulation(path("sim.h5"), rng)
-    make_simulation(path("measured.h5"), rng, schema="cardiobo.measured", fields=1)
+    make_measurement(path("measured.h5"), rng)
+    make_measurement(path("measured_no_ecg12.h5"), rng, with_ecg12=False)
     make_simulation(path("no_ecg12.h5"), rng, drop="/fields/0/ecg12")
     make_simulation(path("no_activation.h5"), rng, drop="/fields/0/activation_ms")
     make_simulation(path("theta_schema.h5"), rng, schema="cardiobo.theta")
@@ -261,6 +278,17 @@ class PlotEcgTests(ToolCase):
     def test_measured(self):
         self.assert_png(PLOT_ECG, path("ecg_measured.png"), path("sim.h5"),
                         "--measured", path("measured.h5"))
+        self.assert_png(PLOT_ECG, path("ecg120_measured.png"), path("sim.h5"), "--leads", "120",
+                        "--measured", path("measured_no_ecg12.h5"))
+        trace = plot_ecg.Trace(path("measured.h5"), 0, 120, "measured", None)
+        with h5py.File(path("measured.h5"), "r") as f:
+            np.testing.assert_array_equal(trace.values, f["ecg"][()])
+        self.assertIsNone(trace.get(ELECTRODES[0]))  # not recorded: drawn for the first file alone
+
+    def test_measured_without_twelve_leads(self):
+        line = self.assert_error(PLOT_ECG, path("measured_no_ecg12.h5"), path("sim.h5"),
+                                 "--measured", path("measured_no_ecg12.h5"))
+        self.assertIn("no /ecg12", line)
 
     def test_missing_file(self):
         self.assert_error(PLOT_ECG, path("absent.h5"), path("absent.h5"))

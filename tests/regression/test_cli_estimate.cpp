@@ -19,6 +19,7 @@
 
 #include "cardiobo/backend.hpp"
 #include "cardiobo/bayes_opt.hpp"
+#include "cardiobo/ecg_import.hpp"
 #include "cardiobo/forward_config.hpp"
 #include "cardiobo/forward_model.hpp"
 #include "cardiobo/geometry.hpp"
@@ -184,17 +185,95 @@ TEST_F(CliEstimate, WrittenThetaReproducesTheBestMisfitExactly) {
   EXPECT_EQ(h5::File::open_read(again).read_vector<double>("/fields/0/theta", -1), theta);
 }
 
+TEST_F(CliEstimate, FitsAnImportedRecordingOfSomeElectrodes) {
+  // A recording as a lab exports it: columns shuffled, in µV, 5 ms of baseline before the
+  // stimulus, one lead excluded by hand and one with a dropped sample. Reference for the import:
+  // the measurement's values of the kept leads, re-referenced to their mean (the CSV holds 9
+  // significant digits, and the instants fall on the recording's samples). Reference for the
+  // estimate: its best θ simulated again and scored against the imported leads with the
+  // transfer rows of those electrodes, re-referenced alike; equal to the last bit.
+  const Measurement m = read_measurement(measured);
+  const long leads = m.ecg.cols();
+  std::vector<long> order;
+  for (long l = leads - 1; l >= 0; --l) order.push_back(l);
+  const std::string csv = dir + "/recording.csv";
+  {
+    std::ofstream out(csv);
+    out << "# exported by a mapping system\ntime_ms";
+    for (long l : order) out << "," << m.electrode_names[static_cast<size_t>(l)];
+    out << "\n";
+    char cell[40];
+    for (long s = 0; s < m.ecg.rows() + 5; ++s) {
+      out << s;
+      for (long l : order) {
+        const long at = std::max(0L, s - 5);
+        std::snprintf(cell, sizeof cell, ",%.9g", 1000.0 * m.ecg(at, l));
+        out << ((l == 9 && s == 40) ? std::string(",") : std::string(cell));
+      }
+      out << "\n";
+    }
+  }
+  const std::string imported = dir + "/imported.h5";
+  const auto run_import = run_cardiobo("ecg import " + heart + " " + csv + " -o " + imported +
+                                       " --units uV --start-ms 5 --exclude A02" + kShort);
+  ASSERT_EQ(run_import.exit_code, 0) << run_import.output;
+  EXPECT_NE(run_import.output.find("missing samples"), std::string::npos) << run_import.output;
+  const Measurement in = read_measurement(imported);
+  ASSERT_EQ(in.ecg.cols(), leads - 2);
+  ASSERT_EQ(in.ecg.rows(), m.ecg.rows());
+  std::vector<long> kept;
+  for (long l = 0; l < leads; ++l) {
+    if (l != 9 && m.electrode_names[static_cast<size_t>(l)] != "A02") kept.push_back(l);
+  }
+  const double peak = m.ecg.cwiseAbs().maxCoeff();
+  for (long s = 0; s < m.ecg.rows(); ++s) {
+    double mean = 0.0;
+    for (long l : kept) mean += m.ecg(s, l) / static_cast<double>(kept.size());
+    for (size_t k = 0; k < kept.size(); ++k) {
+      ASSERT_EQ(in.electrode_names[k], m.electrode_names[static_cast<size_t>(kept[k])]);
+      EXPECT_NEAR(in.ecg(s, static_cast<long>(k)), m.ecg(s, kept[k]) - mean, 2e-9 * peak) << s << " " << k;
+    }
+  }
+  EXPECT_EQ(in.times_ms, m.times_ms);
+
+  const std::string out = dir + "/subset.h5";
+  const auto run = run_cardiobo("estimate " + heart + " " + vae + " --ecg " + imported + " -o " + out + kShort +
+                                " --budget 8 --seed 3 --no-uncertainty --device cpu");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const BayesOptState trace = read_trace(out);
+  const Geometry geometry = read_geometry(heart);
+  const std::vector<double> theta = h5::File::open_read(out).read_vector<double>("/best/theta", -1);
+  const ForwardConfig config = read_forward_config(
+      ConfigNode::load(test::source_path("configs/simulation.yaml"), {parse_override("time.duration_ms=150")}));
+  SimulationProblem problem = make_problem(geometry.heart, read_prepared(heart), config);
+  problem.transfer = restrict_transfer(problem.transfer, measured_electrodes(in.electrode_names, geometry.electrodes.names, imported));
+  // The initial design (n0 = 5 for d = 2) runs as one batch, then one point at a time.
+  const long best = trace.best_index();
+  const long batch = best < 5 ? 5 : 1, column = best < 5 ? best : 0;
+  MatrixRM fields(static_cast<long>(theta.size()), batch);
+  for (long b = 0; b < batch; ++b) fields.col(b) = Eigen::Map<const Eigen::VectorXd>(theta.data(), fields.rows());
+  const SimulationResult result = make_ensemble_simulator(cpu_device(), problem)->run(fields);
+  const float* y = result.ecg.data() + column * result.samples() * result.leads;
+  double sum = 0.0;  // in the order of LatentObjective::misfit
+  for (long s = 0; s < result.samples(); ++s) {
+    for (long l = 0; l < result.leads; ++l) {
+      const double r = in.ecg(s, l) - static_cast<double>(y[s * result.leads + l]);
+      sum += r * r;
+    }
+  }
+  EXPECT_EQ(-sum, trace.values(best)) << "best evaluation " << best;
+}
+
 TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
   const std::string out = dir + "/est.h5";
   const Measurement good = read_measurement(measured);
 
-  Measurement fewer = good;  // wrong lead count
-  fewer.ecg = good.ecg.leftCols(good.ecg.cols() - 8);
-  fewer.electrode_names.resize(static_cast<size_t>(fewer.ecg.cols()));
+  Measurement renamed = good;  // a lead that is not an electrode of this torso
+  renamed.electrode_names[3] = "Z99";
   const std::string leads = dir + "/leads.h5";
-  write_measurement(leads, fewer, "", 1);
+  write_measurement(leads, renamed, "", 1);
   expect_clean_failure("estimate " + heart + " " + vae + " --ecg " + leads + " -o " + out + kShort,
-                       {leads, "/ecg", "112 leads", "120 electrodes"}, out);
+                       {leads, "/electrode_names", "'Z99' is not an electrode of this torso"}, out);
 
   // The measurement is 150 ms; simulating 100 ms samples differently.
   expect_clean_failure("estimate " + heart + " " + vae + " --ecg " + measured + " -o " + out +
