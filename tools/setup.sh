@@ -3,6 +3,8 @@
 # into build/. Idempotent; run as root or with sudo available. Nothing is downloaded at build time.
 #   tools/setup.sh            # Release build, CUDA when nvcc is found, MPI when found
 #   CARDIOBO_CMAKE_ARGS="-DCARDIOBO_CUDA=OFF" tools/setup.sh
+#   CARDIOBO_PARAVIEW=1 tools/setup.sh   # also ParaView (pvbatch) and xvfb: tools/render_xdmf.py
+#                                        # and the test that opens every XDMF in ParaView
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,6 +15,7 @@ packages=(
   libopenmpi-dev openmpi-bin
   python3 python3-h5py python3-numpy python3-matplotlib
 )
+if [[ ${CARDIOBO_PARAVIEW:-0} == 1 ]]; then packages+=(python3-paraview xvfb xauth); fi
 
 missing=()
 for package in "${packages[@]}"; do

@@ -14,6 +14,7 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/hash.hpp"
 #include "cardiobo/io/atomic_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/heart_identity.hpp"
 #include "cardiobo/io/xdmf.hpp"
@@ -258,7 +259,6 @@ void write_estimate(const std::string& path, const Geometry& geometry, const Est
   const long n = geometry.heart.size();
   AtomicOutput output(path);
   XdmfWriter xdmf(std::filesystem::path(path).filename().string());
-  xdmf.add_point_cloud("heart", "/heart/nodes", static_cast<std::size_t>(n));
   {
     h5::File file = h5::File::create(output.temporary_path());
     file.set_display_name(path);
@@ -270,9 +270,7 @@ void write_estimate(const std::string& path, const Geometry& geometry, const Est
     file.set_attribute("/meta", "ranks", static_cast<std::int64_t>(result.ranks));
     write_options(file, result.options, result.initial_points);
     write_inputs(file, result.inputs);
-    file.write_matrix("/heart/nodes", geometry.heart.nodes);
-    file.write("/heart/segment", geometry.heart.segment);
-    xdmf.add_attribute("heart", "segment", "/heart/segment", XdmfNumber::UInt8);
+    write_heart_grid(file, xdmf, geometry.heart);
     write_trace(file, result.state, result.summaries);
 
     file.write("/best/z", std::vector<double>(result.best_z.data(), result.best_z.data() + result.best_z.size()));

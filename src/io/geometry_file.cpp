@@ -20,7 +20,11 @@ std::string xdmf_path_for(const std::string& h5_path) {
 void write_xdmf(const std::string& h5_path, const Geometry& geometry) {
   XdmfWriter xdmf(std::filesystem::path(h5_path).filename().string());
   const auto n = static_cast<std::size_t>(geometry.heart.size());
-  xdmf.add_point_cloud("heart", "/heart/nodes", n);
+  if (geometry.heart.tets.rows() > 0) {
+    xdmf.add_volume("heart", "/heart/nodes", n, "/heart/tets", static_cast<std::size_t>(geometry.heart.tets.rows()));
+  } else {
+    xdmf.add_point_cloud("heart", "/heart/nodes", n);
+  }
   xdmf.add_attribute("heart", "fibre", "/heart/fibres", XdmfNumber::Float64, 3);
   xdmf.add_attribute("heart", "depth", "/heart/depth", XdmfNumber::Float64);
   xdmf.add_attribute("heart", "region", "/heart/region", XdmfNumber::UInt8);
@@ -32,6 +36,19 @@ void write_xdmf(const std::string& h5_path, const Geometry& geometry) {
 }
 
 }  // namespace
+
+void write_heart_grid(h5::File& file, XdmfWriter& xdmf, const Heart& heart) {
+  const auto n = static_cast<std::size_t>(heart.size());
+  file.write_matrix("/heart/nodes", heart.nodes);
+  file.write("/heart/segment", heart.segment);
+  if (heart.tets.rows() > 0) {
+    file.write_matrix("/heart/tets", heart.tets);
+    xdmf.add_volume("heart", "/heart/nodes", n, "/heart/tets", static_cast<std::size_t>(heart.tets.rows()));
+  } else {
+    xdmf.add_point_cloud("heart", "/heart/nodes", n);
+  }
+  xdmf.add_attribute("heart", "segment", "/heart/segment", XdmfNumber::UInt8);
+}
 
 void write_geometry(const std::string& path, const Geometry& geometry, const std::string& config_yaml,
                     std::uint64_t seed) {

@@ -5,6 +5,7 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/estimate_file.hpp"
+#include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/heart_identity.hpp"
 #include "cardiobo/io/measurement_file.hpp"
@@ -95,16 +96,13 @@ void write_simulation(const std::string& path, const Geometry& geometry, const M
   AtomicOutput output(path);
   const std::string h5_name = std::filesystem::path(path).filename().string();
   XdmfWriter xdmf(h5_name);
-  xdmf.add_point_cloud("heart", "/heart/nodes", static_cast<std::size_t>(n));
   {
     h5::File file = h5::File::create(output.temporary_path());
     file.set_display_name(path);
     h5::write_meta(file, kSimulationSchema, 1, config_yaml, seed);
     file.set_attribute("/meta", "simulator", simulator);
     file.set_attribute("/meta", "heart", geometry.name);
-    file.write_matrix("/heart/nodes", geometry.heart.nodes);
-    file.write("/heart/segment", geometry.heart.segment);
-    xdmf.add_attribute("heart", "segment", "/heart/segment", XdmfNumber::UInt8);
+    write_heart_grid(file, xdmf, geometry.heart);
     std::vector<double> times_ms;
     for (double t : result.sample_times) times_ms.push_back(t * ms);
     file.write("/ecg/times_ms", times_ms);

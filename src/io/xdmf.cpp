@@ -105,15 +105,25 @@ void XdmfWriter::add_point_cloud(const std::string& grid, const std::string& coo
   grids_.push_back(std::move(g));
 }
 
-// A surface is a point cloud (its vertices) that also has a triangle topology.
+// A surface or a volume is a point cloud (its vertices) that also has cells.
 void XdmfWriter::add_surface(const std::string& grid, const std::string& vertices_path, std::size_t n_vertices,
                              const std::string& triangles_path, std::size_t n_triangles) {
   check_xml_text(triangles_path, "dataset path");
   add_point_cloud(grid, vertices_path, n_vertices);
   Grid& g = grids_.back();
-  g.surface = true;
-  g.triangles_path = triangles_path;
-  g.n_triangles = n_triangles;
+  g.cells = Cells::Triangles;
+  g.cells_path = triangles_path;
+  g.n_cells = n_triangles;
+}
+
+void XdmfWriter::add_volume(const std::string& grid, const std::string& coords_path, std::size_t n_points,
+                            const std::string& tets_path, std::size_t n_tets) {
+  check_xml_text(tets_path, "dataset path");
+  add_point_cloud(grid, coords_path, n_points);
+  Grid& g = grids_.back();
+  g.cells = Cells::Tetrahedra;
+  g.cells_path = tets_path;
+  g.n_cells = n_tets;
 }
 
 void XdmfWriter::add_attribute(const std::string& grid, const std::string& name, const std::string& dataset_path,
@@ -163,13 +173,20 @@ std::string XdmfWriter::to_string() const {
   // references into the same HDF5 datasets, and repeating them is read by every XDMF reader,
   // whereas xi:include and Reference support differs between ParaView versions.
   auto topology_and_geometry = [&](int depth, const Grid& g) {
-    if (g.surface) {
-      xml.line(depth, R"(<Topology TopologyType="Triangle" NumberOfElements="{}" NodesPerElement="3">)", g.n_triangles);
-      hdf_item(depth + 1, dimensions(g.n_triangles, 3), number_type(XdmfNumber::Int32), g.triangles_path);
-      xml.line(depth, "</Topology>");
+    if (g.cells == Cells::Points) {
+      xml.line(depth, R"(<Topology TopologyType="Polyvertex" NumberOfElements="{}" NodesPerElement="1">)", g.n_points);
+      std::string ids;
+      ids.reserve(8 * g.n_points);
+      for (std::size_t i = 0; i < g.n_points; ++i) ids += (i ? " " : "") + std::to_string(i);
+      xml.line(depth + 1, R"(<DataItem Dimensions="{}" NumberType="Int" Precision="4" Format="XML">{}</DataItem>)",
+               g.n_points, ids);
     } else {
-      xml.line(depth, R"(<Topology TopologyType="Polyvertex" NumberOfElements="{}" NodesPerElement="1"/>)", g.n_points);
+      const bool triangles = g.cells == Cells::Triangles;
+      xml.line(depth, R"(<Topology TopologyType="{}" NumberOfElements="{}" NodesPerElement="{}">)",
+               triangles ? "Triangle" : "Tetrahedron", g.n_cells, triangles ? 3 : 4);
+      hdf_item(depth + 1, dimensions(g.n_cells, triangles ? 3 : 4), number_type(XdmfNumber::Int32), g.cells_path);
     }
+    xml.line(depth, "</Topology>");
     xml.line(depth, R"(<Geometry GeometryType="XYZ">)");
     hdf_item(depth + 1, dimensions(g.n_points, 3), number_type(XdmfNumber::Float64), g.coords_path);
     xml.line(depth, "</Geometry>");

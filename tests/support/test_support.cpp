@@ -33,7 +33,11 @@ std::string source_path(const std::string& relative) {
 }
 
 CommandResult run_cardiobo(const std::string& arguments) {
-  std::string command = std::string(CARDIOBO_EXECUTABLE) + " " + arguments + " 2>&1";
+  return run_command(std::string(CARDIOBO_EXECUTABLE) + " " + arguments);
+}
+
+CommandResult run_command(const std::string& shell_command) {
+  const std::string command = shell_command + " 2>&1";
   CommandResult result;
   FILE* pipe = ::popen(command.c_str(), "r");
   if (!pipe) {

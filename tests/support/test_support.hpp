@@ -36,6 +36,9 @@ struct CommandResult {
   std::string output;  ///< stdout and stderr together
 };
 
+/// Runs a shell command and captures its output.
+CommandResult run_command(const std::string& command);
+
 /// Runs `cardiobo <arguments>` through the shell and captures its output.
 CommandResult run_cardiobo(const std::string& arguments);
 

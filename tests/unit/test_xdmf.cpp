@@ -192,6 +192,21 @@ XdmfWriter example_writer(std::size_t cloud_points = cloud_n, std::vector<double
   return writer;
 }
 
+TEST(Xdmf, VolumeGridHasTetrahedronCellsOnItsPoints) {
+  XdmfWriter writer("heart.h5");
+  writer.add_volume("heart", "/heart/nodes", 9, "/heart/tets", 6);
+  writer.add_attribute("heart", "theta", "/theta", XdmfNumber::Float64);
+  const XmlElement root = XmlParser(writer.to_string()).document();
+  const XmlElement& grid = root.only("Domain").only("Grid").only("Grid");
+  const XmlElement& topology = grid.only("Topology");
+  EXPECT_EQ(topology.attribute("TopologyType"), "Tetrahedron");
+  EXPECT_EQ(topology.attribute("NumberOfElements"), "6");
+  EXPECT_EQ(topology.attribute("NodesPerElement"), "4");
+  expect_hdf_item(topology.only("DataItem"), "6 4", "Int", "4", "heart.h5:/heart/tets");
+  expect_hdf_item(grid.only("Geometry").only("DataItem"), "9 3", "Float", "8", "heart.h5:/heart/nodes");
+  expect_hdf_item(grid.only("Attribute").only("DataItem"), "9", "Float", "8", "heart.h5:/theta");
+}
+
 // The checks below are only as good as the parser's strictness.
 TEST(Xdmf, TestParserRejectsMalformedXml) {
   EXPECT_NO_THROW(XmlParser(R"(<?xml version="1.0"?><a x="1 &amp; 2"><b/>t&lt;</a>)").document());
@@ -226,6 +241,11 @@ TEST(Xdmf, DocumentIsWellFormedAndDescribesEveryGrid) {
   EXPECT_EQ(vertices.attribute("TopologyType"), "Polyvertex");
   EXPECT_EQ(vertices.attribute("NumberOfElements"), "5");
   EXPECT_EQ(vertices.attribute("NodesPerElement"), "1");
+  // One vertex cell per point, connectivity inline: without it the Xdmf3 reader counts no cells.
+  const XmlElement& ids = vertices.only("DataItem");
+  EXPECT_EQ(ids.attribute("Format"), "XML");
+  EXPECT_EQ(ids.attribute("Dimensions"), "5");
+  EXPECT_EQ(ids.text, "0 1 2 3 4");
   EXPECT_EQ(cloud.only("Geometry").attribute("GeometryType"), "XYZ");
   expect_hdf_item(cloud.only("Geometry").only("DataItem"), "5 3", "Float", "8", "fields.h5:/cloud/coords");
   const auto cloud_attributes = cloud.all("Attribute");

@@ -1,7 +1,8 @@
 #pragma once
 /// @file io/xdmf.hpp
 /// @brief XDMF 3 descriptions of fields stored in HDF5, so that ParaView (Xdmf3 reader) opens
-///        cardiobo results directly: point clouds (Polyvertex), triangle surfaces, time series.
+///        cardiobo results directly: point clouds (Polyvertex), triangle surfaces, tetrahedral
+///        volumes, time series.
 
 #include <cstddef>
 #include <string>
@@ -19,8 +20,13 @@ class XdmfWriter {
   ///        relative to the folder the .xdmf goes into (normally just its file name).
   explicit XdmfWriter(std::string h5_file_name);
 
-  /// @brief A grid of @p n points (Polyvertex topology) at the n×3 float64 dataset @p coords_path.
+  /// @brief A grid of @p n points at the n×3 float64 dataset @p coords_path: a Polyvertex
+  ///        topology with one vertex cell per point, its connectivity 0 … n−1 inline (without
+  ///        it the Xdmf3 reader counts no cells, and ParaView draws nothing).
   void add_point_cloud(const std::string& grid, const std::string& coords_path, std::size_t n);
+  /// @brief A tetrahedral volume: n_points×3 float64 points, n_tets×4 int32 tetrahedra.
+  void add_volume(const std::string& grid, const std::string& coords_path, std::size_t n_points,
+                  const std::string& tets_path, std::size_t n_tets);
 
   /// @brief A triangle surface: n_vertices×3 float64 vertices, n_triangles×3 int32 triangles.
   void add_surface(const std::string& grid, const std::string& vertices_path, std::size_t n_vertices,
@@ -54,11 +60,12 @@ class XdmfWriter {
     XdmfNumber number;
     std::vector<double> times_ms;
   };
+  enum class Cells { Points, Triangles, Tetrahedra };
   struct Grid {
     std::string name;
-    bool surface = false;
-    std::string coords_path, triangles_path;
-    std::size_t n_points = 0, n_triangles = 0;
+    Cells cells = Cells::Points;
+    std::string coords_path, cells_path;
+    std::size_t n_points = 0, n_cells = 0;
     std::vector<Attribute> attributes;
     std::vector<TimeSeries> series;
   };
