@@ -36,6 +36,10 @@ class Communicator {
   void gather(std::vector<std::int32_t>& values) const;
   void gather(std::vector<double>& values) const;
   void barrier() const;
+  /// @brief This rank's index among the ranks on its own host (MPI_COMM_TYPE_SHARED), in world
+  ///        order: what picks a GPU, so that ranks spread over a host's GPUs whatever order the
+  ///        launcher placed them in. Collective: every rank must call it. 0 in a serial run.
+  int local_rank() const;
 
  private:
   Communicator(int rank, int size) : rank_(rank), size_(size) {}

@@ -27,9 +27,11 @@ Device cpu_device();
 
 /// @brief Resolves "auto" (CUDA when built in and a device is present, else CPU), "cpu" or
 ///        "cuda" (DeviceError "built without CUDA" / "no CUDA device"); a rank uses device
-///        rank % count. Anything else is a DeviceError naming the flag. The CLI calls it once per
-///        run, before the subcommand starts, and logs the result.
-Device resolve_device(const std::string& request, int rank = 0);
+///        local_rank % count, its index among the ranks of its host (Communicator::local_rank),
+///        so ranks spread over a host's visible GPUs (and share them when there are more ranks).
+///        Anything else is a DeviceError naming the flag. The CLI calls it once per run, before
+///        the subcommand starts, and logs the result.
+Device resolve_device(const std::string& request, int local_rank = 0);
 
 /// @brief The one error of `--device cuda` in a build without CUDA (src/cuda/not_built.cpp
 ///        throws it from every CUDA entry point when CUDA is off).

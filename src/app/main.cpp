@@ -88,7 +88,7 @@ namespace {
 
 /// The device of the subcommand that runs (its deepest parsed sub-subcommand's --device),
 /// resolved once for the whole run and logged; the CPU for a subcommand without --device.
-cardiobo::Device device_of(const CLI::App& command, int rank) {
+cardiobo::Device device_of(const CLI::App& command, int local_rank) {
   const CLI::App* selected = &command;
   for (bool deeper = true; deeper;) {
     deeper = false;
@@ -100,7 +100,7 @@ cardiobo::Device device_of(const CLI::App& command, int rank) {
   }
   for (const CLI::App* at = selected; at != nullptr; at = at->get_parent()) {
     if (const CLI::Option* option = at->get_option_no_throw("--device")) {
-      const cardiobo::Device device = cardiobo::resolve_device(option->as<std::string>(), rank);
+      const cardiobo::Device device = cardiobo::resolve_device(option->as<std::string>(), local_rank);
       spdlog::info("device: {}", device.description);
       return device;
     }
@@ -167,7 +167,7 @@ int main(int argc, char** argv) {
   configure_logging(quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal), world.rank());
   try {
     for (auto& [command, runner] : runners) {
-      if (command->parsed()) return runner(device_of(*command, world.rank()));
+      if (command->parsed()) return runner(device_of(*command, world.local_rank()));
     }
     return 2;
   } catch (const Error& e) {

@@ -52,6 +52,16 @@ MpiSession::~MpiSession() {
   if (mpi_active()) MPI_Finalize();
 }
 
+int Communicator::local_rank() const {
+  if (!mpi_active()) return 0;
+  MPI_Comm host;
+  MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &host);
+  int local = 0;
+  MPI_Comm_rank(host, &local);
+  MPI_Comm_free(&host);
+  return local;
+}
+
 Communicator Communicator::world() {
   if (!mpi_active()) return Communicator(0, 1);
   int rank = 0, size = 1;
@@ -87,6 +97,7 @@ void Communicator::gather(std::vector<double>& values) const {
 MpiSession::MpiSession(int*, char***) {}
 MpiSession::~MpiSession() = default;
 Communicator Communicator::world() { return Communicator(0, 1); }
+int Communicator::local_rank() const { return 0; }
 void Communicator::sum(std::vector<double>&) const {}
 void Communicator::broadcast(std::vector<double>&) const {}
 void Communicator::barrier() const {}

@@ -22,7 +22,7 @@ Device cpu_device() {
   return device;
 }
 
-Device resolve_device(const std::string& request, int rank) {
+Device resolve_device(const std::string& request, int local_rank) {
   if (request != "auto" && request != "cpu" && request != "cuda") {
     throw DeviceError("--device: unknown device '" + request + "' (expected auto, cpu or cuda)");
   }
@@ -38,7 +38,7 @@ Device resolve_device(const std::string& request, int rank) {
   Device device;
   device.kind = DeviceKind::Cuda;
   device.automatic = automatic;
-  device.cuda_ordinal = rank % count;
+  device.cuda_ordinal = local_rank % count;
   device.description = "cuda:" + std::to_string(device.cuda_ordinal) + " (" + cuda::device_name(device.cuda_ordinal) +
                        ", " + std::to_string(count) + " visible)";
   return device;

@@ -27,6 +27,12 @@ TEST(MpiCommunicator, SeesEveryRankAndSumsAcrossThem) {
   EXPECT_EQ(values[2], 0.5);
 }
 
+TEST(MpiCommunicator, LocalRankCountsTheRanksOfThisHost) {
+  // Both ranks of `mpirun -n 2` run on this one host: the host's ranks are the world's, in order.
+  const Communicator world = Communicator::world();
+  EXPECT_EQ(world.local_rank(), world.rank());
+}
+
 TEST(MpiCommunicator, BroadcastCopiesRootValues) {
   const Communicator world = Communicator::world();
   std::vector<double> values{world.is_root() ? 3.25 : -1.0, world.is_root() ? -7.0 : 0.0};
