@@ -1,28 +1,54 @@
 #!/bin/bash
-# Trains one VAE per patient heart on a GPU node: array task i takes patient i+1 from
-# configs/hearts/. Per heart: geometry (a few seconds; `prepare` is not needed for dataset or
-# train), the 120 000-mask training set, then `cardiobo train` with the paper's network.
-#   sbatch jobs/train.slurm                  # from the repository root, after tools/setup.sh
-#   sbatch --array=1 jobs/train.slurm        # patient2 only
-# A job that is killed or requeued continues from out/<patient>/vae.h5.checkpoint.h5 (--resume
-# starts afresh when there is none), and an existing geometry or dataset is reused.
+# Stage 3: one VAE per patient heart on a GPU: the training set of infarct masks
+# (`cardiobo dataset`, CPU), `cardiobo train` with the paper's network, then the training set's
+# codes (`cardiobo encode`, for tools/plot_latent.py), into $CARDIOBO_OUT/<patient>/{train,
+# <CARDIOBO_VAE_NAME>, <CARDIOBO_VAE_NAME>_codes}.h5. Needs the heart (jobs/geometry.slurm), not
+# its operators.
+#   sbatch --dependency=afterok:<geometry job> jobs/train.slurm     # array task i: patient i
+#   sbatch --array=1 jobs/train.slurm                               # patient2 only
+#   CARDIOBO_VAE_NAME=vae_d5 CARDIOBO_TRAIN_ARGS="--latent-dim 5" sbatch jobs/train.slurm   # synthetic27's d = 5 VAEs
+#   bash jobs/train.slurm                                           # without SLURM: every patient
+# Variables (and those of jobs/common.sh):
+#   CARDIOBO_PATIENTS      patients (default: "patient1 patient2 patient3")
+#   CARDIOBO_SAMPLES       masks in the training set (default: 120000, the paper's)
+#   CARDIOBO_DATASET_ARGS  more `cardiobo dataset` options, e.g. "--seed 2"
+#   CARDIOBO_VAE_NAME      the VAE file's name without .h5 (default: vae)
+#   CARDIOBO_TRAIN_ARGS    more `cardiobo train` options, e.g. "--epochs 30 --hidden 256"
+# A requeued job keeps the training set (deterministic) and continues training from
+# <name>.h5.checkpoint.h5, written after every epoch (`train --resume`: bit for bit the weights of
+# an uninterrupted run; afresh when there is none; with a larger --epochs it trains a finished
+# VAE further).
 #SBATCH --job-name=cardiobo-train
 #SBATCH --array=0-2
-#SBATCH --nodes=1
 #SBATCH --ntasks=1
 #SBATCH --cpus-per-task=8
-#SBATCH --gres=gpu:1
+#SBATCH --gpus-per-task=1
+#SBATCH --mem=16G
 #SBATCH --time=02:00:00
 #SBATCH --requeue
-#SBATCH --output=cardiobo-train-%A_%a.log
+#SBATCH --open-mode=append
+#SBATCH --output=cardiobo-%x-%A_%a.log
 set -euo pipefail
-export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-8}
-patients=(patient1 patient2 patient3)
-patient=${patients[${SLURM_ARRAY_TASK_ID:-0}]}
-out=out/${patient}
-mkdir -p "${out}"
-cardiobo=build/bin/cardiobo
-[ -f "${out}/heart.h5" ] || $cardiobo geometry --config configs/hearts/${patient}.yaml -o "${out}/heart.h5"
-[ -f "${out}/train.h5" ] || $cardiobo dataset "${out}/heart.h5" -o "${out}/train.h5" --samples 120000
-$cardiobo train "${out}/heart.h5" "${out}/train.h5" -o "${out}/vae.h5" --device "${CARDIOBO_DEVICE:-auto}" --resume
-$cardiobo encode "${out}/vae.h5" "${out}/train.h5" -o "${out}/codes.h5" --device "${CARDIOBO_DEVICE:-auto}"
+# sbatch runs a copy of this file from its spool folder: common.sh is looked for in CARDIOBO_ROOT,
+# beside this file, then in the folder sbatch was called from.
+for jobs in ${CARDIOBO_ROOT:+"$CARDIOBO_ROOT/jobs"} "$(dirname "$0")" "${SLURM_SUBMIT_DIR:-.}/jobs"; do
+  [ -f "$jobs/common.sh" ] && break
+done
+[ -f "$jobs/common.sh" ] || { echo "$0: jobs/common.sh: not found; set CARDIOBO_ROOT to the repository" >&2; exit 1; }
+source "$jobs/common.sh" train
+
+read -ra patients <<< "${CARDIOBO_PATIENTS:-patient1 patient2 patient3}"
+read -ra dataset_args <<< "${CARDIOBO_DATASET_ARGS:-}"
+read -ra train_args <<< "${CARDIOBO_TRAIN_ARGS:-}"
+samples=${CARDIOBO_SAMPLES:-120000}
+name=${CARDIOBO_VAE_NAME:-vae}
+array_indices ${#patients[@]} CARDIOBO_PATIENTS
+for i in "${indices[@]}"; do
+  dir=$out/${patients[$i]}
+  require heart "$dir/heart.h5" geometry
+  is_cardiobo dataset "$dir/train.h5" ||
+    launch 1 "$bin" dataset "$dir/heart.h5" -o "$dir/train.h5" --samples "$samples" ${dataset_args[@]+"${dataset_args[@]}"}
+  launch 1 "$bin" train "$dir/heart.h5" "$dir/train.h5" -o "$dir/$name.h5" --device "$device" --resume \
+    ${train_args[@]+"${train_args[@]}"}
+  launch 1 "$bin" encode "$dir/$name.h5" "$dir/train.h5" -o "$dir/${name}_codes.h5" --device "$device"
+done

@@ -90,3 +90,10 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME python.plot_study COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_study.py)
   set_tests_properties(python.plot_study PROPERTIES LABELS unit)
 endif()
+
+# jobs/*.slurm without SLURM, end to end on a 400-node heart (~25 s): every stage's output checked
+# with `cardiobo info`; estimate and experiment under mpirun -n 2 when MPI is built.
+add_test(NAME jobs.run_without_slurm
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/jobs/test_jobs.sh $<TARGET_FILE:cardiobo> ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(jobs.run_without_slurm PROPERTIES LABELS regression PROCESSORS 2 ENVIRONMENT
+  "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
