@@ -88,12 +88,21 @@ else()
   set(CARDIOBO_HAVE_MPI_BOOL false)
 endif()
 configure_file(cmake/build_info.cpp.in ${CMAKE_BINARY_DIR}/generated/build_info.cpp @ONLY)
+set(CARDIOBO_COMMIT_SOURCE ${CMAKE_BINARY_DIR}/generated/build_commit.cpp)
+add_custom_target(cardiobo_commit_stamp
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${CARDIOBO_COMMIT_SOURCE}
+          -P ${CMAKE_SOURCE_DIR}/cmake/commit_stamp.cmake
+  BYPRODUCTS ${CARDIOBO_COMMIT_SOURCE}
+  COMMENT "Stamping the source commit")
 
 # ---- the library ------------------------------------------------------------------------------
 file(GLOB CARDIOBO_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/io/*.cpp src/cpu/*.cpp)
-add_library(cardiobo_lib ${CARDIOBO_CORE_SOURCES} ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
-set_target_properties(cardiobo_lib PROPERTIES OUTPUT_NAME cardiobo POSITION_INDEPENDENT_CODE ON)
-target_include_directories(cardiobo_lib PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/src)
+add_library(cardiobo_lib ${CARDIOBO_CORE_SOURCES} ${CMAKE_BINARY_DIR}/generated/build_info.cpp ${CARDIOBO_COMMIT_SOURCE})
+add_dependencies(cardiobo_lib cardiobo_commit_stamp)
+set_target_properties(cardiobo_lib PROPERTIES OUTPUT_NAME cardiobo POSITION_INDEPENDENT_CODE ON EXPORT_NAME cardiobo)
+add_library(cardiobo::cardiobo ALIAS cardiobo_lib)
+target_include_directories(cardiobo_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+                                        PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(cardiobo_lib PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic>)
 if(CARDIOBO_CPU_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   include(CheckCXXCompilerFlag)
@@ -138,3 +147,27 @@ if(CARDIOBO_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# ---- install: the program, its configs, tools, jobs and docs; the library with a package config
+# so that a C++ project can find_package(cardiobo) and link cardiobo::cardiobo (examples/).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set(CARDIOBO_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/cardiobo)
+set(CARDIOBO_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/cardiobo)
+install(TARGETS cardiobo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS cardiobo_lib EXPORT cardioboTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/cardiobo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT cardioboTargets NAMESPACE cardiobo:: DESTINATION ${CARDIOBO_INSTALL_CMAKEDIR})
+configure_package_config_file(cmake/cardioboConfig.cmake.in ${CMAKE_BINARY_DIR}/cardioboConfig.cmake
+                              INSTALL_DESTINATION ${CARDIOBO_INSTALL_CMAKEDIR})
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/cardioboConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/cardioboConfig.cmake ${CMAKE_BINARY_DIR}/cardioboConfigVersion.cmake
+        DESTINATION ${CARDIOBO_INSTALL_CMAKEDIR})
+install(DIRECTORY configs/ DESTINATION ${CARDIOBO_INSTALL_DATADIR}/configs)
+install(DIRECTORY jobs/ DESTINATION ${CARDIOBO_INSTALL_DATADIR}/jobs USE_SOURCE_PERMISSIONS)
+install(DIRECTORY tools/ DESTINATION ${CARDIOBO_INSTALL_DATADIR}/tools USE_SOURCE_PERMISSIONS
+        PATTERN "__pycache__" EXCLUDE)
+install(DIRECTORY examples/ DESTINATION ${CARDIOBO_INSTALL_DATADIR}/examples)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES README.md LICENSE CITATION.cff DESTINATION ${CMAKE_INSTALL_DOCDIR})

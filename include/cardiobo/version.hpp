@@ -6,6 +6,9 @@ namespace cardiobo {
 
 /// @brief The cardiobo version, "MAJOR.MINOR.PATCH".
 const char* version_string();
+/// @brief The source it was built from: `git describe --always --dirty` at build time (a commit,
+///        "-dirty" when the tree had changes), "unknown" when built outside a git checkout.
+const char* source_commit();
 /// @brief True when the CUDA backend was compiled in.
 bool built_with_cuda();
 /// @brief True when MPI support was compiled in.

@@ -125,7 +125,7 @@ int main(int argc, char** argv) {
 
   CLI::App app{"cardiobo " + std::string(version_string()) +
                ": estimate cardiac tissue excitability from body-surface ECG (BO in a VAE latent space)"};
-  app.set_version_flag("--version", std::string("cardiobo ") + version_string() +
+  app.set_version_flag("--version", std::string("cardiobo ") + version_string() + " (commit " + source_commit() + ")" +
                                         (built_with_cuda() ? " (CUDA)" : " (CPU only)") +
                                         (built_with_mpi() ? " (MPI)" : ""));
   app.require_subcommand(1);

@@ -463,6 +463,7 @@ void write_meta(File& file, const std::string& schema, std::int64_t schema_versi
   file.set_attribute("/meta", "schema", schema);
   file.set_attribute("/meta", "schema_version", schema_version);
   file.set_attribute("/meta", "cardiobo_version", std::string(version_string()));
+  file.set_attribute("/meta", "cardiobo_commit", std::string(source_commit()));
   file.set_attribute("/meta", "created_utc", utc_now_iso8601());
   file.set_attribute("/meta", "config", config_yaml);
   file.set_attribute("/meta", "seed", static_cast<std::int64_t>(seed));

@@ -37,6 +37,8 @@ TEST(Cli, VersionAndHelpOfEverySubcommand) {
   auto version = run_cardiobo("--version");
   EXPECT_EQ(version.exit_code, 0);
   EXPECT_NE(version.output.find(version_string()), std::string::npos);
+  EXPECT_NE(version.output.find(std::string("(commit ") + source_commit() + ")"), std::string::npos) << version.output;
+  EXPECT_GT(std::string(source_commit()).size(), 0u);
   for (const std::string command : {"", "geometry ", "info ", "export "}) {
     auto help = run_cardiobo(command + "--help");
     EXPECT_EQ(help.exit_code, 0) << command;
