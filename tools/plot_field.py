@@ -10,6 +10,7 @@ Quantities and where they come from:
   repolarisation  /fields/B/repolarisation_ms  simulation file   ms
   theta           /fields/B/theta              simulation file   dimensionless
                   /best/theta                  estimate file (its best θ)
+  theta_truth     /truth/theta                 estimate file of a synthetic measurement
   segment         /heart/segment               heart or simulation file, AHA 1-17 + 18 RV
   depth           /heart/depth                 heart file        0 endocardium .. 1 epicardium
   infarct_probability  /uncertainty/infarct_probability  estimate file, or a BO-VAE run of a
@@ -81,6 +82,8 @@ QUANTITIES = {
                 "segment (AHA 17 + RV)", None, "no value"),
     "depth": ("/heart/depth", (HEART_SCHEMA,),
               "depth (0 endocardium … 1 epicardium)", "cividis", "no value"),
+    "theta_truth": ("/truth/theta", (ESTIMATE_SCHEMA,), "θ truth (dimensionless; 0.15 healthy)", "magma_r",
+                    "no value"),
     "infarct_probability": ("/uncertainty/infarct_probability", (ESTIMATE_SCHEMA, EXPERIMENT_SCHEMA),
                             "P(infarct) (posterior over z)", "viridis", "no value"),
 }

@@ -35,6 +35,7 @@ except ImportError as error:
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TOOLS = os.path.join(ROOT, "tools")
+REPORT = os.path.join(TOOLS, "report.py")
 PLOT_STUDY = os.path.join(TOOLS, "plot_study.py")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SEED = 20261214
@@ -198,6 +199,22 @@ class PlotStudyTests(unittest.TestCase):
         result = run(folder)
         self.assert_pngs(result, folder, ["study_metrics.png", "study_theta_small-lateral.png",
                                           "study_theta_gen-0.png"])
+
+    def test_study_report_is_one_page_with_the_tables_and_figures(self):
+        folder = path("report_study")
+        shutil.copytree(path("study"), folder)
+        with open(os.path.join(folder, "summary.md"), "w") as f:
+            f.write("# Study ci\n\n| method | Dice |\n|---|---|\n| fs | 0.41 ± 0.1 |\n\nPaired tests.\n")
+        page = path("study.html")
+        result = subprocess.run([sys.executable, REPORT, folder, "-o", page], capture_output=True, text=True,
+                                timeout=300)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        with open(page, encoding="utf-8") as f:
+            html = f.read()
+        self.assertIn("<th>method</th><th>Dice</th>", html)
+        self.assertIn("<td>0.41 ± 0.1</td>", html)
+        self.assertEqual(html.count('src="data:image/png;base64,'), 3)  # metrics + θ of two cases
+        self.assertFalse(os.path.exists(page + ".tmp"))
 
     def test_chosen_case_and_output_dir(self):
         out = path("figures", "nested")

@@ -264,6 +264,34 @@ TEST_F(CliEstimate, FitsAnImportedRecordingOfSomeElectrodes) {
   EXPECT_EQ(-sum, trace.values(best)) << "best evaluation " << best;
 }
 
+TEST_F(CliEstimate, ReportIsOneSelfContainedPageWhoseFitReproducesTheMisfit) {
+  // tools/report.py simulates the estimate's θ again with the estimate's own forward config: the
+  // misfit of that fit must be the one the estimate recorded (up to the order the ECG sums run
+  // in a batch of one instead of the batch the best point was simulated in: 1e-6 relative).
+  const std::string out = dir + "/reported.h5", page = dir + "/reported.html";
+  const auto run = run_cardiobo(estimate(out, "--budget 8 --batch 2 --seed 5"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto report = test::run_command("/usr/bin/python3 " + test::source_path("tools/report.py") + " " + out +
+                                        " -o " + page + " --cardiobo " + CARDIOBO_EXECUTABLE + " --vae " + vae);
+  ASSERT_EQ(report.exit_code, 0) << report.output;
+  const std::string html = file_bytes(page);
+  long images = 0;
+  for (size_t at = html.find("data:image/png;base64,"); at != std::string::npos; at = html.find("data:image/png;base64,", at + 1)) {
+    ++images;
+  }
+  EXPECT_EQ(images, 6) << "fitted ECG, θ, truth, P(infarct), BO trace, latent search";
+  EXPECT_EQ(html.find("not drawn"), std::string::npos) << report.output;
+  const std::string fit_mark = "simulated again: ‖Y − Ŷ‖² = ", recorded_mark = "the estimate recorded ";
+  const size_t fit_at = html.find(fit_mark), recorded_at = html.find(recorded_mark);
+  ASSERT_NE(fit_at, std::string::npos) << report.output;
+  ASSERT_NE(recorded_at, std::string::npos);
+  const double fitted = std::stod(html.substr(fit_at + fit_mark.size()));
+  const double recorded = std::stod(html.substr(recorded_at + recorded_mark.size()));
+  const double best = -h5::File::open_read(out).attribute_double("/best", "value");
+  EXPECT_NEAR(recorded, best, 1e-8 * best) << "printed to 9 digits";
+  EXPECT_NEAR(fitted, recorded, 1e-5 * recorded);
+}
+
 TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
   const std::string out = dir + "/est.h5";
   const Measurement good = read_measurement(measured);
