@@ -32,6 +32,23 @@ std::string unknown_subcommand_or(const CLI::App& app, int argc, char** argv, co
   return "unknown subcommand '" + word + "'; one of " + names;
 }
 
+/// An argument no option took, when a required option is also missing: CLI11 checks the
+/// requirements before the extras, so `geometry --frob` would otherwise say "--output is
+/// required" and hide the typo that matters.
+std::string unknown_argument_or(const CLI::App& app, const std::string& message) {
+  for (const CLI::App* at = &app; at != nullptr;) {
+    const std::vector<std::string> extra = at->remaining();
+    if (!extra.empty()) {
+      return "unknown argument '" + extra.front() + "'" + (at == &app ? "" : " for '" + at->get_name() + "'") +
+             " (and " + message + ")";
+    }
+    const CLI::App* deeper = nullptr;
+    for (const CLI::App* sub : at->get_subcommands()) deeper = sub;
+    at = deeper;
+  }
+  return message;
+}
+
 }  // namespace
 
 void add_common_options(CLI::App& command, CommonOptions& options, const std::string& config_help,
@@ -159,6 +176,11 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {  // --help, --help-all, --version
     return world.is_root() ? app.exit(e) : 0;
+  } catch (const CLI::RequiredError& e) {
+    const std::string subcommand = app::unknown_subcommand_or(app, argc, argv, e.what());
+    const std::string message = subcommand != e.what() ? subcommand : app::unknown_argument_or(app, e.what());
+    if (world.is_root()) std::cerr << "cardiobo: error: " << message << " (see --help)\n";
+    return 2;
   } catch (const CLI::ParseError& e) {
     // The same one-line form as every other error; --help says what is accepted.
     if (world.is_root()) std::cerr << "cardiobo: error: " << app::unknown_subcommand_or(app, argc, argv, e.what()) << " (see --help)\n";

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <map>
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "cardiobo/error.hpp"
@@ -23,12 +24,18 @@ Eigen::Vector3d azimuth_direction(double phi_deg) {
   return Eigen::Vector3d(-std::sin(phi), std::cos(phi), 0.0);
 }
 
-/// The torso surface point seen from the torso's vertical axis at height z, at azimuth φ.
-SurfacePoint surface_at(const TriangleMesh& torso, double z, double phi_deg) {
+/// The torso surface point seen from the torso's vertical axis at height z, at azimuth φ; the
+/// error names @p what was being placed, at which height relative to the heart, and the torso's
+/// vertical extent, so that the config key to change is clear.
+SurfacePoint surface_at(const TriangleMesh& torso, double z, double phi_deg, const std::string& what, double heart_z) {
   auto hit = intersect_ray(torso, Eigen::Vector3d(0.0, 0.0, z), azimuth_direction(phi_deg));
   if (!hit) {
-    throw InputError("electrodes: no torso surface at height " + std::to_string(z) + " mm, azimuth " +
-                     std::to_string(phi_deg) + "°; is the heart placed inside the torso?");
+    throw InputError(fmt::format(
+        "electrodes: {}: no torso surface at height {:.1f} mm (heart centre {:+.1f} mm), azimuth {:g}°; the torso "
+        "spans z = {:.1f} … {:.1f} mm: bring electrodes.band_top_mm / band_bottom_mm (or precordial_height_mm) "
+        "inside it, name the electrodes RA, LA, LL, V1…V6 in an imported electrode file, or check that the heart "
+        "is placed inside the torso",
+        what, z, z - heart_z, phi_deg, torso.vertices.col(2).minCoeff(), torso.vertices.col(2).maxCoeff()));
   }
   return *hit;
 }
@@ -79,8 +86,8 @@ Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& co
       const double z = heart_z + config.band_top_mm - fraction * (config.band_top_mm - config.band_bottom_mm);
       for (int c = 0; c < columns; ++c) {
         const double phi = columns > 1 ? phi_first + (phi_last - phi_first) * c / (columns - 1) : 0.5 * (phi_first + phi_last);
-        points.push_back(surface_at(torso, z, phi));
         names.push_back(numbered(prefix, ++number));
+        points.push_back(surface_at(torso, z, phi, "grid electrode " + names.back(), heart_z));
       }
     }
   };
@@ -93,7 +100,8 @@ Electrodes place_electrodes(const TriangleMesh& torso, const ElectrodeConfig& co
                          {"LA", config.band_top_mm + 15.0, 60.0},
                          {"LL", config.band_bottom_mm - 30.0, 40.0}};
   for (const auto& limb : limbs) {
-    points.push_back(surface_at(torso, heart_z + limb.height_mm, limb.azimuth_deg));
+    points.push_back(surface_at(torso, heart_z + limb.height_mm, limb.azimuth_deg,
+                                std::string("limb electrode ") + limb.name, heart_z));
     names.push_back(limb.name);
   }
   return electrodes_at(torso, names, points);
@@ -141,10 +149,10 @@ TwelveLead derive_twelve_lead(const TriangleMesh& torso, const Electrodes& elect
     if (s < 3) {
       const double height = s < 2 ? config.band_top_mm + 15.0 : config.band_bottom_mm - 30.0;
       const double azimuth = s == 0 ? -60.0 : (s == 1 ? 60.0 : 40.0);
-      target = surface_at(torso, heart_z + height, azimuth).point;
+      target = surface_at(torso, heart_z + height, azimuth, "12-lead site " + site_name, heart_z).point;
     } else {
       const Site& site = precordial[s - 3];
-      target = surface_at(torso, heart_z + site.height_mm, site.azimuth_deg).point;
+      target = surface_at(torso, heart_z + site.height_mm, site.azimuth_deg, "12-lead site " + site_name, heart_z).point;
     }
     long best = 0;
     (electrodes.positions.rowwise() - target.transpose()).rowwise().squaredNorm().minCoeff(&best);

@@ -49,6 +49,10 @@ TEST(Cli, VersionAndHelpOfEverySubcommand) {
   EXPECT_NE(unknown.exit_code, 0);
   EXPECT_NE(unknown.output.find("unknown subcommand 'frobnicate'; one of geometry, info"), std::string::npos) << unknown.output;
   EXPECT_NE(run_cardiobo("").output.find("A subcommand is required"), std::string::npos);
+  // A typo is named even when a required option is missing too.
+  const auto typo = run_cardiobo("geometry --frob");
+  EXPECT_NE(typo.exit_code, 0);
+  EXPECT_NE(typo.output.find("unknown argument '--frob'"), std::string::npos) << typo.output;
   // --set's example is a key of the config the command reads, so that it works as shown.
   EXPECT_NE(run_cardiobo("geometry --help").output.find("--set heart.lv.wall_mm=12"), std::string::npos);
   for (const std::string command : {"prepare", "simulate", "synth", "estimate", "experiment", "bench simulate", "bench integrator"}) {
@@ -179,6 +183,16 @@ TEST_F(CliBadInput, ContradictoryKeys) {
       {"bad.yaml:2: heart.base_height_mm: the base plane must cut the LV cavity"}, dir + "/o.h5");
   expect_clean_failure("geometry --config " + config_with("heart:\n  nodes: 900\n  nodes: 800\n") + " -o " + dir + "/o.h5",
                        {"bad.yaml:3: heart.nodes: duplicate key"}, dir + "/o.h5");
+}
+
+TEST_F(CliBadInput, ElectrodesAboveTheTorsoNameTheSiteTheKeyAndTheTorsosExtent) {
+  // The default torso ends some 300 mm above the heart: a band 900 mm up misses it.
+  const std::string line = expect_clean_failure("geometry --nodes 400 --set electrodes.band_top_mm=900 -o " + dir + "/o.h5",
+                                                {"electrodes: grid electrode A01: no torso surface at height",
+                                                 "(heart centre +900.0 mm)", "the torso spans z = ",
+                                                 "electrodes.band_top_mm"},
+                                                dir + "/o.h5");
+  EXPECT_EQ(line.find("nan"), std::string::npos) << line;
 }
 
 TEST_F(CliBadInput, ExistingOutputSurvivesAFailedRun) {
