@@ -3,7 +3,8 @@
 # with a demo-size VAE: geometry, the forward model's operators, a simulation of a healthy heart
 # and an anteroseptal infarct with the 12-lead ECG and the activation map as PNG; then the VAE's
 # training set and training, a synthetic 120-lead measurement of an inferior infarct at 20 dB and
-# its BO-VAE estimate (ei-post1, 105 evaluations) with the convergence and latent-search figures.
+# its BO-VAE estimate (ei-post1, 105 evaluations) with the convergence and latent-search figures
+# and its one-page report (measured vs fitted ECG, maps, trace, settings).
 # Ends with the estimate's Dice, RMSE and evaluations. Everything lands in out/demo/ (HDF5 + XDMF for
 # ParaView). About 4 minutes on two CPU cores after the build (docs/results.md).
 set -euo pipefail
@@ -34,6 +35,7 @@ $cardiobo synth out/demo/patient1.h5 --infarct "segments=3,4,9,10 theta=0.5" --s
 wait "$training"
 $cardiobo estimate out/demo/patient1.h5 out/demo/vae.h5 --ecg out/demo/measured.h5 -o out/demo/estimate.h5
 $python tools/plot_bo.py out/demo/estimate.h5 -o out/demo/convergence.png --vae out/demo/vae.h5 --search out/demo/search.png
+$python tools/report.py out/demo/estimate.h5 -o out/demo/estimate.html --vae out/demo/vae.h5
 $python - <<'EOF'
 import h5py
 metrics = h5py.File("out/demo/estimate.h5", "r")["metrics"].attrs
@@ -42,4 +44,4 @@ print(f"demo: estimate of the inferior infarct ({100 * metrics['truth_infarct_fr
       f"{metrics['seconds_total']:.0f} s")
 EOF
 echo "demo: $((SECONDS - start)) s after the build; open out/demo/patient1.xdmf, out/demo/simulation.xdmf and" \
-  "out/demo/estimate.xdmf in ParaView; figures in out/demo/*.png"
+  "out/demo/estimate.xdmf in ParaView; figures in out/demo/*.png; the estimate's report: out/demo/estimate.html"
