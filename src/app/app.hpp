@@ -34,6 +34,15 @@ void add_common_options(CLI::App& command, CommonOptions& options,
 /// @p config_note follows the --config help.
 void add_forward_model_options(CLI::App& command, CommonOptions& options, const std::string& config_note = "");
 
+/// InputError "<output>: is <input>, an input of this run; choose another output name" when any
+/// of @p outputs is the same file as any of @p inputs — the same file, through links and other
+/// spellings of its path (std::filesystem::equivalent), not just the same name. Empty paths and
+/// outputs that do not exist yet are skipped. Every command calls it before it writes.
+void refuse_outputs_over_inputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs);
+
+/// The XDMF written beside an HDF5 output ("<stem>.xdmf"): an output too.
+std::string xdmf_beside(const std::string& h5_path);
+
 /// --set values as overrides (ConfigError for a malformed one).
 std::vector<ConfigOverride> overrides_of(const CommonOptions& options);
 

@@ -28,10 +28,7 @@ struct DatasetCommandOptions {
 int run_dataset(const DatasetCommandOptions& options) {
   const Communicator world = Communicator::world();
   validate_dataset_options(options.dataset);
-  std::error_code ec;
-  if (std::filesystem::exists(options.output, ec) && std::filesystem::equivalent(options.output, options.heart_file, ec)) {
-    throw InputError(options.output + ": is the heart file; choose another output name");
-  }
+  refuse_outputs_over_inputs({options.output}, {options.heart_file});
   // Every rank checks what it reads and where rank 0 will write, so that a bad input stops all
   // of them before the gather rather than leaving some waiting for the others.
   { const AtomicOutput probe(options.output); }
@@ -58,6 +55,7 @@ int run_dataset(const DatasetCommandOptions& options) {
   start = std::chrono::steady_clock::now();
   write_dataset(options.output, dataset, options.heart_file, geometry.name);
   const double write_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::error_code ec;
   const double megabytes = static_cast<double>(std::filesystem::file_size(options.output, ec)) / 1e6;
   spdlog::info("wrote {} ({:.1f} MB, {:.2f} bytes per node-sample) in {:.2f} s", options.output, megabytes,
                1e6 * megabytes / (static_cast<double>(dataset.samples()) * static_cast<double>(heart.size())), write_s);

@@ -45,6 +45,7 @@ int run_ecg_import(EcgImportCommand& command) {
   const ForwardConfig config =
       read_forward_config(load_config(command.common, overrides_of(command.common), DefaultConfig::Simulation));
   if (!Communicator::world().is_root()) return 0;
+  refuse_outputs_over_inputs({command.output}, {command.heart_file, command.recording_file});
   { const AtomicOutput probe(command.output); }
   command.table.ms_per_time_unit = command.time_units == "s" ? 1000.0 : 1.0;
   command.import.millivolts_per_unit = millivolts_per(command.units);
@@ -78,6 +79,7 @@ struct EcgExportCommand {
 
 int run_ecg_export(const EcgExportCommand& command) {
   if (!Communicator::world().is_root()) return 0;
+  refuse_outputs_over_inputs({command.output}, {command.input});
   { const AtomicOutput probe(command.output); }
   const h5::File file = h5::File::open_read(command.input);
   const std::string schema = h5::read_meta(file).schema;

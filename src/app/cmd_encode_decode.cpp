@@ -45,15 +45,6 @@ struct DecodeCommandOptions {
   std::string device = "auto";
 };
 
-void refuse_output_over_input(const std::string& output, const std::vector<std::string>& inputs) {
-  std::error_code ec;
-  for (const std::string& input : inputs) {
-    if (!input.empty() && std::filesystem::exists(output, ec) && std::filesystem::equivalent(output, input, ec)) {
-      throw InputError(output + ": is an input of this run; choose another output name");
-    }
-  }
-}
-
 /// "0.3,-1.2" (or "0.3 -1.2") as d numbers; InputError naming @p source (the flag, or file:line).
 std::vector<double> parse_point(const std::string& text, long dimension, const std::string& source) {
   std::vector<double> z;
@@ -114,7 +105,7 @@ int run_encode(const EncodeCommandOptions& options, const Device& device) {
     throw InputError("encode: give either a dataset file or --theta FILE");
   }
   const std::string& input = options.dataset_file.empty() ? options.theta_file : options.dataset_file;
-  refuse_output_over_input(options.output, {options.vae_file, input});
+  refuse_outputs_over_inputs({options.output}, {options.vae_file, input});
   { const AtomicOutput probe(options.output); }
   const VaeFile vae = read_vae_file(options.vae_file);
   const VaeNormalisation& normalisation = vae.state.normalisation;
@@ -170,7 +161,7 @@ int run_decode(const DecodeCommandOptions& options, const Device& device) {
   if (options.points.empty() && options.points_file.empty()) {
     throw InputError("decode: give at least one --z point, e.g. --z \"0.3,-1.2\", or a --z-file");
   }
-  refuse_output_over_input(options.output, {options.heart_file, options.vae_file, options.points_file});
+  refuse_outputs_over_inputs({options.output}, {options.heart_file, options.vae_file, options.points_file});
   { const AtomicOutput probe(options.output); }
   const Geometry geometry = read_geometry(options.heart_file);
   const VaeFile vae = read_vae_file(options.vae_file);

@@ -79,16 +79,17 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
   if (command.initial < 0) throw InputError("--initial " + std::to_string(command.initial) + ": must be at least 1");
 
   if (comm.is_root()) {
-    std::error_code ec;
-    for (const std::string& path : {command.output, checkpoint_path(command.output)}) {
-      for (const std::string& input : {command.heart_file, command.vae_file, command.ecg_file, command.truth_file}) {
-        if (!input.empty() && std::filesystem::exists(path, ec) && std::filesystem::equivalent(path, input, ec)) {
-          throw InputError(path + ": is an input of this run; choose another output name");
-        }
-      }
-    }
+    refuse_outputs_over_inputs({command.output, checkpoint_path(command.output), xdmf_beside(command.output)},
+                               {command.heart_file, command.vae_file, command.ecg_file, command.truth_file});
     // A bad output folder is found before the optimisation, not after it.
     const AtomicOutput probe(command.output);
+    // An earlier run's checkpoint is kept unless the user says what to do with it (as train does).
+    std::error_code ec;
+    if (!command.resume && std::filesystem::exists(checkpoint_path(command.output), ec)) {
+      throw InputError(checkpoint_path(command.output) +
+                       ": a checkpoint of an earlier run exists; pass --resume to continue it, or delete it to start "
+                       "afresh");
+    }
   }
 
   setup->geometry = read_geometry(command.heart_file);

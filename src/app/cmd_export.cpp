@@ -25,6 +25,10 @@ int run_export(const ExportOptions& options) {
   if (options.opencarp_base.empty() && options.torso_path.empty() && options.electrodes_path.empty()) {
     throw InputError("export: nothing to do; give --opencarp, --torso and/or --electrodes");
   }
+  const std::string& base = options.opencarp_base;
+  refuse_outputs_over_inputs({base.empty() ? "" : base + ".pts", base.empty() ? "" : base + ".elem",
+                              base.empty() ? "" : base + ".lon", options.torso_path, options.electrodes_path},
+                             {options.file});
   const Geometry geometry = read_geometry(options.file);
   if (!options.opencarp_base.empty()) {
     write_opencarp(options.opencarp_base, to_opencarp(geometry.heart));

@@ -51,6 +51,11 @@ int run_geometry(const GeometryOptions& options) {
 
   // One heart file per run: rank 0 builds and writes it; other ranks of an MPI job have nothing to do.
   if (!Communicator::world().is_root()) return 0;
+  const ImportConfig& import = config.import;
+  const std::string mesh = import.heart_mesh;
+  refuse_outputs_over_inputs({options.output, xdmf_beside(options.output)},
+                             {mesh.empty() ? "" : mesh + ".pts", mesh.empty() ? "" : mesh + ".elem",
+                              mesh.empty() ? "" : mesh + ".lon", import.torso_surface, import.electrodes_csv});
   const auto start = std::chrono::steady_clock::now();
   spdlog::info("building geometry '{}' (seed {})", config.name, config.seed);
   const Geometry geometry = build_geometry(config, read_geometry_imports(config.import));

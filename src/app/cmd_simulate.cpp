@@ -47,12 +47,7 @@ int run_simulate(const SimulateOptions& options, const Device& device) {
   if (options.theta_file.empty() == !by_spec) {
     throw InputError("simulate: give either --theta FILE, or --healthy and/or --infarct SPEC (repeatable)");
   }
-  std::error_code ec;
-  for (const std::string& input : {options.heart_file, options.theta_file}) {
-    if (!input.empty() && std::filesystem::exists(options.output, ec) && std::filesystem::equivalent(options.output, input, ec)) {
-      throw InputError(options.output + ": is an input of this run; choose another output name");
-    }
-  }
+  refuse_outputs_over_inputs({options.output, xdmf_beside(options.output)}, {options.heart_file, options.theta_file});
   { const AtomicOutput probe(options.output); }  // a bad output folder is found before the run, not after it
   const Geometry geometry = read_geometry(options.heart_file);
   const PreparedHeart prepared = read_prepared(options.heart_file);

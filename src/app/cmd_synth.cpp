@@ -36,6 +36,7 @@ int run_synth(const SynthOptions& options, const Device& device) {
   if (options.theta_file.empty() == options.infarct.empty()) {
     throw InputError("synth: give either --theta FILE or --infarct SPEC");
   }
+  refuse_outputs_over_inputs({options.output}, {options.heart_file, options.theta_file});
   { const AtomicOutput probe(options.output); }
   const Geometry geometry = read_geometry(options.heart_file);
   const PreparedHeart prepared = read_prepared(options.heart_file);

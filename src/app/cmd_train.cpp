@@ -143,11 +143,7 @@ int run_train(const TrainCommandOptions& options, const Device& device) {
   architecture.likelihood = parse_vae_likelihood(options.likelihood, "--likelihood");
   std::error_code ec;
   const std::string checkpoint = checkpoint_path(options.output);
-  for (const std::string& input : {options.heart_file, options.dataset_file}) {
-    if (std::filesystem::exists(options.output, ec) && std::filesystem::equivalent(options.output, input, ec)) {
-      throw InputError(options.output + ": is an input of this run; choose another output name");
-    }
-  }
+  refuse_outputs_over_inputs({options.output, checkpoint}, {options.heart_file, options.dataset_file});
   // A bad output folder is found now, not after hours of training.
   { const AtomicOutput probe(options.output); }
   { const AtomicOutput probe(checkpoint); }

@@ -76,6 +76,23 @@ void add_device_option(CLI::App& command, std::string& request) {
   command.add_option("--device", request, "Compute device: auto, cpu or cuda")->capture_default_str();
 }
 
+void refuse_outputs_over_inputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs) {
+  std::error_code ec;
+  for (const std::string& output : outputs) {
+    if (output.empty() || !std::filesystem::exists(output, ec)) continue;
+    for (const std::string& input : inputs) {
+      if (!input.empty() && std::filesystem::equivalent(output, input, ec)) {
+        throw InputError(output + ": is " + (input == output ? "an input" : input + ", an input") +
+                         " of this run; choose another output name");
+      }
+    }
+  }
+}
+
+std::string xdmf_beside(const std::string& h5_path) {
+  return std::filesystem::path(h5_path).replace_extension(".xdmf").string();
+}
+
 std::vector<ConfigOverride> overrides_of(const CommonOptions& options) {
   std::vector<ConfigOverride> overrides;
   for (const auto& text : options.set_options) overrides.push_back(parse_override(text));

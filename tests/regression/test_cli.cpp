@@ -185,6 +185,18 @@ TEST_F(CliBadInput, ContradictoryKeys) {
                        {"bad.yaml:3: heart.nodes: duplicate key"}, dir + "/o.h5");
 }
 
+TEST_F(CliBadInput, OutputsThatAreInputsAreRefusedAndTheInputsKept) {
+  const std::string heart = dir + "/g.h5", torso = dir + "/torso.obj";
+  ASSERT_EQ(run_cardiobo("geometry -q --nodes 400 -o " + heart).exit_code, 0);
+  ASSERT_EQ(run_cardiobo("export -q " + heart + " --torso " + torso).exit_code, 0);
+  const std::string heart_bytes = test::file_bytes(heart), torso_bytes = test::file_bytes(torso);
+  expect_clean_failure("export " + heart + " --electrodes " + heart, {heart + ": is an input of this run"});
+  expect_clean_failure("geometry --nodes 400 --set import.torso_surface=" + torso + " -o " + torso,
+                       {torso + ": is an input of this run"});
+  EXPECT_TRUE(test::file_bytes(heart) == heart_bytes) << "the heart was changed";
+  EXPECT_TRUE(test::file_bytes(torso) == torso_bytes) << "the torso was changed";
+}
+
 TEST_F(CliBadInput, ElectrodesAboveTheTorsoNameTheSiteTheKeyAndTheTorsosExtent) {
   // The default torso ends some 300 mm above the heart: a band 900 mm up misses it.
   const std::string line = expect_clean_failure("geometry --nodes 400 --set electrodes.band_top_mm=900 -o " + dir + "/o.h5",

@@ -93,7 +93,7 @@ TEST_F(CliDataset, BadInputFailsWithOneLineAndNoOutput) {
   expect_clean_failure(run + " --samples many", {"--samples"}, out);
   expect_clean_failure("dataset " + heart + " -o " + dir + "/no/such/folder/train.h5", {"does not exist"},
                        dir + "/no/such/folder/train.h5");
-  expect_clean_failure("dataset " + heart + " -o " + heart, {"is the heart file"});
+  expect_clean_failure("dataset " + heart + " -o " + heart, {"is an input of this run"});
   EXPECT_EQ(read_geometry(heart).heart.size(), read_geometry(heart).heart.nodes.rows()) << "heart damaged";
 }
 

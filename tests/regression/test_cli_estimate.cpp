@@ -334,6 +334,9 @@ TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
   auto run = run_cardiobo(estimate(out, "--budget 6 --batch 1"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const std::string finished = file_bytes(out), saved = file_bytes(checkpoint);
+  // Nor is it overwritten by a run that does not say --resume.
+  expect_clean_failure(estimate(out, "--budget 6 --batch 1"), {checkpoint, "a checkpoint of an earlier run exists"});
+  EXPECT_EQ(file_bytes(checkpoint), saved);
   expect_clean_failure(estimate(out, "--budget 8 --batch 2 --resume"), {checkpoint, "/options@batch_size"});
   expect_clean_failure(estimate(out, "--budget 8 --seed 2 --resume"), {checkpoint, "/options@seed"});
   expect_clean_failure(estimate(out, "--budget 8 --resume --set model.k=8.5"), {checkpoint, "/inputs@forward_config"});

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/infarct.hpp"
@@ -70,6 +71,16 @@ TEST_F(CliSynth, BadInputFailsCleanly) {
   test::expect_clean_failure("synth " + heart + kInfarct + kShort + " -o " + dir + "/missing/out.h5", {"missing"});
   test::expect_clean_failure("synth " + test::shared_prepared_heart().geometry + kInfarct + kShort + " -o " + out,
                              {"/operators"}, out);
+
+  // An output that is the heart, by its name or through a link, is refused and the heart kept.
+  const std::string copy = dir + "/heart.h5", link = dir + "/link.h5";
+  std::filesystem::copy_file(heart, copy, std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::remove(link);
+  std::filesystem::create_symlink(copy, link);
+  const std::string before = test::file_bytes(copy);
+  test::expect_clean_failure("synth " + copy + kInfarct + kShort + " -o " + copy, {copy + ": is an input of this run"});
+  test::expect_clean_failure("synth " + copy + kInfarct + kShort + " -o " + link, {link + ": is " + copy + ", an input"});
+  EXPECT_TRUE(test::file_bytes(copy) == before) << "the heart was changed";
 }
 
 }  // namespace
