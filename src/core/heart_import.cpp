@@ -10,6 +10,7 @@
 #include <set>
 
 #include <Eigen/Eigenvalues>
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "cardiobo/error.hpp"
@@ -198,6 +199,12 @@ Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const Fib
   // surface's: cast along the area-weighted mean normal of the faces within two spacings. A ray
   // that meets the mesh again within two spacings has found a void inside the wall or a
   // neighbouring step, not a cavity: such faces belong to no surface.
+  // The septum lies between the two cavities and has no epicardium: a septal face on its RV side
+  // whose ray leaves the mesh has passed through a gap in, or beside, an RV free wall too thin to
+  // be meshed whole (a wall under about two spacings gets few or no elements). Such faces are Epi
+  // until the frame and the base are known, and then RV endocardium when they face away from the
+  // long axis (see below).
+  std::vector<std::uint8_t> septal_ray_leaves(faces.size(), 0);
   const KdTree centre_tree(centres);
   const double reach = 2.0 * heart.spacing_mm;
   Points smooth_normals(normals.rows(), 3);
@@ -214,12 +221,15 @@ Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const Fib
     smooth.normalize();
     smooth_normals.row(f) = smooth.transpose();
     const auto hit = intersect_ray(boundary, centre + 1e-6 * heart.spacing_mm * smooth, smooth);
-    if (!hit) continue;
+    const Region own = element_region[static_cast<size_t>(faces[f].tet)];
+    if (!hit) {
+      septal_ray_leaves[static_cast<size_t>(f)] = own == Region::Septum;
+      continue;
+    }
     if (hit->distance < reach) {
       kind[static_cast<size_t>(f)] = Void;
       continue;
     }
-    const Region own = element_region[static_cast<size_t>(faces[f].tet)];
     const Region across = element_region[static_cast<size_t>(faces[static_cast<size_t>(hit->triangle)].tet)];
     if (own == Region::RV) {
       kind[static_cast<size_t>(f)] = RvEndo;
@@ -276,10 +286,39 @@ Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const Fib
       kind[f] = Base;
     }
   }
+  // A septal face whose ray left the mesh and that is not base: on the RV side (its normal points
+  // away from the long axis) it is RV endocardium; on the LV side its ray left through the open
+  // base, and it stays Epi as for any other wall.
+  long septal_rv_faces = 0;
+  for (size_t f = 0; f < faces.size(); ++f) {
+    if (!septal_ray_leaves[f] || kind[f] != Epi) continue;
+    const Eigen::Vector3d p = heart.frame.to_heart(centres.row(static_cast<long>(f)).transpose());
+    const Eigen::Vector3d m = heart.frame.axes.transpose() * smooth_normals.row(static_cast<long>(f)).transpose();
+    if (m.x() * p.x() + m.y() * p.y() > 0.0) {
+      kind[f] = RvEndo;
+      ++septal_rv_faces;
+    }
+  }
   std::array<std::set<long>, 3> surface_nodes;
   for (size_t f = 0; f < faces.size(); ++f) {
     if (kind[f] == Base || kind[f] == Void) continue;
     for (auto v : faces[f].nodes) surface_nodes[kind[f]].insert(v);
+  }
+  if (surface_nodes[RvEndo].empty()) {
+    // Only RV free-wall faces that look across the RV cavity, and septal faces not facing the LV
+    // cavity, give RV endocardium; a free wall without elements and a septum tagged as LV give none.
+    long rv_elements = 0, septal_elements = 0, unmeshed = 0;
+    for (const Region r : element_region) {
+      rv_elements += r == Region::RV;
+      septal_elements += r == Region::Septum;
+    }
+    for (const auto& v : votes) unmeshed += v[0] + v[1] + v[2] == 0;
+    throw InputError(fmt::format(
+        "{}: found no RV endocardium on the mesh boundary: no boundary face of its {} RV and {} septal elements faces the "
+        "RV cavity ({} of {} nodes are in no element); the RV wall is probably thinner than about two mesh spacings "
+        "(median spacing {:.1f} mm), or the septum is tagged as LV: mesh the RV wall at least two elements thick (a "
+        "cardiobo export: more --nodes) or tag the septum (import.septum_tags)",
+        elem_file, rv_elements, septal_elements, unmeshed, n, heart.spacing_mm));
   }
   for (int s = 0; s < 3; ++s) {
     if (surface_nodes[s].empty()) {
@@ -287,6 +326,9 @@ Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const Fib
       throw InputError(elem_file + ": found no " + std::string(names[s]) + " on the mesh boundary");
     }
   }
+  spdlog::debug("surfaces: {} LV endocardial, {} RV endocardial, {} epicardial nodes; {} RV endocardial faces are septal "
+                "faces whose ray left the mesh", surface_nodes[LvEndo].size(), surface_nodes[RvEndo].size(),
+                surface_nodes[Epi].size(), septal_rv_faces);
   auto points_of = [&](const std::set<long>& ids) {
     Points p(static_cast<long>(ids.size()), 3);
     long r = 0;

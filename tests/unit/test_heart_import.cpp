@@ -30,9 +30,9 @@ struct ImportCase {
 /// The generator's lattice mesh has a staircase boundary and, where a wall is under three spacings
 /// thick, gaps between its tetrahedra; every surface-derived quantity differs from the analytic one
 /// by O(h / wall). 12 k nodes (h ≈ 2.4 mm, four nodes across the LV wall) keeps that small.
-ImportCase exported_heart(bool with_fibres, long nodes = 12000) {
+ImportCase exported_heart(bool with_fibres, long nodes = 12000, const std::string& patient = "patient1") {
   ImportCase c;
-  c.config = read_geometry_config(ConfigNode::load(test::source_path("configs/hearts/patient1.yaml")), "");
+  c.config = read_geometry_config(ConfigNode::load(test::source_path("configs/hearts/" + patient + ".yaml")), "");
   c.config.heart.target_nodes = nodes;
   c.generated = generate_heart(c.config.heart, c.config.seed);
   c.base = test::scratch_dir() + "/heart";
@@ -140,6 +140,55 @@ TEST(HeartImport, MillimetreUnitsAreHonoured) {
   c.config.import.heart_units = "mm";
   const Heart imported = import_heart(c);
   EXPECT_LT((imported.nodes - c.generated.nodes).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+/// At 600 nodes (h = 4.8–6.5 mm) the RV free wall (3.5–5 mm) is under a spacing thick: 8–15 elements
+/// are RV-tagged, and most free-wall nodes are in none. The septum's RV side then looks through
+/// the missing free wall, and its rays leave the mesh; it must still be found as RV endocardium
+/// (patient2 at 600 nodes once failed with "found no RV endocardium", and patient1 and patient3
+/// found an RV endocardium of only 1–3 faces, so that their septal depth was wrong).
+TEST(HeartImport, SeptumFacesTheRvThroughAnUnmeshedFreeWall) {
+  for (const char* patient : {"patient1", "patient2", "patient3"}) {
+    SCOPED_TRACE(patient);
+    const ImportCase c = exported_heart(true, 600, patient);
+    Heart imported;
+    try {
+      imported = import_heart(c);
+    } catch (const InputError& e) {
+      ADD_FAILURE() << e.what();
+      continue;
+    }
+    std::vector<double> septal_error;
+    for (long i = 0; i < imported.size(); ++i) {
+      if (c.generated.region[static_cast<size_t>(i)] != static_cast<std::uint8_t>(Region::Septum)) continue;
+      septal_error.push_back(std::abs(imported.depth[static_cast<size_t>(i)] - c.generated.depth[static_cast<size_t>(i)]));
+    }
+    std::sort(septal_error.begin(), septal_error.end());
+    const double median = septal_error[septal_error.size() / 2];
+    std::printf("%s at %ld nodes: median septal depth difference %.3f\n", patient, imported.size(), median);
+    // Septal depth runs from the LV endocardium (0) to the RV endocardium (1). With only a few RV
+    // endocardial faces it was 0.36–0.40; with the septum's RV side found, 0.24–0.29.
+    EXPECT_LT(median, 0.32);
+  }
+}
+
+TEST(HeartImport, NoRvEndocardiumSaysWhatTheMeshLacks) {
+  // The same coarse mesh with the septum tagged as LV: no face of an RV or septal element faces
+  // the RV cavity, and the error says why and what to do.
+  ImportCase c = exported_heart(true, 600, "patient2");
+  c.config.import.lv_tags = {1, 3};
+  c.config.import.septum_tags = {};
+  try {
+    import_heart(c);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("heart.elem: found no RV endocardium on the mesh boundary: no boundary face of its"), std::string::npos)
+        << message;
+    EXPECT_NE(message.find("thinner than about two mesh spacings"), std::string::npos) << message;
+    EXPECT_NE(message.find("import.septum_tags"), std::string::npos) << message;
+    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+  }
 }
 
 TEST(HeartImport, UnknownTagAndMissingElementsAreNamed) {
