@@ -1,6 +1,8 @@
 #include "cardiobo/io/atomic_file.hpp"
 
+#include <atomic>
 #include <cstdio>
+#include <string>
 #include <filesystem>
 #include <fstream>
 #include <system_error>
@@ -12,8 +14,19 @@ namespace cardiobo {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+/// "<final>.<pid>-<n>.tmp": unique to this process and output, so that two runs writing the same
+/// output never share (or delete) each other's temporary; the last rename wins.
+std::string temporary_name(const std::string& final_path) {
+  static std::atomic<long> counter{0};
+  return final_path + "." + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".tmp";
+}
+
+}  // namespace
+
 AtomicOutput::AtomicOutput(std::string final_path)
-    : final_path_(std::move(final_path)), temporary_path_(final_path_ + ".tmp") {
+    : final_path_(std::move(final_path)), temporary_path_(temporary_name(final_path_)) {
   fs::path parent = fs::path(final_path_).parent_path();
   if (parent.empty()) parent = ".";
   std::error_code ec;

@@ -212,7 +212,7 @@ TEST_F(CliBadInput, ExistingOutputSurvivesAFailedRun) {
   write_text(out, "previous result");
   expect_clean_failure("geometry --set heart.lv.wall_mm=abc -o " + out, {"heart.lv.wall_mm"});
   EXPECT_EQ(read_text(out), "previous result");
-  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_FALSE(test::temporary_left(out));
   expect_clean_failure("geometry -o " + dir + "/no/such/folder/x.h5", {"no/such/folder", "does not exist"});
 }
 

@@ -43,7 +43,7 @@ TEST_F(CliDataset, WritesAReadableFileWithTheRequestedCounts) {
                                 " --samples 300 --seed 9 --min-size 0.05 --max-size 0.2 --compact-fraction 0.25");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("samples/s"), std::string::npos) << run.output;
-  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_FALSE(test::temporary_left(out));
   const Geometry geometry = read_geometry(heart);
   const InfarctDataset dataset = read_dataset(out, heart_identity(geometry.heart));
   EXPECT_EQ(dataset.samples(), 300);

@@ -78,7 +78,7 @@ TEST_F(CliEstimate, WritesAResultWithTraceBestThetaMetricsAndXdmf) {
   }
   EXPECT_TRUE(fs::exists(dir + "/est.xdmf"));
   EXPECT_TRUE(fs::exists(out + ".checkpoint.h5"));
-  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_FALSE(test::temporary_left(out));
 
   const h5::File file = h5::File::open_read(out);
   EXPECT_EQ(h5::read_meta(file).schema, "cardiobo.estimate");

@@ -111,7 +111,7 @@ TEST_F(CliForward, PrepareThenSimulateTwoInfarctFields) {
   const std::string out = dir + "/S.h5";
   const auto run = run_cardiobo(simulate("--infarct \"segments=7,8 theta=0.5\" --infarct \"segments=13 theta=0.4\" -o " + out));
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_FALSE(test::temporary_left(out));
   ASSERT_TRUE(fs::exists(dir + "/S.xdmf"));
 
   const Geometry geometry = read_geometry(heart);
@@ -272,6 +272,17 @@ TEST_F(CliForward, ResultsFlowOnAsThetaAndHealthyNeedsNoFile) {
   EXPECT_THROW(read_theta(measured, other), FileError);
 }
 
+TEST_F(CliForward, TwoRunsWritingTheSameOutputBothSucceed) {
+  // Each run writes a temporary of its own; the last rename wins and leaves a whole file.
+  const std::string out = dir + "/shared.h5";
+  const std::string one = std::string(CARDIOBO_EXECUTABLE) + " " + simulate("--healthy -o " + out);
+  const auto run = test::run_command("sh -c '" + one + " & a=$!; " + one + " & b=$!; wait $a; x=$?; wait $b; " +
+                                     "echo codes $x $?'");
+  EXPECT_NE(run.output.find("codes 0 0"), std::string::npos) << run.output;
+  EXPECT_TRUE((read_theta(out, heart_identity(read_geometry(heart).heart)).array() == kHealthyTheta).all());
+  EXPECT_FALSE(test::temporary_left(out));
+}
+
 TEST_F(CliForward, CalibrationFitsTheDiffusionCoefficients) {
   // Reference: the config's first guess (2.4 mm²/ms along fibres, 0.6 across; embedded
   // simulation.yaml). The calibrated values differ from it by far more than rounding: at this
@@ -425,7 +436,7 @@ TEST_F(CliForward, PrepareOnFilesThatAreNotHearts) {
   write_bytes(dir + "/text.h5", "not hdf5\n");
   test::expect_clean_failure("prepare -q " + dir + "/text.h5" + kNoCalibration, {dir + "/text.h5: not an HDF5 file"});
   EXPECT_TRUE(unchanged(dir + "/text.h5", "not hdf5\n")) << dir + "/text.h5" << " was changed";
-  EXPECT_FALSE(fs::exists(dir + "/text.h5.tmp"));
+  EXPECT_FALSE(test::temporary_left(dir + "/text.h5"));
   test::expect_clean_failure("prepare -q " + dir + "/missing.h5" + kNoCalibration, {dir + "/missing.h5: no such file"},
                          dir + "/missing.h5");
   const std::string thetas = theta_file("theta.h5", MatrixRM::Constant(nodes, 1, kHealthyTheta));
@@ -433,7 +444,7 @@ TEST_F(CliForward, PrepareOnFilesThatAreNotHearts) {
   test::expect_clean_failure("prepare -q " + thetas + kNoCalibration,
                          {thetas + ": /meta/schema: is 'cardiobo.theta', expected 'cardiobo.heart'"});
   EXPECT_TRUE(unchanged(thetas, theta_bytes)) << thetas << " was changed";
-  EXPECT_FALSE(fs::exists(thetas + ".tmp"));
+  EXPECT_FALSE(test::temporary_left(thetas));
   const std::string sim = dir + "/S.h5";
   ASSERT_EQ(run_cardiobo(simulate("--infarct \"segments=7\" -o " + sim)).exit_code, 0);
   const std::string sim_bytes = test::file_bytes(sim);
@@ -527,12 +538,12 @@ TEST_F(CliForward, FailedSimulateLeavesAnExistingOutputUnchanged) {
                          {"became non-finite", "reduce the time step"});
   EXPECT_TRUE(unchanged(out, bytes)) << out << " was changed";
   EXPECT_TRUE(unchanged(dir + "/S.xdmf", xdmf)) << dir + "/S.xdmf" << " was changed";
-  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_FALSE(test::temporary_left(out));
   // A non-HDF5 file in the output's place is also left alone.
   write_bytes(dir + "/notes.h5", "previous result");
   test::expect_clean_failure(simulate("--theta " + bad + " -o " + dir + "/notes.h5"), {"outside [0, 1]"});
   EXPECT_TRUE(unchanged(dir + "/notes.h5", "previous result")) << dir + "/notes.h5" << " was changed";
-  EXPECT_FALSE(fs::exists(dir + "/notes.h5.tmp"));
+  EXPECT_FALSE(test::temporary_left(dir + "/notes.h5"));
 }
 
 TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
@@ -546,7 +557,7 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
     test::expect_clean_failure("prepare -q " + h + " --set 'stimulus.sites=[{nodes: [1], segments: [2]}]'", {"stimulus.sites"});
     test::expect_clean_failure("prepare -q " + h + " --device frobnicator", {"--device"});
     EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
-    EXPECT_FALSE(fs::exists(h + ".tmp"));
+    EXPECT_FALSE(test::temporary_left(h));
   }
   // A heart whose geometry is damaged is refused before anything is written.
   const std::string h = dir + "/broken.h5";
@@ -560,7 +571,7 @@ TEST_F(CliForward, FailedPrepareLeavesTheHeartFileUnchanged) {
   const std::string bytes = test::file_bytes(h);
   test::expect_clean_failure("prepare -q " + h + kNoCalibration, {h + ": /heart/nodes", "not finite"});
   EXPECT_TRUE(unchanged(h, bytes)) << h << " was changed";
-  EXPECT_FALSE(fs::exists(h + ".tmp"));
+  EXPECT_FALSE(test::temporary_left(h));
 }
 
 // Library bugs found while writing this file (see the report): enable once fixed.

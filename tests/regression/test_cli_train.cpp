@@ -75,7 +75,7 @@ TEST_F(CliTrain, WritesAVaeFileThatReadsBackWithEveryField) {
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("mean Dice"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("samples/s"), std::string::npos) << run.output;
-  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_FALSE(test::temporary_left(out));
   EXPECT_FALSE(fs::exists(out + ".checkpoint.h5")) << "the checkpoint outlived a finished run";
 
   const VaeFile vae = read_vae_file(out);

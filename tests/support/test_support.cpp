@@ -71,9 +71,21 @@ std::string expect_clean_failure(const std::string& arguments, const std::vector
   }
   if (!output.empty()) {
     EXPECT_FALSE(fs::exists(output)) << output << " was written by: " << arguments;
-    EXPECT_FALSE(fs::exists(output + ".tmp")) << output << ".tmp left behind by: " << arguments;
+    EXPECT_FALSE(temporary_left(output)) << output << ": a temporary left behind by: " << arguments;
   }
   return error_line;
+}
+
+bool temporary_left(const std::string& output) {
+  const fs::path path(output);
+  const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  const std::string prefix = path.filename().string() + ".";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) == 0 && name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0) return true;
+  }
+  return false;
 }
 
 std::string file_bytes(const std::string& path) {

@@ -30,6 +30,10 @@ std::string source_path(const std::string& relative);
 /// file unchanged.
 std::string file_bytes(const std::string& path);
 
+/// True when a temporary of @p output ("<output>.<pid>-<n>.tmp", or a plain "<output>.tmp") is
+/// left in its folder.
+bool temporary_left(const std::string& output);
+
 /// Result of running the cardiobo executable.
 struct CommandResult {
   int exit_code = 0;

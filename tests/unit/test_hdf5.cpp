@@ -587,7 +587,10 @@ TEST(AtomicOutput, WithoutCommitTheTemporaryGoesAndTheOldFileStays) {
   try {
     AtomicOutput output(final_path);
     temporary = output.temporary_path();
-    EXPECT_EQ(temporary, final_path + ".tmp");
+    // A name of its own beside the output: "<output>.<pid>-<n>.tmp".
+    EXPECT_EQ(temporary.rfind(final_path + ".", 0), 0u) << temporary;
+    EXPECT_EQ(temporary.substr(temporary.size() - 4), ".tmp") << temporary;
+    EXPECT_NE(AtomicOutput(final_path).temporary_path(), temporary) << "two outputs share a temporary";
     EXPECT_EQ(output.final_path(), final_path);
     auto file = h5::File::create(output.temporary_path());
     file.set_display_name(output.final_path());

@@ -7,8 +7,10 @@
 
 namespace cardiobo {
 
-/// @brief Owns "<path>.tmp" while an output is being written. commit() renames it onto <path>;
-///        destruction without commit() removes the temporary and leaves <path> untouched.
+/// @brief Owns "<path>.<pid>-<n>.tmp" while an output is being written (a name of its own, so
+///        that two runs writing the same output do not collide: the last rename wins). commit()
+///        renames it onto <path>; destruction without commit() removes the temporary and leaves
+///        <path> untouched.
 class AtomicOutput {
  public:
   /// @brief Checks that the folder of @p final_path exists and is writable (FileError otherwise).
@@ -17,7 +19,7 @@ class AtomicOutput {
   AtomicOutput(const AtomicOutput&) = delete;
   AtomicOutput& operator=(const AtomicOutput&) = delete;
 
-  /// @brief Where to write: "<final_path>.tmp".
+  /// @brief Where to write: "<final_path>.<pid>-<n>.tmp".
   const std::string& temporary_path() const { return temporary_path_; }
   /// @brief The name the output gets on commit().
   const std::string& final_path() const { return final_path_; }
