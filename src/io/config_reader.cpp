@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "cardiobo/error.hpp"
@@ -49,14 +50,24 @@ void apply_override(YAML::Node root, const ConfigOverride& override_entry) {
 }
 
 /// yaml-cpp keeps both copies of a repeated key and answers with the first: a silent typo trap.
-void reject_duplicate_keys(const YAML::Node& node, const std::string& source, const std::string& path) {
+/// @p visited: the text positions of the maps and sequences already checked. An alias (*name) is
+/// the node its anchor (&name) defined, at the anchor's position; walking it again would cost
+/// exponential time in the nesting of aliases of aliases, and finds nothing new.
+void reject_duplicate_keys(const YAML::Node& node, const std::string& source, const std::string& path,
+                           std::set<int>& visited) {
+  if (!node.IsSequence() && !node.IsMap()) return;
+  if (!visited.insert(node.Mark().pos).second) return;
   if (node.IsSequence()) {
-    for (const auto& item : node) reject_duplicate_keys(item, source, path);
+    for (const auto& item : node) reject_duplicate_keys(item, source, path, visited);
     return;
   }
-  if (!node.IsMap()) return;
   std::map<std::string, int> first_line;
   for (auto it = node.begin(); it != node.end(); ++it) {
+    if (!it->first.IsScalar()) {
+      throw ConfigError(source + ":" + std::to_string(it->first.Mark().line + 1) + ": " +
+                        (path.empty() ? std::string("top level") : path) + ": a key must be a plain name, not a " +
+                        (it->first.IsMap() ? "mapping" : it->first.IsSequence() ? "sequence" : "null"));
+    }
     const std::string key = it->first.as<std::string>();
     const std::string full = path.empty() ? key : path + "." + key;
     const int line = it->first.Mark().line + 1;
@@ -65,7 +76,7 @@ void reject_duplicate_keys(const YAML::Node& node, const std::string& source, co
       throw ConfigError(source + ":" + std::to_string(line) + ": " + full + ": duplicate key (first on line " +
                         std::to_string(previous->second) + ")");
     }
-    reject_duplicate_keys(it->second, source, full);
+    reject_duplicate_keys(it->second, source, full, visited);
   }
 }
 
@@ -110,7 +121,8 @@ ConfigNode ConfigNode::parse(const std::string& yaml_text, const std::string& so
   if (!root.IsMap()) {
     throw ConfigError(source + ":" + std::to_string(root.Mark().line + 1) + ": the config must be a mapping of keys");
   }
-  reject_duplicate_keys(root, source, "");
+  std::set<int> visited;
+  reject_duplicate_keys(root, source, "", visited);
   auto overridden = std::make_shared<std::set<std::string>>();
   for (const auto& override_entry : overrides) {
     apply_override(root, override_entry);

@@ -253,6 +253,25 @@ TEST(ConfigErrors, MalformedYamlGivesTheLine) {
   EXPECT_TRUE(starts_with(not_mapping, "test.yaml:1: the config must be a mapping"));
 }
 
+TEST(ConfigErrors, AliasesOfAliasesAreCheckedOnceAndNonScalarKeysNamed) {
+  // Twenty levels of seven aliases each: walked as a tree, 7^20 maps (the duplicate-key check
+  // took 95 s at ten levels); each anchored map is checked once, and the config then reads as
+  // any other (here: an unknown top-level key, named).
+  std::string bomb = "a0: &a0 {x: 1, y: 2}\n";
+  for (int level = 1; level <= 20; ++level) {
+    const std::string below = "*a" + std::to_string(level - 1);
+    bomb += "a" + std::to_string(level) + ": &a" + std::to_string(level) + " {";
+    for (int k = 0; k < 7; ++k) bomb += std::string(k ? ", " : "") + "k" + std::to_string(k) + ": " + below;
+    bomb += "}\n";
+  }
+  EXPECT_NO_THROW(ConfigNode::parse(bomb, "bomb.yaml"));
+  const std::string read = config_error([&] { read_text(bomb); });
+  EXPECT_TRUE(starts_with(read, "test.yaml:1: a0: unknown key")) << read;
+
+  const std::string key = config_error([&] { ConfigNode::parse("heart:\n  ? [a, b]\n  : 1\n", "test.yaml"); });
+  EXPECT_TRUE(starts_with(key, "test.yaml:2: heart: a key must be a plain name, not a sequence")) << key;
+}
+
 TEST(ConfigGeometry, NodesAndSpacingTogetherNameSpacing) {
   const std::string message = config_error([&] { read_text("name: x\nheart:\n  nodes: 1500\n  spacing_mm: 2\n"); });
   EXPECT_TRUE(starts_with(message, "test.yaml:4: heart.spacing_mm: "));
