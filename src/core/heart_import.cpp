@@ -137,6 +137,44 @@ double median_spacing(const Points& nodes, const KdTree& tree) {
 
 }  // namespace
 
+namespace {
+
+/// InputError naming @p pts_file when no element has volume (the nodes coincide, or lie on a line
+/// or a plane: nothing downstream — normals, rays, depths — is defined); warnings for flat
+/// elements among good ones and for nodes that share their coordinates with another.
+void require_volume(const Points& nodes, const Tetrahedra& tets, const std::string& pts_file) {
+  const Eigen::Vector3d extent = nodes.colwise().maxCoeff() - nodes.colwise().minCoeff();
+  const double diagonal = extent.norm();
+  // A tetrahedron under 1e-12 of the box's diagonal cubed is flat to rounding.
+  const double flat = 1e-12 * diagonal * diagonal * diagonal;
+  long flat_elements = 0;
+  for (long t = 0; t < tets.rows(); ++t) {
+    const Eigen::Vector3d a = nodes.row(tets(t, 0)).transpose();
+    const Eigen::Matrix3d edges = (Eigen::Matrix3d() << nodes.row(tets(t, 1)).transpose() - a,
+                                   nodes.row(tets(t, 2)).transpose() - a, nodes.row(tets(t, 3)).transpose() - a)
+                                      .finished();
+    flat_elements += !(std::abs(edges.determinant()) / 6.0 > flat);
+  }
+  if (flat_elements == tets.rows()) {
+    throw InputError(fmt::format("{}: the mesh has no volume: all {} elements are flat (the {} nodes span {:.3g} × "
+                                 "{:.3g} × {:.3g} mm: they coincide, or lie on a line or a plane)",
+                                 pts_file, tets.rows(), nodes.rows(), extent.x(), extent.y(), extent.z()));
+  }
+  if (flat_elements > 0) spdlog::warn("{}: {} of {} elements are flat (zero volume)", pts_file, flat_elements, tets.rows());
+  std::vector<long> order(static_cast<size_t>(nodes.rows()));
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<long>(i);
+  auto row = [&](long i) { return std::array<double, 3>{nodes(i, 0), nodes(i, 1), nodes(i, 2)}; };
+  std::sort(order.begin(), order.end(), [&](long a, long b) { return row(a) < row(b); });
+  long duplicates = 0;
+  for (size_t k = 1; k < order.size(); ++k) duplicates += row(order[k]) == row(order[k - 1]);
+  if (duplicates > 0) {
+    spdlog::warn("{}: {} node(s) share their coordinates with another node (a mesh with duplicated points?)", pts_file,
+                 duplicates);
+  }
+}
+
+}  // namespace
+
 Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const FibreRule& rule) {
   const std::string base = config.heart_mesh.size() > 4 && config.heart_mesh.substr(config.heart_mesh.size() - 4) == ".pts"
                                ? config.heart_mesh.substr(0, config.heart_mesh.size() - 4)
@@ -150,6 +188,7 @@ Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const Fib
   heart.nodes = mesh.points * scale;
   heart.tets = mesh.tets;
   const long n = heart.nodes.rows();
+  require_volume(heart.nodes, heart.tets, base + ".pts");
 
   // Regions: majority over incident elements; nodes in no element take the nearest element's.
   std::vector<std::array<int, 3>> votes(static_cast<size_t>(n), {0, 0, 0});
@@ -218,6 +257,11 @@ Heart heart_from_mesh(const TetMesh& mesh, const ImportConfig& config, const Fib
       smooth += areas[static_cast<size_t>(g)] * normals.row(g).transpose();
     }
     if (smooth.norm() == 0.0) smooth = normals.row(f).transpose();
+    if (!(smooth.norm() > 0.0) || !smooth.allFinite()) {
+      kind[static_cast<size_t>(f)] = Void;  // a flat face has no direction to look along
+      smooth_normals.row(f).setZero();
+      continue;
+    }
     smooth.normalize();
     smooth_normals.row(f) = smooth.transpose();
     const auto hit = intersect_ray(boundary, centre + 1e-6 * heart.spacing_mm * smooth, smooth);

@@ -191,6 +191,30 @@ TEST(HeartImport, NoRvEndocardiumSaysWhatTheMeshLacks) {
   }
 }
 
+TEST(HeartImport, AMeshWithoutVolumeIsRefusedByName) {
+  // All nodes at one point, or on one line: no element has volume, so no normal, ray or depth is
+  // defined (this crashed inside the parallel face classification before).
+  const ImportCase c = exported_heart(true, 600);
+  TetMesh mesh = read_opencarp(c.base);
+  for (const char* shape : {"coincident", "collinear"}) {
+    SCOPED_TRACE(shape);
+    TetMesh flat = mesh;
+    for (long i = 0; i < flat.points.rows(); ++i) {
+      const double s = std::string(shape) == "collinear" ? static_cast<double>(i) : 0.0;
+      flat.points.row(i) << 1000.0 + 10.0 * s, 2000.0 + 20.0 * s, 3000.0 + 30.0 * s;
+    }
+    try {
+      heart_from_mesh(flat, c.config.import, c.config.heart.fibres);
+      FAIL() << "expected InputError";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("heart.pts: the mesh has no volume: all " + std::to_string(mesh.tets.rows()) +
+                                           " elements are flat"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 TEST(HeartImport, UnknownTagAndMissingElementsAreNamed) {
   ImportCase c = exported_heart(true);
   c.config.import.septum_tags = {9};
