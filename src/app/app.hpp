@@ -43,6 +43,10 @@ void refuse_outputs_over_inputs(const std::vector<std::string>& outputs, const s
 /// The XDMF written beside an HDF5 output ("<stem>.xdmf"): an output too.
 std::string xdmf_beside(const std::string& h5_path);
 
+/// The check of every --seed: an integer in [0, 2⁵³ − 1], the range the configs' seed keys take
+/// (a negative seed would wrap silently into an unsigned one, and /meta@seed is signed).
+CLI::Validator seed_range();
+
 /// --set values as overrides (ConfigError for a malformed one).
 std::vector<ConfigOverride> overrides_of(const CommonOptions& options);
 

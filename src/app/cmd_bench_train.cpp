@@ -163,7 +163,7 @@ Runner add_bench_train(CLI::App& bench, Runner others) {
   train->add_option("--activation", options->activation, "sigmoid, elu or softplus")->capture_default_str();
   train->add_option("--likelihood", options->likelihood, "bernoulli or gaussian")->capture_default_str();
   train->add_option("--measure-epochs", options->measure_epochs, "Epochs timed after the warm-up")->capture_default_str();
-  train->add_option("--seed", options->seed, "Seed of the masks, the initialisation and the epoch order")->capture_default_str();
+  train->add_option("--seed", options->seed, "Seed of the masks, the initialisation and the epoch order")->capture_default_str()->check(seed_range());
   train->add_option("--export", options->export_folder,
                     "Write cardiobo's figures (cardiobo_train.tsv) here, for tools/reference/vae_torch.py");
   return when_parsed(train, [options](const Device& device) { return run_bench_train(*options, device); },

@@ -72,7 +72,8 @@ Runner register_dataset(CLI::App& app) {
   command->add_option("-o,--output", options->output, "Dataset file to write (HDF5), e.g. train.h5")->required();
   command->add_option("--samples", options->dataset.samples, "Number of infarct masks")->capture_default_str();
   command->add_option("--seed", options->dataset.seed, "Random seed; sample i depends only on (seed, i)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(seed_range());
   command->add_option("--min-size", options->dataset.min_fraction,
                       "Smallest infarct, as a fraction of the heart's nodes, in (0, 1)")
       ->capture_default_str();

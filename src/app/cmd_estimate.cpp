@@ -290,7 +290,7 @@ Runner register_estimate(CLI::App& app) {
                       "Initial design points drawn from the Post-1 prior (default 5 for d <= 2, 10 otherwise)");
   command->add_option("--batch", options->batch, "Proposals per iteration (Kriging believer), simulated together")
       ->capture_default_str();
-  command->add_option("--seed", options->seed, "Seed of the initial design and the optimiser")->capture_default_str();
+  command->add_option("--seed", options->seed, "Seed of the initial design and the optimiser")->capture_default_str()->check(seed_range());
   command->add_option("--gp-refit-every", options->gp_refit_every,
                       "Fit the GP's hyperparameters from several starts every N iterations (1: after every "
                       "observation); in between, a local re-fit from the last optimum")

@@ -76,7 +76,7 @@ Runner register_geometry(CLI::App& app) {
   command->add_option("-o,--output", options->output, "Heart file to write (HDF5), e.g. patient1.h5")->required();
   command->add_option("--nodes", options->nodes, "Target node count (overrides heart.nodes)");
   command->add_option("--spacing", options->spacing_mm, "Lattice spacing in mm instead of a node count (heart.spacing_mm)");
-  command->add_option("--seed", options->seed, "Random seed (overrides seed)");
+  command->add_option("--seed", options->seed, "Random seed (overrides seed)")->check(seed_range());
   command->add_option("--name", options->name, "Patient name stored in the file (overrides name)");
   command->footer(
       "Without --config the embedded patient1 config is used. Import real meshes with the import.* keys\n"

@@ -81,7 +81,7 @@ Runner register_synth(CLI::App& app) {
   command->add_option("--infarct", options->infarct, "Planted infarct, e.g. \"segments=7,8 theta=0.5\"");
   command->add_option("--theta", options->theta_file, "Or θ from a file with one field: a θ file, an estimate (its best θ), a simulation or a synthesised ECG");
   command->add_option("--snr-db", options->snr_db, "Signal-to-noise ratio of the added white noise in dB")->capture_default_str();
-  command->add_option("--seed", options->seed, "Seed of the noise")->capture_default_str();
+  command->add_option("--seed", options->seed, "Seed of the noise")->capture_default_str()->check(seed_range());
   command->add_option("-o,--output", options->output, "Measurement file to write (HDF5, schema cardiobo.ecg)")->required();
   return [options](const Device& device) { return run_synth(*options, device); };
 }

@@ -260,7 +260,8 @@ Runner register_train(CLI::App& app) {
   command->add_option("--validation", options->validation, "Fraction of samples held out, in [0, 1)")
       ->capture_default_str();
   command->add_option("--seed", options->seed, "Seed of initialisation, split, shuffles, noise and Post-K")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(seed_range());
   command->add_flag("--resume", options->resume,
                     "Continue from OUTPUT.checkpoint.h5 (written after every epoch), else train OUTPUT further, else start afresh");
   add_device_option(*command, options->device);

@@ -89,6 +89,10 @@ void refuse_outputs_over_inputs(const std::vector<std::string>& outputs, const s
   }
 }
 
+CLI::Validator seed_range() {
+  return CLI::Range(0LL, 9'007'199'254'740'991LL);
+}
+
 std::string xdmf_beside(const std::string& h5_path) {
   return std::filesystem::path(h5_path).replace_extension(".xdmf").string();
 }

@@ -1,6 +1,7 @@
 #include "cardiobo/infarct.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
@@ -22,7 +23,8 @@ Eigen::VectorXd infarct_theta(const Heart& heart, const std::string& specificati
     try {
       size_t used = 0;
       const double value = std::stod(text, &used);
-      if (used != text.size()) fail("'" + text + "' is not a number");
+      // stod reads "nan" and "inf"; no comparison can then keep them out of a range.
+      if (used != text.size() || !std::isfinite(value)) fail("'" + text + "' is not a number");
       return value;
     } catch (const std::logic_error&) {
       fail("'" + text + "' is not a number");
@@ -38,7 +40,7 @@ Eigen::VectorXd infarct_theta(const Heart& heart, const std::string& specificati
       std::string item;
       while (std::getline(list, item, ',')) {
         const double segment = number(item);
-        if (segment < 1 || segment > kSegmentCount || segment != static_cast<int>(segment)) {
+        if (!(segment >= 1 && segment <= kSegmentCount) || segment != std::floor(segment)) {
           fail("segment " + item + " is not one of 1–18");
         }
         segments.push_back(static_cast<int>(segment));
@@ -55,7 +57,7 @@ Eigen::VectorXd infarct_theta(const Heart& heart, const std::string& specificati
     }
   }
   if (segments.empty()) fail("no segments=... given");
-  if (theta < 0.0 || theta > 1.0 || healthy < 0.0 || healthy > 1.0) fail("θ values must lie in [0, 1]");
+  if (!(theta >= 0.0 && theta <= 1.0 && healthy >= 0.0 && healthy <= 1.0)) fail("θ values must lie in [0, 1]");
   Eigen::VectorXd field = Eigen::VectorXd::Constant(heart.size(), healthy);
   long count = 0;
   for (long i = 0; i < heart.size(); ++i) {

@@ -49,6 +49,12 @@ TEST(Cli, VersionAndHelpOfEverySubcommand) {
   EXPECT_NE(unknown.exit_code, 0);
   EXPECT_NE(unknown.output.find("unknown subcommand 'frobnicate'; one of geometry, info"), std::string::npos) << unknown.output;
   EXPECT_NE(run_cardiobo("").output.find("A subcommand is required"), std::string::npos);
+  // A seed is a non-negative integer everywhere (a negative one wrapped into 2⁶⁴ − 1 before).
+  for (const std::string command : {"dataset x.h5 -o y.h5", "synth x.h5 -o y.h5", "geometry -o y.h5"}) {
+    const auto negative = run_cardiobo(command + " --seed -1");
+    EXPECT_NE(negative.exit_code, 0) << command;
+    EXPECT_NE(negative.output.find("--seed"), std::string::npos) << command << ": " << negative.output;
+  }
   // A typo is named even when a required option is missing too.
   const auto typo = run_cardiobo("geometry --frob");
   EXPECT_NE(typo.exit_code, 0);

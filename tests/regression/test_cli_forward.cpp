@@ -388,6 +388,9 @@ TEST_F(CliForward, MalformedInfarctNamesTheSpecification) {
   test::expect_clean_failure(simulate("--infarct \"segments=7 theta=1.5\" -o " + out), {"--infarct", "[0, 1]"}, out);
   test::expect_clean_failure(simulate("--infarct \"segments=7 colour=red\" -o " + out), {"--infarct", "unknown key 'colour'"}, out);
   test::expect_clean_failure(simulate("--infarct \"segments=7 layer=mid\" -o " + out), {"--infarct", "layer"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7 theta=nan\" -o " + out), {"--infarct", "'nan' is not a number"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=nan\" -o " + out), {"--infarct", "'nan' is not a number"}, out);
+  test::expect_clean_failure(simulate("--infarct \"segments=7 healthy=inf\" -o " + out), {"--infarct", "'inf' is not a number"}, out);
   test::expect_clean_failure(simulate("--infarct \"segments 7\" -o " + out), {"--infarct", "expected key=value"}, out);
   // The second of two fields is named, not the first.
   test::expect_clean_failure(simulate("--infarct \"segments=7\" --infarct \"segments=42\" -o " + out), {"--infarct \"segments=42\""},
