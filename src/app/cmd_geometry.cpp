@@ -12,6 +12,7 @@
 #include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/io/geometry_config.hpp"
+#include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/geometry_imports.hpp"
 
@@ -56,6 +57,7 @@ int run_geometry(const GeometryOptions& options) {
   refuse_outputs_over_inputs({options.output, xdmf_beside(options.output)},
                              {mesh.empty() ? "" : mesh + ".pts", mesh.empty() ? "" : mesh + ".elem",
                               mesh.empty() ? "" : mesh + ".lon", import.torso_surface, import.electrodes_csv});
+  { const AtomicOutput probe(options.output); }  // a bad output is found before the build, not after it
   const auto start = std::chrono::steady_clock::now();
   spdlog::info("building geometry '{}' (seed {})", config.name, config.seed);
   const Geometry geometry = build_geometry(config, read_geometry_imports(config.import));

@@ -7,6 +7,7 @@
 #include "app/app.hpp"
 #include "cardiobo/comm.hpp"
 #include "cardiobo/forward_model.hpp"
+#include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
@@ -26,6 +27,9 @@ int run_prepare(const PrepareOptions& options, const Device& device) {
   if (!Communicator::world().is_root()) return 0;
   const auto start = std::chrono::steady_clock::now();
   const Geometry geometry = read_geometry(options.heart_file);
+  // The heart is rewritten through a temporary beside it: a folder that cannot take one is found
+  // now, not after the operators and the BEM are computed.
+  { const AtomicOutput probe(options.heart_file); }
   spdlog::info("preparing {} ({} nodes, h = {:.2f} mm)", options.heart_file, geometry.heart.size(), geometry.heart.spacing_mm);
   const PreparedHeart prepared = prepare_heart(geometry, config, device);
   write_prepared(options.heart_file, prepared, to_yaml(config));

@@ -27,6 +27,7 @@ std::string temporary_name(const std::string& final_path) {
 
 AtomicOutput::AtomicOutput(std::string final_path)
     : final_path_(std::move(final_path)), temporary_path_(temporary_name(final_path_)) {
+  if (final_path_.empty()) throw FileError("-o/--output: the output file name is empty");
   fs::path parent = fs::path(final_path_).parent_path();
   if (parent.empty()) parent = ".";
   std::error_code ec;

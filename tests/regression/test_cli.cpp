@@ -55,6 +55,12 @@ TEST(Cli, VersionAndHelpOfEverySubcommand) {
     EXPECT_NE(negative.exit_code, 0) << command;
     EXPECT_NE(negative.output.find("--seed"), std::string::npos) << command << ": " << negative.output;
   }
+  // An empty output name is refused before any work (dataset renamed onto "" after all of it).
+  for (const std::string command : {"geometry --nodes 400", "dataset x.h5", "simulate x.h5 --healthy"}) {
+    const auto empty = run_cardiobo(command + " -o \"\"");
+    EXPECT_NE(empty.exit_code, 0) << command;
+    EXPECT_NE(empty.output.find("the output file name is empty"), std::string::npos) << command << ": " << empty.output;
+  }
   // A typo is named even when a required option is missing too.
   const auto typo = run_cardiobo("geometry --frob");
   EXPECT_NE(typo.exit_code, 0);
