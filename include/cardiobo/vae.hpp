@@ -22,6 +22,10 @@ namespace cardiobo {
 /// @brief Row-major float matrix: samples × features (x, x̂, μ, z, ...).
 using FloatMatrixRM = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 /// @brief Row-major byte matrix: samples × nodes infarct masks (0 healthy, 1 infarct).
+/// The largest VAE cardiobo builds: 2²⁸ float32 parameters are 1 GiB, 4 GiB with gradients and
+/// Adam's two moments (the paper's network for 1.5 k nodes has 1.8 × 10⁶).
+constexpr long kMaxVaeParameters = 1L << 28;
+
 using MaskMatrix = Eigen::Matrix<std::uint8_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 /// @brief Encoder N → H → H → (μ, log σ²) ∈ R^d × R^d, decoder d → H → H → N (the paper's Fig. 1:

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <unistd.h>
 
 #include "app/app.hpp"
 #include "cardiobo/comm.hpp"
@@ -34,6 +35,15 @@ int run_dataset(const DatasetCommandOptions& options) {
   { const AtomicOutput probe(options.output); }
   const Geometry geometry = read_geometry(options.heart_file);
   const Heart& heart = geometry.heart;
+  // The masks are one byte per node and sample, held in memory until written.
+  const double mask_bytes = static_cast<double>(options.dataset.samples) * static_cast<double>(heart.size());
+  const double memory_bytes = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGE_SIZE));
+  if (mask_bytes > 0.5 * memory_bytes) {
+    throw InputError(fmt::format("dataset: --samples {}: {} samples × {} nodes are {:.3g} GB of masks, more than half of "
+                                 "this machine's {:.3g} GB of memory",
+                                 options.dataset.samples, options.dataset.samples, heart.size(), mask_bytes / 1e9,
+                                 memory_bytes / 1e9));
+  }
 
   auto start = std::chrono::steady_clock::now();
   const NeighbourGraph graph = knn_graph(heart.nodes);

@@ -154,10 +154,11 @@ int run_train(const TrainCommandOptions& options, const Device& device) {
 
   const Geometry geometry = read_geometry(options.heart_file);
   const HeartIdentity heart = heart_identity(geometry.heart);
+  architecture.inputs = heart.nodes;
+  architecture.validate();  // --hidden and --latent-dim against the heart, before the data set is read
   const InfarctDataset dataset = read_dataset(options.dataset_file, heart);
   const long samples = options.max_samples ? std::min(*options.max_samples, dataset.samples()) : dataset.samples();
   const MaskMatrix masks = dataset.mask_matrix().topRows(samples);
-  architecture.inputs = heart.nodes;
 
   VaeFile vae;
   vae.heart = heart;

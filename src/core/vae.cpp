@@ -4,6 +4,8 @@
 
 #include "cardiobo/vae.hpp"
 
+#include <fmt/format.h>
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -100,6 +102,15 @@ void VaeArchitecture::validate() const {
   if (inputs < 1) throw InputError("VAE architecture: inputs (node count) must be ≥ 1, got " + std::to_string(inputs));
   if (hidden < 1) throw InputError("VAE architecture: hidden must be ≥ 1, got " + std::to_string(hidden));
   if (latent < 1) throw InputError("VAE architecture: latent must be ≥ 1, got " + std::to_string(latent));
+  // Counted in double: the sizes may come from a damaged file or a mistyped flag, and their
+  // products overflow a long long long before memory runs out.
+  const double in = static_cast<double>(inputs), h = static_cast<double>(hidden), d = static_cast<double>(latent);
+  const double parameters = (in * h + h) + (h * h + h) + (h * 2 * d + 2 * d) + (d * h + h) + (h * h + h) + (h * in + in);
+  if (parameters > static_cast<double>(kMaxVaeParameters)) {
+    throw InputError(fmt::format("VAE architecture: {} inputs, hidden {}, latent {} give {:.3g} parameters, more than "
+                                 "the {} (2^28) that fit with their gradients and Adam's moments in ~4 GiB",
+                                 inputs, hidden, latent, parameters, kMaxVaeParameters));
+  }
 }
 
 std::string to_string(VaeActivation activation) {

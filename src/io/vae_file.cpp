@@ -269,6 +269,11 @@ VaeFile read_vae_file(const std::string& path) {
   } catch (const ConfigError& e) {
     fail("/architecture", e.what());
   }
+  try {
+    arch.validate();
+  } catch (const InputError& e) {
+    fail("/architecture", e.what());
+  }
   if (arch.inputs != vae.heart.nodes) {
     fail("/architecture@inputs", std::to_string(arch.inputs) + ", but the heart has " + std::to_string(vae.heart.nodes) +
                                      " nodes");

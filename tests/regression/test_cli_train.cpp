@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "cardiobo/dataset.hpp"
+#include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/heart_identity.hpp"
 #include "cardiobo/io/dataset_file.hpp"
@@ -208,6 +209,16 @@ TEST_F(CliTrain, BadInputFailsWithOneLineAndNoOutput) {
   const std::string nowhere = dir + "/no/such/folder/vae.h5";
   expect_clean_failure("train " + *heart + " " + *data + " -o " + nowhere, {"does not exist"}, nowhere);
   expect_clean_failure("train " + *heart + " " + *data + " -o " + *data, {"is an input"});
+  // Sizes that cannot fit: refused by name before anything is allocated (std::bad_alloc, or a
+  // signed overflow in the layer offsets, before).
+  expect_clean_failure("train " + *heart + " " + *data + " -o " + dir + "/big.h5 --hidden 100000000",
+                       {"VAE architecture", "hidden 100000000", "parameters, more than"}, dir + "/big.h5");
+  expect_clean_failure("train " + *heart + " " + *data + " -o " + dir + "/big.h5 --hidden 5000000000",
+                       {"VAE architecture", "hidden 5000000000"}, dir + "/big.h5");
+  expect_clean_failure("train " + *heart + " " + *data + " -o " + dir + "/big.h5 --latent-dim 1000000000",
+                       {"VAE architecture", "latent 1000000000"}, dir + "/big.h5");
+  expect_clean_failure("dataset " + *heart + " -o " + dir + "/big.h5 --samples 1000000000000",
+                       {"--samples 1000000000000", "GB of masks"}, dir + "/big.h5");
 
   // A dataset whose masks are all empty (hand-edited) is refused before any training.
   const std::string empty = dir + "/empty.h5";
@@ -227,6 +238,23 @@ TEST_F(CliTrain, EncodeAndDecodeRoundTrip) {
   const std::string vae = dir + "/vae.h5", codes = dir + "/codes.h5", theta = dir + "/theta.h5",
                     theta_codes = dir + "/theta_codes.h5";
   ASSERT_EQ(train(vae, "--epochs 1").exit_code, 0);
+  {
+    // A VAE file claiming 2^40 hidden units is refused by name (the layer offsets overflowed).
+    const std::string damaged = dir + "/damaged.h5";
+    std::filesystem::copy_file(vae, damaged, std::filesystem::copy_options::overwrite_existing);
+    h5::File::open_write(damaged).set_attribute("/architecture", "hidden", static_cast<std::int64_t>(1) << 40);
+    EXPECT_THROW(
+        {
+          try {
+            read_vae_file(damaged);
+          } catch (const FileError& e) {
+            EXPECT_NE(std::string(e.what()).find(damaged + ": /architecture: VAE architecture"), std::string::npos)
+                << e.what();
+            throw;
+          }
+        },
+        FileError);
+  }
   const auto encoded = run_cardiobo("encode " + vae + " " + *data + " -o " + codes);
   ASSERT_EQ(encoded.exit_code, 0) << encoded.output;
   const long nodes = read_geometry(*heart).heart.size();
