@@ -193,15 +193,21 @@ void File::write(const std::string& path, const T* data, const std::vector<std::
   Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
   std::uint64_t count = 1;
   for (auto d : dims) count *= d;
-  if (options.compress && count >= 4096 && !dims.empty() && H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) {
+  // Every non-empty numeric dataset is chunked so that it carries a Fletcher-32 checksum per
+  // chunk, which HDF5 verifies on every read: a flipped byte in a file that feeds an estimate is
+  // an error naming the dataset, not a silently different number. Large ones are compressed too.
+  if (count > 0 && !dims.empty()) {
     std::vector<hsize_t> chunk = shape;
     std::uint64_t row = count / std::max<std::uint64_t>(1, dims[0]);
     std::uint64_t rows = options.chunk_rows;
     if (rows == 0) rows = std::max<std::uint64_t>(1, (1u << 20) / (sizeof(T) * std::max<std::uint64_t>(1, row)));
     chunk[0] = std::min<hsize_t>(std::max<hsize_t>(1, shape[0]), rows);
     H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());
-    H5Pset_shuffle(dcpl.get());
-    H5Pset_deflate(dcpl.get(), 4);
+    if (options.compress && count >= 4096 && H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) {
+      H5Pset_shuffle(dcpl.get());
+      H5Pset_deflate(dcpl.get(), 4);
+    }
+    H5Pset_fletcher32(dcpl.get());
   }
   Handle dataset(H5Dcreate2(id_.get(), path.c_str(), native_type<T>(), space.get(), H5P_DEFAULT, dcpl.get(),
                             H5P_DEFAULT));
@@ -254,7 +260,8 @@ std::vector<T> File::read(const std::string& path, std::vector<std::uint64_t>* d
   Handle transfer(H5Pcreate(H5P_DATASET_XFER));
   H5Pset_type_conv_cb(transfer.get(), &abort_on_lossy_conversion, nullptr);
   if (count > 0 && H5Dread(dataset.get(), native_type<T>(), H5S_ALL, H5S_ALL, transfer.get(), values.data()) < 0) {
-    fail(path, "read failed (corrupt data or values out of range of " + type_name(native_type<T>()) + ")");
+    fail(path, "read failed (a data checksum mismatch: the file is damaged; or values out of range of " +
+                   type_name(native_type<T>()) + ")");
   }
   if (dims) *dims = shape_found;
   return values;

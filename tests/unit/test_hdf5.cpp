@@ -84,6 +84,7 @@ struct Storage {
   H5D_layout_t layout = H5D_LAYOUT_ERROR;
   int filters = -1;
   bool deflate = false;
+  bool fletcher32 = false;
   std::vector<hsize_t> chunk;
 };
 
@@ -105,6 +106,7 @@ Storage storage_of(const std::string& file, const std::string& dataset) {
       H5Z_filter_t id = H5Pget_filter2(plist, static_cast<unsigned>(i), &flags, &n_values, nullptr, 0, nullptr,
                                        &filter_config);
       storage.deflate = storage.deflate || id == H5Z_FILTER_DEFLATE;
+      storage.fletcher32 = storage.fletcher32 || id == H5Z_FILTER_FLETCHER32;
     }
     if (storage.layout == H5D_CHUNKED) {
       storage.chunk.resize(static_cast<size_t>(H5Pget_chunk(plist, 0, nullptr)));
@@ -254,7 +256,7 @@ TEST(Hdf5Matrix, ColumnMajorMatricesAndPointsAreStoredRowMajor) {
 
 // Reference: H5Pget_layout / H5Pget_nfilters / H5Pget_filter2. The documented threshold is 4096
 // elements, so 4095 must stay contiguous and 4096 must be chunked with deflate.
-TEST(Hdf5Storage, LargeDatasetsAreChunkedAndDeflatedSmallOnesContiguous) {
+TEST(Hdf5Storage, LargeDatasetsAreDeflatedAndEveryOneCarriesAChecksum) {
   auto rng = seeded_rng(8128);
   const std::string path = test::scratch_dir() + "/storage.h5";
   const auto below = random_values<double>(4095, rng);
@@ -279,14 +281,15 @@ TEST(Hdf5Storage, LargeDatasetsAreChunkedAndDeflatedSmallOnesContiguous) {
   }
   for (const char* name : {"/below", "/plain"}) {
     const Storage s = storage_of(path, name);
-    EXPECT_EQ(s.layout, H5D_CONTIGUOUS) << name;
-    EXPECT_EQ(s.filters, 0) << name;
+    EXPECT_EQ(s.layout, H5D_CHUNKED) << name;
+    EXPECT_FALSE(s.deflate) << name << " is small or asked plain, and is not compressed";
+    EXPECT_TRUE(s.fletcher32) << name << " has no checksum";
   }
   for (const char* name : {"/at", "/bytes", "/points", "/chunk_rows"}) {
     const Storage s = storage_of(path, name);
     EXPECT_EQ(s.layout, H5D_CHUNKED) << name;
-    EXPECT_GT(s.filters, 0) << name;
     EXPECT_TRUE(s.deflate) << name << " has no deflate filter";
+    EXPECT_TRUE(s.fletcher32) << name << " has no checksum";
   }
   EXPECT_EQ(storage_of(path, "/chunk_rows").chunk, (std::vector<hsize_t>{100, 3}));
   EXPECT_EQ(storage_of(path, "/points").chunk.size(), 2u);
@@ -295,6 +298,27 @@ TEST(Hdf5Storage, LargeDatasetsAreChunkedAndDeflatedSmallOnesContiguous) {
   EXPECT_EQ(file.read<std::uint8_t>("/bytes"), bytes);
   EXPECT_EQ(file.read<std::int64_t>("/plain"), uncompressed);
   EXPECT_TRUE(file.read_matrix<double>("/chunk_rows", 1500, 3) == points);
+}
+
+TEST(Hdf5Storage, AFlippedByteInTheDataIsAnErrorNamingTheDataset) {
+  // 512 doubles of a pattern found once in the file's bytes; one bit of one of them flipped.
+  const std::string path = test::scratch_dir() + "/flipped.h5";
+  std::vector<double> values(512);
+  for (size_t i = 0; i < values.size(); ++i) values[i] = 1234.5678 + static_cast<double>(i);
+  {
+    auto file = h5::File::create(path);
+    file.set_display_name(path);
+    file.write("/values", values);
+  }
+  std::string bytes = read_bytes(path);
+  const std::string pattern(reinterpret_cast<const char*>(&values[100]), sizeof(double));
+  const size_t at = bytes.find(pattern);
+  ASSERT_NE(at, std::string::npos) << "the raw values are not in the file";
+  ASSERT_EQ(bytes.find(pattern, at + 1), std::string::npos);
+  bytes[at + 3] = static_cast<char>(bytes[at + 3] ^ 0x10);
+  write_bytes(path, bytes);
+  const auto file = h5::File::open_read(path);
+  expect_file_error([&] { file.read<double>("/values"); }, {path, "/values", "checksum"});
 }
 
 // Reference: the strings written, byte for byte (UTF-8 kept, empty strings kept, order kept).
