@@ -17,7 +17,10 @@ function(cardiobo_test_binary label)
   add_dependencies(${target} cardiobo)
   # ctest runs tests side by side on every core; OpenMP threads that spin at each time step's
   # barrier would then fight over the cores and run many times slower. One thread per test.
-  gtest_discover_tests(${target} PROPERTIES LABELS ${label} ENVIRONMENT OMP_NUM_THREADS=1 DISCOVERY_MODE PRE_TEST ${ARGN})
+  # A test that runs cardiobo starts it as an MPI singleton; without the daemon a singleton would
+  # start (ess_singleton_isolated), each run starts 0.15 s sooner, over hundreds of runs.
+  gtest_discover_tests(${target} PROPERTIES LABELS ${label} ENVIRONMENT "OMP_NUM_THREADS=1;OMPI_MCA_ess_singleton_isolated=1"
+                       DISCOVERY_MODE PRE_TEST ${ARGN})
 endfunction()
 
 cardiobo_test_binary(unit)

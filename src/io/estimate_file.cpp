@@ -154,11 +154,34 @@ void read_trace(const h5::File& file, BayesOptState& state, std::vector<ThetaSum
                     ", /inputs@latent_dimension " + std::to_string(d));
   }
   state.iterations = file.attribute_int("/trace", "iterations");
+  if (state.iterations < 0) {
+    throw FileError(file.name() + ": /trace@iterations: " + std::to_string(state.iterations) + " is negative");
+  }
   const std::vector<double> values = file.read_vector<double>("/trace/values", -1);
   const long n = static_cast<long>(values.size());
   state.values = Eigen::Map<const Eigen::VectorXd>(values.data(), n);
   state.points = file.read_matrix<double>("/trace/points", n, d);
+  // The search box [−w, w]^d (estimate.hpp): a point outside it, or not finite, was not proposed
+  // by the optimiser; resuming from it would fit the GP to garbage.
+  for (long i = 0; i < n; ++i) {
+    for (long k = 0; k < d; ++k) {
+      const double z = state.points(i, k);
+      if (!(std::abs(z) <= kLatentBoxHalfWidth)) {
+        throw FileError(fmt::format("{}: /trace/points: evaluation {}, z_{} = {} lies outside the search box [−{:g}, {:g}]",
+                                    file.name(), i, k + 1, z, kLatentBoxHalfWidth, kLatentBoxHalfWidth));
+      }
+    }
+  }
   const std::vector<std::int64_t> iteration = file.read_vector<std::int64_t>("/trace/iteration", n);
+  for (long i = 0; i < n; ++i) {
+    const std::int64_t it = iteration[static_cast<size_t>(i)];
+    // Point i was proposed by an iteration that has run (0 the initial design), in order.
+    if (it < 0 || it >= state.iterations || (i > 0 && it < iteration[static_cast<size_t>(i) - 1])) {
+      throw FileError(fmt::format("{}: /trace/iteration: evaluation {} is from iteration {}, the trace has {} "
+                                  "iterations and runs in order",
+                                  file.name(), i, it, state.iterations));
+    }
+  }
   state.point_iteration.assign(iteration.begin(), iteration.end());
   state.hyperparameters = file.read_matrix<double>("/trace/hyperparameters", state.iterations, d + 2);
   const std::vector<double> fraction = file.read_vector<double>("/trace/infarct_fraction", n);

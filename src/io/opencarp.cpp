@@ -307,6 +307,7 @@ TetMesh read_opencarp(const std::string& base) {
   const std::string lon_path = stem + ".lon";
   TetMesh mesh;
   mesh.points = read_pts(stem + ".pts");
+  if (mesh.points.rows() == 0) throw FileError(stem + ".pts: holds no nodes (its count line says 0)");
   std::error_code ec;
   const bool has_elem = fs::exists(elem_path, ec);
   if (has_elem) {

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <unistd.h>
 
@@ -344,6 +345,31 @@ TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
   expect_clean_failure(estimate(out, "--budget 8 --gp-refit-every 1 --resume"), {checkpoint, "/options@gp_refit_every"});
   EXPECT_EQ(file_bytes(checkpoint), saved);
   EXPECT_EQ(file_bytes(out), finished);
+
+  // A damaged trace is named, not taken: a negative iteration count, a point outside the box or
+  // not finite, a point from an iteration that never ran.
+  auto damaged = [&](const std::string& name, const std::function<void(h5::File&)>& damage) {
+    const std::string path = dir + "/" + name + ".h5";
+    fs::copy_file(out, path, fs::copy_options::overwrite_existing);
+    fs::copy_file(checkpoint, path + ".checkpoint.h5", fs::copy_options::overwrite_existing);
+    h5::File file = h5::File::open_write(path + ".checkpoint.h5");
+    damage(file);
+    return path;
+  };
+  const long n = read_estimate_checkpoint(checkpoint).state.evaluations();
+  MatrixRM points = read_estimate_checkpoint(checkpoint).state.points;
+  const std::string negative = damaged("negative", [](h5::File& f) { f.set_attribute("/trace", "iterations", std::int64_t{-1}); });
+  expect_clean_failure(estimate(negative, "--budget 8 --batch 1 --resume"), {"/trace@iterations: -1 is negative"});
+  points(2, 1) = 9.0;
+  const std::string outside = damaged("outside", [&](h5::File& f) { f.write_matrix("/trace/points", points); });
+  expect_clean_failure(estimate(outside, "--budget 8 --batch 1 --resume"), {"/trace/points: evaluation 2", "search box"});
+  points(2, 1) = std::nan("");
+  const std::string not_finite = damaged("not_finite", [&](h5::File& f) { f.write_matrix("/trace/points", points); });
+  expect_clean_failure(estimate(not_finite, "--budget 8 --batch 1 --resume"), {"/trace/points: evaluation 2", "nan"});
+  std::vector<std::int64_t> iterations(static_cast<size_t>(n), 0);
+  iterations.back() = 99;
+  const std::string future = damaged("future", [&](h5::File& f) { f.write("/trace/iteration", iterations); });
+  expect_clean_failure(estimate(future, "--budget 8 --batch 1 --resume"), {"/trace/iteration", "from iteration 99"});
 
   // The GP fit's options reach every fit of the run and are recorded with it.
   const std::string floored = dir + "/floored.h5";

@@ -256,6 +256,16 @@ TEST(OpenCarp, LonElemMismatchAndMissingFilesNameTheFiles) {
   std::remove((base + ".elem").c_str());
   EXPECT_THROW(read_opencarp(base), FileError) << "a .lon without .elem";
 
+  // A mesh of no nodes is named as such (it blamed a missing .elem before).
+  write_file(base + ".pts", "0\n");
+  std::remove((base + ".lon").c_str());
+  try {
+    read_opencarp(base);
+    ADD_FAILURE() << "no FileError for a .pts of 0 nodes";
+  } catch (const FileError& error) {
+    EXPECT_NE(std::string(error.what()).find(base + ".pts: holds no nodes"), std::string::npos) << error.what();
+  }
+
   for (const std::string& missing : {dir + "/absent", dir + "/absent.pts"}) {
     try {
       read_opencarp(missing);
