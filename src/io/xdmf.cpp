@@ -106,24 +106,24 @@ void XdmfWriter::add_point_cloud(const std::string& grid, const std::string& coo
 }
 
 // A surface or a volume is a point cloud (its vertices) that also has cells.
+void XdmfWriter::add_cells(const std::string& grid, const std::string& coords_path, std::size_t n_points, Cells cells,
+                           const std::string& cells_path, std::size_t n_cells) {
+  check_xml_text(cells_path, "dataset path");
+  add_point_cloud(grid, coords_path, n_points);
+  Grid& g = grids_.back();
+  g.cells = cells;
+  g.cells_path = cells_path;
+  g.n_cells = n_cells;
+}
+
 void XdmfWriter::add_surface(const std::string& grid, const std::string& vertices_path, std::size_t n_vertices,
                              const std::string& triangles_path, std::size_t n_triangles) {
-  check_xml_text(triangles_path, "dataset path");
-  add_point_cloud(grid, vertices_path, n_vertices);
-  Grid& g = grids_.back();
-  g.cells = Cells::Triangles;
-  g.cells_path = triangles_path;
-  g.n_cells = n_triangles;
+  add_cells(grid, vertices_path, n_vertices, Cells::Triangles, triangles_path, n_triangles);
 }
 
 void XdmfWriter::add_volume(const std::string& grid, const std::string& coords_path, std::size_t n_points,
                             const std::string& tets_path, std::size_t n_tets) {
-  check_xml_text(tets_path, "dataset path");
-  add_point_cloud(grid, coords_path, n_points);
-  Grid& g = grids_.back();
-  g.cells = Cells::Tetrahedra;
-  g.cells_path = tets_path;
-  g.n_cells = n_tets;
+  add_cells(grid, coords_path, n_points, Cells::Tetrahedra, tets_path, n_tets);
 }
 
 void XdmfWriter::add_attribute(const std::string& grid, const std::string& name, const std::string& dataset_path,

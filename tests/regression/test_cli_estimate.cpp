@@ -50,6 +50,25 @@ using test::estimate_inputs;
 using test::kShort;
 using test::read_trace;
 
+/// −‖Y − ECG(θ)‖² with θ simulated as field @p column of a batch of @p batch copies — the CPU
+/// simulator's arithmetic for a field depends on its place in the batch, not on the others'
+/// values — summed in the order of LatentObjective::misfit.
+double misfit_in_batch(const SimulationProblem& problem, const std::vector<double>& theta, long batch, long column,
+                       const MatrixRM& measured) {
+  MatrixRM fields(static_cast<long>(theta.size()), batch);
+  for (long b = 0; b < batch; ++b) fields.col(b) = Eigen::Map<const Eigen::VectorXd>(theta.data(), fields.rows());
+  const SimulationResult result = make_ensemble_simulator(cpu_device(), problem)->run(fields);
+  const float* y = result.ecg.data() + column * result.samples() * result.leads;
+  double sum = 0.0;
+  for (long s = 0; s < result.samples(); ++s) {
+    for (long l = 0; l < result.leads; ++l) {
+      const double r = measured(s, l) - static_cast<double>(y[s * result.leads + l]);
+      sum += r * r;
+    }
+  }
+  return -sum;
+}
+
 class CliEstimate : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -164,22 +183,12 @@ TEST_F(CliEstimate, WrittenThetaReproducesTheBestMisfitExactly) {
   const ForwardConfig config = read_forward_config(
       ConfigNode::load(test::source_path("configs/simulation.yaml"), {parse_override("time.duration_ms=150")}));
   const SimulationProblem problem = make_problem(geometry.heart, read_prepared(heart), config);
-  MatrixRM fields(static_cast<long>(theta.size()), 5);
-  for (long b = 0; b < 5; ++b) fields.col(b) = Eigen::Map<const Eigen::VectorXd>(theta.data(), fields.rows());
-  const SimulationResult result = make_ensemble_simulator(cpu_device(), problem)->run(fields);
-  const Measurement measured_ecg = read_measurement(measured);
-  const float* y = result.ecg.data() + column * result.samples() * result.leads;
-  double sum = 0.0;  // in the order of LatentObjective::misfit
-  for (long s = 0; s < result.samples(); ++s) {
-    for (long l = 0; l < result.leads; ++l) {
-      const double r = measured_ecg.ecg(s, l) - static_cast<double>(y[s * result.leads + l]);
-      sum += r * r;
-    }
-  }
-  EXPECT_EQ(-sum, trace.values(best)) << "best evaluation " << best;
+  EXPECT_EQ(misfit_in_batch(problem, theta, 5, column, read_measurement(measured).ecg), trace.values(best))
+      << "best evaluation " << best;
 
   // The estimate is a θ file wherever one is read: simulating it again gives that θ's field.
-  EXPECT_EQ(read_theta(out, heart_identity(geometry.heart)), MatrixRM(fields.col(0)));
+  EXPECT_EQ(read_theta(out, heart_identity(geometry.heart)),
+            MatrixRM(Eigen::Map<const Eigen::VectorXd>(theta.data(), static_cast<long>(theta.size()))));
   const std::string again = dir + "/again.h5";
   const auto rerun = run_cardiobo("simulate -q " + heart + " --theta " + out + " --duration 150 -o " + again);
   ASSERT_EQ(rerun.exit_code, 0) << rerun.output;
@@ -251,18 +260,7 @@ TEST_F(CliEstimate, FitsAnImportedRecordingOfSomeElectrodes) {
   // The initial design (n0 = 5 for d = 2) runs as one batch, then one point at a time.
   const long best = trace.best_index();
   const long batch = best < 5 ? 5 : 1, column = best < 5 ? best : 0;
-  MatrixRM fields(static_cast<long>(theta.size()), batch);
-  for (long b = 0; b < batch; ++b) fields.col(b) = Eigen::Map<const Eigen::VectorXd>(theta.data(), fields.rows());
-  const SimulationResult result = make_ensemble_simulator(cpu_device(), problem)->run(fields);
-  const float* y = result.ecg.data() + column * result.samples() * result.leads;
-  double sum = 0.0;  // in the order of LatentObjective::misfit
-  for (long s = 0; s < result.samples(); ++s) {
-    for (long l = 0; l < result.leads; ++l) {
-      const double r = in.ecg(s, l) - static_cast<double>(y[s * result.leads + l]);
-      sum += r * r;
-    }
-  }
-  EXPECT_EQ(-sum, trace.values(best)) << "best evaluation " << best;
+  EXPECT_EQ(misfit_in_batch(problem, theta, batch, column, in.ecg), trace.values(best)) << "best evaluation " << best;
 }
 
 TEST_F(CliEstimate, ReportIsOneSelfContainedPageWhoseFitReproducesTheMisfit) {

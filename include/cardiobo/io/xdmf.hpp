@@ -70,6 +70,8 @@ class XdmfWriter {
     std::vector<TimeSeries> series;
   };
   Grid& grid_named(const std::string& grid);
+  void add_cells(const std::string& grid, const std::string& coords_path, std::size_t n_points, Cells cells,
+                 const std::string& cells_path, std::size_t n_cells);
   std::string h5_file_name_;
   std::vector<Grid> grids_;
 };
