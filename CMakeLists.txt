@@ -104,6 +104,11 @@ add_library(cardiobo::cardiobo ALIAS cardiobo_lib)
 target_include_directories(cardiobo_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
                                         PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(cardiobo_lib PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic>)
+# A field's simulation must not depend on the other fields of its run (an estimate over R MPI ranks
+# equals the serial one bit for bit): the one-field, narrow and blocked loops of the CPU simulator
+# sum in one order, and without contraction each product and sum is rounded the same way whether the
+# compiler vectorised the loop or not (it fused some of them into FMAs and not others).
+set_source_files_properties(src/cpu/ensemble_cpu.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 if(CARDIOBO_CPU_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   include(CheckCXXCompilerFlag)
   check_cxx_compiler_flag("-march=${CARDIOBO_CPU_ARCH}" CARDIOBO_HAVE_MARCH)

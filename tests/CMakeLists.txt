@@ -71,7 +71,8 @@ if(CARDIOBO_HAVE_MPI)
   target_compile_definitions(cardiobo_mpi_cli_tests PRIVATE
     CARDIOBO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     CARDIOBO_EXECUTABLE="$<TARGET_FILE:cardiobo>"
-    CARDIOBO_MPIRUN="${CARDIOBO_MPIRUN_TEXT}")
+    CARDIOBO_MPIRUN="${CARDIOBO_MPIRUN_TEXT}"
+    CARDIOBO_MPIEXEC_RANKS="${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG}")
   add_dependencies(cardiobo_mpi_cli_tests cardiobo)
   add_test(NAME mpi.estimate_serial_trace COMMAND cardiobo_mpi_cli_tests)
   set_tests_properties(mpi.estimate_serial_trace PROPERTIES
@@ -92,6 +93,11 @@ if(EXISTS /usr/bin/python3)
   # tools/plot_study.py on a synthetic `cardiobo experiment` folder (a few seconds).
   add_test(NAME python.plot_study COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_study.py)
   set_tests_properties(python.plot_study PROPERTIES LABELS unit)
+  # tools/kill_resume.py, two trials of each long job (train, estimate, experiment): SIGKILLed at
+  # random moments and resumed, bit-identical to an uninterrupted run (~40 s; 20 trials by hand).
+  add_test(NAME reliability.kill_and_resume
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/kill_resume.py --cardiobo $<TARGET_FILE:cardiobo> --trials 2)
+  set_tests_properties(reliability.kill_and_resume PROPERTIES LABELS regression ENVIRONMENT OMP_NUM_THREADS=1)
 endif()
 
 # jobs/*.slurm without SLURM, end to end on a 400-node heart (~25 s): every stage's output checked

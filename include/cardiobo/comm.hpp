@@ -4,6 +4,7 @@
 ///        otherwise. The rest of cardiobo sees only this wrapper.
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace cardiobo {
@@ -18,6 +19,10 @@ class MpiSession {
 };
 
 /// @brief Rank and size of the world communicator, and the few collectives cardiobo uses.
+/// @brief Prints "cardiobo: error: rank R: @p message" to stderr, for a rank other than 0, which has
+///        no console logger (log.cpp).
+void report_rank_error(int rank, const std::string& message);
+
 class Communicator {
  public:
   /// @brief The world (a single process in a serial build or when MPI is not initialised).
@@ -40,6 +45,10 @@ class Communicator {
   ///        order: what picks a GPU, so that ranks spread over a host's GPUs whatever order the
   ///        launcher placed them in. Collective: every rank must call it. 0 in a serial run.
   int local_rank() const;
+  /// @brief Ends every rank of the job at once with exit status @p code (MPI_Abort), for an error
+  ///        on one rank that the others, perhaps waiting in a collective, would never hear of.
+  ///        In a serial run, exits this process.
+  [[noreturn]] void abort(int code) const;
 
  private:
   Communicator(int rank, int size) : rank_(rank), size_(size) {}

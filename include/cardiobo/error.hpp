@@ -45,4 +45,11 @@ class DeviceError : public Error {
   using Error::Error;
 };
 
+/// @brief Under MPI: another rank failed and has printed its own message; this rank (rank 0, which
+///        coordinated the ranks) ends with a non-zero exit and prints nothing more.
+class ReportedOnAnotherRank : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace cardiobo

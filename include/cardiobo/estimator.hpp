@@ -154,11 +154,6 @@ std::unique_ptr<Estimator> make_hierarchy_estimator(const Heart& heart, ClusterT
 ///        InputError when the sampling differs.
 double ecg_misfit(const MatrixRM& measured, const SimulationResult& result, long field);
 
-/// @brief @p simulator's run of @p theta, a lone field simulated beside a copy of itself: on the CPU
-///        a field's result then does not depend on how many fields share its run (see
-///        EstimationRunOptions::batch_invariant). The result holds the copy's fields too.
-SimulationResult simulate_batch_invariant(EnsembleSimulator& simulator, const MatrixRM& theta);
-
 /// @brief One estimation the driver runs.
 struct EstimationTask {
   Estimator* estimator = nullptr;
@@ -179,10 +174,6 @@ using TaskObserver = std::function<void(long task)>;
 /// @brief How run_estimations groups fields.
 struct EstimationRunOptions {
   long max_fields_per_run = 0;  ///< ensemble size cap (0: every pending field of a simulator)
-  /// A lone field is simulated beside a copy of itself: the CPU simulator's single-field kernel
-  /// sums in another order than its blocked one, and with this a field's f does not depend on
-  /// how many fields shared its run (docs/study.md). The CUDA kernels make no such promise.
-  bool batch_invariant = true;
 };
 
 /// @brief Runs every task to its end, in rounds: every unfinished estimator prepares its ask (in

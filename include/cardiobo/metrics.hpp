@@ -23,11 +23,13 @@ double dice_coefficient(const std::vector<bool>& a, const std::vector<bool>& b);
 double root_mean_square_error(const Eigen::VectorXd& a, const Eigen::VectorXd& b);
 
 /// @brief A summary of one θ field: the infarct fraction by Otsu (docs/estimate.md: nodes ≥ the
-///        field's own Otsu threshold) and the mean θ.
+///        field's own Otsu threshold) and the mean θ. A uniform field has no second class for Otsu
+///        to split off: it is all infarct or all healthy by the truth's rule (θ ≥ 0.18), so that
+///        a uniformly healthy estimate is no infarct (a saturated decoder's output, a 0% case).
 struct ThetaSummary {
   double infarct_fraction = 0.0;
   double mean_theta = 0.0;
-  double threshold = 0.0;  ///< the Otsu threshold
+  double threshold = 0.0;  ///< the Otsu threshold (kTruthInfarctThreshold for a uniform field)
 };
 ThetaSummary summarise_theta(const Eigen::VectorXd& theta);
 

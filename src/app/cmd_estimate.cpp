@@ -148,11 +148,18 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
 
   if (comm.is_root() && command.resume) {
     const std::string path = checkpoint_path(command.output);
-    if (!std::filesystem::exists(path)) {
-      throw FileError(path + ": no checkpoint to resume; run without --resume to start afresh");
+    if (std::filesystem::exists(path)) {
+      setup->checkpoint = read_estimate_checkpoint(path);
+      require_same_estimation(path, *setup->checkpoint, options, inputs);
+    } else if (std::filesystem::exists(command.output)) {
+      // A finished estimate whose checkpoint is gone cannot be continued, and starting afresh
+      // would replace it.
+      throw FileError(path + ": no checkpoint to resume " + command.output +
+                      " from; run without --resume to estimate afresh");
+    } else {
+      // Killed before its first checkpoint: the same command, requeued with --resume, starts.
+      spdlog::info("no checkpoint at {}: starting afresh", path);
     }
-    setup->checkpoint = read_estimate_checkpoint(path);
-    require_same_estimation(path, *setup->checkpoint, options, inputs);
   }
 
   // Each rank simulates its share on its own device (main resolved rank % device count).
@@ -178,11 +185,16 @@ std::unique_ptr<Setup> set_up_everywhere(const EstimateCommandOptions& command, 
   comm.sum(failed);
   if (comm.is_root()) {
     if (failure) std::rethrow_exception(failure);
-    if (failed[1] > 0.0) throw Error("estimate: set-up failed on " + std::to_string(static_cast<long>(failed[1])) + " other rank(s) (their errors are above)");
+    if (failed[1] > 0.0) throw ReportedOnAnotherRank("estimate: set-up failed on another rank");
   } else if (failure) {
     // Rank 0 reports a failure every rank shares (the same bad file); only a rank's own is printed here.
     if (failed[0] > 0.0) return nullptr;
-    std::rethrow_exception(failure);
+    try {
+      std::rethrow_exception(failure);
+    } catch (const std::exception& e) {
+      report_rank_error(comm.rank(), e.what());
+    }
+    return nullptr;
   } else if (failed[0] + failed[1] > 0.0) {
     return nullptr;
   }
@@ -305,7 +317,7 @@ Runner register_estimate(CLI::App& app) {
       ->check(CLI::Range(1e-12, 0.05))
       ->capture_default_str();
   command->add_flag("--resume", options->resume,
-                    "Continue from <output>.checkpoint.h5 (same inputs and options; --budget may grow)");
+                    "Continue from <output>.checkpoint.h5 (same inputs and options; --budget may grow); none yet: start afresh");
   command->add_flag("--uncertainty,!--no-uncertainty", options->uncertainty,
                     "P(infarct) per node from the posterior over z, written to /uncertainty (default: on; "
                     "one more simulation and a few seconds of sampling)");

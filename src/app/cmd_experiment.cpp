@@ -117,9 +117,7 @@ void measure(std::vector<CaseContext*>& cases, const StudyConfig& study) {
       theta(i, static_cast<long>(c)) = cases[c]->truth(nearest);
     }
   }
-  // As the estimations' runs, so that a case's measurement does not depend on which cases share
-  // its rank.
-  const SimulationResult result = simulate_batch_invariant(*on.simulator, theta);
+  const SimulationResult result = on.simulator->run(theta);
   for (size_t c = 0; c < cases.size(); ++c) {
     MatrixRM ecg = result.ecg_of(static_cast<long>(c));
     add_measurement_noise(ecg, study.snr_db, derive_seed(study.seed, static_cast<std::uint64_t>(cases[c]->index)));
@@ -304,7 +302,7 @@ void add_uncertainty(const std::vector<CaseContext*>& mine, const StudyConfig& s
       best_theta.col(static_cast<long>(p)) =
           decode_theta(*heart->decoders.at(pending[p].method->vae), vae.state.normalisation, pending[p].points.row(best)).col(0);
     }
-    const SimulationResult result = simulate_batch_invariant(*heart->model.simulator, best_theta);
+    const SimulationResult result = heart->model.simulator->run(best_theta);
     spdlog::info("uncertainty: the posterior of {} latent search(es) on {}", pending.size(), heart->spec.name);
     for (size_t p = 0; p < pending.size(); ++p) {
       Pending& item = pending[p];

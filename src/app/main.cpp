@@ -2,8 +2,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <iostream>
 #include <map>
+#include <thread>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -148,6 +150,28 @@ cardiobo::Device device_of(const CLI::App& command, int local_rank) {
 
 }  // namespace
 
+namespace {
+
+/// Prints the one line of an error and ends with @p code. Under MPI the other ranks may be waiting
+/// for this one in a collective, so the whole job is aborted. A rank other than 0 first waits a
+/// moment: an error every rank meets alike (a bad input) is then printed by rank 0 alone, whose
+/// abort ends the others before they print it again.
+int fail(const cardiobo::Communicator& world, const char* kind, const std::string& message, int code) {
+  if (world.size() == 1) {
+    std::cerr << "cardiobo: " << kind << ": " << message << "\n";
+    return code;
+  }
+  if (!world.is_root()) {
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    std::cerr << "cardiobo: " << kind << ": rank " << world.rank() << ": " << message << std::endl;
+  } else {
+    std::cerr << "cardiobo: " << kind << ": " << message << std::endl;
+  }
+  world.abort(code);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace cardiobo;
 #if defined(__GLIBC__)
@@ -213,12 +237,12 @@ int main(int argc, char** argv) {
       if (command->parsed()) return runner(device_of(*command, world.local_rank()));
     }
     return 2;
+  } catch (const ReportedOnAnotherRank&) {
+    return 1;
   } catch (const Error& e) {
     // One line, naming the file and field, for every error the user can fix.
-    std::cerr << "cardiobo: error: " << e.what() << "\n";
-    return 1;
+    return fail(world, "error", e.what(), 1);
   } catch (const std::exception& e) {
-    std::cerr << "cardiobo: internal error: " << e.what() << "\n";
-    return 3;
+    return fail(world, "internal error", e.what(), 3);
   }
 }

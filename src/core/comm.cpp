@@ -1,5 +1,8 @@
 #include "cardiobo/comm.hpp"
 
+#include <cstdlib>
+#include <iostream>
+
 #ifdef CARDIOBO_HAVE_MPI
 #include <mpi.h>
 
@@ -10,6 +13,10 @@
 #endif
 
 namespace cardiobo {
+
+void report_rank_error(int rank, const std::string& message) {
+  std::cerr << "cardiobo: error: rank " << rank << ": " << message << std::endl;
+}
 
 #ifdef CARDIOBO_HAVE_MPI
 namespace {
@@ -84,6 +91,12 @@ void Communicator::barrier() const {
   if (size_ > 1) MPI_Barrier(MPI_COMM_WORLD);
 }
 
+void Communicator::abort(int code) const {
+  std::cerr.flush();
+  if (mpi_active()) MPI_Abort(MPI_COMM_WORLD, code);
+  std::_Exit(code);
+}
+
 void Communicator::gather(std::vector<std::uint8_t>& values) const {
   if (size_ > 1) gather_to_root(values, MPI_UINT8_T, rank_, size_);
 }
@@ -101,6 +114,10 @@ int Communicator::local_rank() const { return 0; }
 void Communicator::sum(std::vector<double>&) const {}
 void Communicator::broadcast(std::vector<double>&) const {}
 void Communicator::barrier() const {}
+void Communicator::abort(int code) const {
+  std::cerr.flush();
+  std::_Exit(code);
+}
 void Communicator::gather(std::vector<std::uint8_t>&) const {}
 void Communicator::gather(std::vector<std::int32_t>&) const {}
 void Communicator::gather(std::vector<double>&) const {}

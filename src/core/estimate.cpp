@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <iostream>
 #include <memory>
 #include <string>
 #include <utility>
@@ -130,8 +129,7 @@ std::vector<double> DistributedObjective::evaluate_share(const MatrixRM& points,
     }
   } catch (const std::exception& e) {
     if (comm_.size() == 1) throw;
-    // The other ranks have no console logger (log.cpp); this rank's message goes to stderr itself.
-    std::cerr << "cardiobo: error: rank " << rank << ": " << e.what() << "\n";
+    report_rank_error(rank, e.what());
     wire.assign(1 + kWireValues * share.count, 0.0);
     wire[0] = 0.0;
   }
@@ -151,7 +149,7 @@ std::vector<LatentEvaluation> DistributedObjective::evaluate(const MatrixRM& poi
   for (int r = 0; r < comm_.size(); ++r) {
     const BatchShare share = batch_share(points.rows(), comm_.size(), r);
     if (wire.at(at) != 1.0) {
-      throw Error("estimate: rank " + std::to_string(r) + " failed to evaluate its share of the batch (its error is above)");
+      throw ReportedOnAnotherRank("estimate: rank " + std::to_string(r) + " failed to evaluate its share of the batch");
     }
     ++at;
     for (long i = 0; i < share.count; ++i, at += kWireValues) {

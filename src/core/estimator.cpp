@@ -70,10 +70,6 @@ double ecg_misfit(const MatrixRM& measured, const SimulationResult& result, long
   return -sum;
 }
 
-SimulationResult simulate_batch_invariant(EnsembleSimulator& simulator, const MatrixRM& theta) {
-  return theta.cols() == 1 ? simulator.run(MatrixRM(theta.replicate(1, 2))) : simulator.run(theta);
-}
-
 namespace {
 
 /// Where a task's replay stands.
@@ -140,8 +136,7 @@ void simulate_together(std::vector<EstimationTask>& tasks, const std::vector<Est
     column += block.cols();
   }
   const auto start = std::chrono::steady_clock::now();
-  const SimulationResult result =
-      options.batch_invariant ? simulate_batch_invariant(simulator, theta) : simulator.run(theta);
+  const SimulationResult result = simulator.run(theta);
   const double per_field_s = seconds_since(start) / static_cast<double>(fields);
   column = 0;
   for (long t : members) {

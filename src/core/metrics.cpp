@@ -53,7 +53,9 @@ double root_mean_square_error(const Eigen::VectorXd& a, const Eigen::VectorXd& b
 ThetaSummary summarise_theta(const Eigen::VectorXd& theta) {
   ThetaSummary summary;
   if (theta.size() == 0) return summary;
-  summary.threshold = otsu_threshold(std::vector<double>(theta.data(), theta.data() + theta.size()));
+  summary.threshold = theta.minCoeff() == theta.maxCoeff()
+                          ? kTruthInfarctThreshold
+                          : otsu_threshold(std::vector<double>(theta.data(), theta.data() + theta.size()));
   long infarcted = 0;
   for (long i = 0; i < theta.size(); ++i) infarcted += theta(i) >= summary.threshold ? 1 : 0;
   summary.infarct_fraction = static_cast<double>(infarcted) / static_cast<double>(theta.size());

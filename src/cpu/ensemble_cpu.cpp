@@ -128,15 +128,35 @@ inline void row_times_narrow(long width, const std::int32_t* column, const Scala
   }
 }
 
-/// A single field: a dot product of the row with gathered state, with independent partial sums so
-/// that the additions do not wait on each other.
+/// A single field's diffusion for every row: each row summed over its non-zeros in ascending
+/// order — the order of row_times_chunk, so that a field's result is the same alone as beside
+/// others (an estimate over R MPI ranks then equals the serial one bit for bit) — with kRowsAtOnce
+/// rows in flight together so that the additions of one row do not wait on each other.
+constexpr long kRowsAtOnce = 4;
+
 template <class Scalar>
-inline Scalar row_times_vector(const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
-                               const Scalar* u) {
-  Scalar sum = Scalar(0);
-#pragma omp simd reduction(+ : sum)
-  for (std::int32_t k = k0; k < k1; ++k) sum += value[k] * u[column[k]];
-  return sum;
+void single_field_diffusion(const std::int32_t* row_start, const std::int32_t* column, const Scalar* value,
+                            const Scalar* u, long n, bool threaded, Scalar* out) {
+  const long groups = (n + kRowsAtOnce - 1) / kRowsAtOnce;
+#pragma omp parallel for schedule(static) if (threaded)
+  for (long g = 0; g < groups; ++g) {
+    const long i0 = g * kRowsAtOnce, rows = std::min(kRowsAtOnce, n - i0);
+    Scalar acc[kRowsAtOnce] = {};
+    std::int32_t k[kRowsAtOnce] = {}, end[kRowsAtOnce] = {};
+    std::int32_t common = std::numeric_limits<std::int32_t>::max();
+    for (long r = 0; r < kRowsAtOnce; ++r) {
+      k[r] = r < rows ? row_start[i0 + r] : 0;
+      end[r] = r < rows ? row_start[i0 + r + 1] : 0;
+      common = std::min(common, end[r] - k[r]);
+    }
+    for (std::int32_t j = 0; j < common; ++j) {
+      for (long r = 0; r < kRowsAtOnce; ++r) acc[r] += value[k[r] + j] * u[column[k[r] + j]];
+    }
+    for (long r = 0; r < rows; ++r) {
+      for (std::int32_t kk = k[r] + common; kk < end[r]; ++kk) acc[r] += value[kk] * u[column[kk]];
+      out[i0 + r] = acc[r];
+    }
+  }
 }
 
 /// y = T u for the ECG, L × B from T (N × L, transposed) and u (N × B), each y(l, b) summed over
@@ -256,6 +276,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
   const std::int32_t* row_start = row_start_.data();
   const std::int32_t* column = column_.data();
   const Scalar* value = value_.data();
+  std::vector<Scalar> single_field(fields == 1 ? static_cast<size_t>(n) : 0);
   // Above a million multiply-adds a step the threads always pay; below, ThreadingChoice measures.
   ThreadingChoice& threading = threading_;
   threading.reset(static_cast<double>(value_.size()) * static_cast<double>(fields) > 1e6, omp_get_max_threads(), fields);
@@ -264,6 +285,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
     const double t = step * problem_.dt;
     const Scalar* u_data = u.data();
     const bool threaded = threading.threaded();
+    if (fields == 1) single_field_diffusion(row_start, column, value, u_data, n, threaded, single_field.data());
 #pragma omp parallel for schedule(static) if (threaded)
     for (long i = 0; i < n; ++i) {
       const bool stimulated = t >= stimulus.onset[static_cast<size_t>(i)] && t < stimulus.end[static_cast<size_t>(i)];
@@ -272,11 +294,10 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       Scalar diffusion[kChunk];
       for (long b0 = 0; b0 < fields; b0 += kChunk) {
         const long width = std::min<long>(kChunk, fields - b0);
-        // The blocked widths accumulate a field's row in the same order, so for B ≥ 2 a field's
-        // result does not depend on how many fields share its run; B = 1 takes the faster
-        // reduction, which sums in another order (run_estimations pads such runs; docs/study.md).
+        // Every width accumulates a field's row in the same order, so a field's result does not
+        // depend on how many fields share its run.
         if (fields == 1) {
-          diffusion[0] = row_times_vector(column, value, k0, k1, u_data);
+          diffusion[0] = single_field[static_cast<size_t>(i)];
         } else if (width == kChunk) {
           row_times_chunk<Scalar, kChunk>(column, value, k0, k1, u_data, fields, b0, diffusion);
         } else {

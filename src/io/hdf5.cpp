@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cerrno>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -22,6 +23,10 @@ static_assert(sizeof(hid_t) == sizeof(std::int64_t), "HDF5 ≥ 1.10 uses 64-bit 
 /// HDF5 prints its own error stack by default; cardiobo reports errors itself, once, in one line.
 void silence_hdf5_errors() {
   static const bool silenced = [] {
+    // A file whose close failed (a full disk) stays half-closed in the library, and its clean-up
+    // at exit then crashes in H5F__close_cb; every file cardiobo keeps is closed and checked
+    // before it is committed, and an abandoned temporary is removed, so the exit has nothing to do.
+    H5dont_atexit();
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
     return true;
   }();
@@ -117,9 +122,12 @@ File File::create(const std::string& path) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
   // Files must stay readable by HDF5 1.10 (the cluster's and ParaView's libraries).
   H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_EARLIEST, H5F_LIBVER_V110);
+  errno = 0;
   hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
-  if (id < 0) throw FileError(path + ": cannot create HDF5 file");
-  return File(Handle(id), path);
+  if (id < 0) {
+    throw FileError(path + ": cannot create HDF5 file" + (errno != 0 ? std::string(": ") + std::strerror(errno) : std::string()));
+  }
+  return File(Handle(id), path, true);
 }
 
 File File::open_read(const std::string& path) {
@@ -134,7 +142,7 @@ File File::open_read(const std::string& path) {
   if (H5Fis_hdf5(path.c_str()) <= 0) throw FileError(path + ": not an HDF5 file");
   hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (id < 0) throw FileError(path + ": cannot open HDF5 file (corrupt?)");
-  return File(Handle(id), path);
+  return File(Handle(id), path, false);
 }
 
 File File::open_write(const std::string& path) {
@@ -142,14 +150,28 @@ File File::open_write(const std::string& path) {
   if (H5Fis_hdf5(path.c_str()) <= 0) throw FileError(path + ": not an HDF5 file or cannot be read");
   hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   if (id < 0) throw FileError(path + ": cannot open HDF5 file for writing");
-  return File(Handle(id), path);
+  return File(Handle(id), path, true);
 }
 
 void File::fail(const std::string& path, const std::string& problem) const {
   throw FileError(name_ + ": " + path + ": " + problem);
 }
 
-void File::close() { id_ = Handle(); }
+void File::close() {
+  if (!id_.valid()) return;
+  if (!writable_) {
+    id_ = Handle();
+    return;
+  }
+  errno = 0;
+  const bool flushed = H5Fflush(id_.get(), H5F_SCOPE_LOCAL) >= 0;
+  const int flush_errno = errno;
+  const bool closed = H5Fclose(id_.release()) >= 0;
+  if (!flushed || !closed) {
+    const int cause = flush_errno != 0 ? flush_errno : errno;
+    throw FileError(name_ + ": cannot be written in full" + (cause != 0 ? std::string(": ") + std::strerror(cause) : std::string()));
+  }
+}
 
 bool File::exists(const std::string& path) const {
   if (path == "/") return true;

@@ -33,6 +33,7 @@ void write_measurement(const std::string& path, const Measurement& measurement, 
                                       measurement.truth_theta->data() + measurement.truth_theta->size());
       file.write("/truth/theta", theta);
     }
+    file.close();
   }
   output.commit();
 }

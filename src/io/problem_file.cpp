@@ -34,6 +34,7 @@ void write_problem(const std::string& path, const SimulationProblem& problem, lo
     file.set_attribute("/problem", "constant_epsilon", static_cast<std::int64_t>(m.constant_epsilon ? 1 : 0));
     file.set_attribute("/problem", "epsilon_constant", m.epsilon_constant);
     file.set_attribute("/problem", "ms_per_unit", m.ms_per_unit);
+    file.close();
   }
   output.commit();
 }

@@ -83,6 +83,7 @@ void write_theta(const std::string& path, const MatrixRM& theta, const std::stri
     const MatrixRM field_major = theta.transpose();
     file.write_matrix("/theta", field_major);
     file.set_attribute("/theta", "layout", std::string("fields x nodes; healthy 0.15, infarct 0.5"));
+    file.close();
   }
   output.commit();
 }

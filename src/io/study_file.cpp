@@ -255,6 +255,7 @@ void write_study_csv(const std::string& path, const std::vector<StudyRun>& runs)
           << m.truth_infarct_fraction << ',' << m.estimate_infarct_fraction << ',' << run.vae_reconstruction_dice << ','
           << run.report.best_value << ',' << run.seconds << ',' << run.report.stop_reason << '\n';
     }
+    csv.flush();
     if (!csv) throw FileError(path + ": cannot write");
   }
   output.commit();
@@ -417,6 +418,7 @@ void write_study_summary(const std::string& path, const StudyConfig& study, cons
     }
     for (const std::string& id : drawn) md << "![θ maps of case " << id << "](study_theta_" << id << ".png)\n";
     md << "\nPer case: `results.csv`; estimates, traces and FH's tree: `results.h5`.\n";
+    md.flush();
     if (!md) throw FileError(path + ": cannot write");
   }
   output.commit();

@@ -53,30 +53,37 @@ class EnsembleBackend : public ::testing::TestWithParam<Target> {
 
 TEST_P(EnsembleBackend, FieldsSimulatedTogetherEqualSingleRuns) {
   const SimulationProblem problem = chain_problem(80, 30.0, 1.0);
-  const MatrixRM theta = test::random_uniform<MatrixRM>(80, 7, 0.1, 0.3, 99);  // printed seed: 99
+  const MatrixRM theta = test::random_uniform<MatrixRM>(80, 19, 0.1, 0.3, 99);  // 16 + 3 wide; printed seed: 99
   const auto run = simulator(problem);
   const SimulationResult together = run->run(theta);
-  // The CPU backend advances each field by the same arithmetic whatever B, so activation is
-  // bitwise equal there. A GPU may pick another kernel variant for another B, whose float32 sums
-  // run in another order: a crossing time then moves by a few ulps of the state's slope, well
-  // inside 1e-4 relative. The ECG product H·u blocks differently for another B on either backend.
-  const bool exact_state = device.kind == DeviceKind::Cpu;
-  const float ecg_tolerance = float64() ? 1e-12f : 1e-5f;
+  // The CPU backend advances each field by the same arithmetic whatever B (a field alone included)
+  // and sums its ECG over the nodes in one order, so everything is bitwise equal there: an estimate
+  // split over MPI ranks depends on it. A GPU may pick another kernel variant for another B, whose
+  // float32 sums run in another order: a crossing time then moves by a few ulps of the state's
+  // slope, well inside 1e-4 relative, and the ECG product blocks differently.
+  const bool exact = device.kind == DeviceKind::Cpu;
+  const float ecg_tolerance = float64() ? 1e-11f : 1e-4f;
+  auto same = [](float a, float c) { return (std::isnan(a) && std::isnan(c)) || a == c; };
   for (long b = 0; b < theta.cols(); ++b) {
     const SimulationResult alone = run->run(theta.col(b));
     for (long s = 0; s < together.samples(); ++s) {
       for (long l = 0; l < together.leads; ++l) {
         const float x = together.ecg[static_cast<size_t>((b * together.samples() + s) * together.leads + l)];
         const float y = alone.ecg[static_cast<size_t>(s * alone.leads + l)];
-        ASSERT_NEAR(x, y, ecg_tolerance * (1.0f + std::abs(y)) * (exact_state ? 1.0f : 10.0f))
-            << "field " << b << " sample " << s;
+        if (exact) {
+          ASSERT_EQ(x, y) << "field " << b << " sample " << s << " lead " << l;
+        } else {
+          ASSERT_NEAR(x, y, ecg_tolerance * (1.0f + std::abs(y))) << "field " << b << " sample " << s;
+        }
       }
     }
     for (long i = 0; i < 80; ++i) {
-      const float a = together.activation[static_cast<size_t>(i * theta.cols() + b)];
-      const float c = alone.activation[static_cast<size_t>(i)];
-      if (exact_state) {
-        ASSERT_TRUE((std::isnan(a) && std::isnan(c)) || a == c) << "node " << i << " field " << b;
+      const size_t together_at = static_cast<size_t>(i * theta.cols() + b), alone_at = static_cast<size_t>(i);
+      const float a = together.activation[together_at], c = alone.activation[alone_at];
+      if (exact) {
+        ASSERT_TRUE(same(a, c)) << "activation, node " << i << " field " << b;
+        ASSERT_TRUE(same(together.repolarisation[together_at], alone.repolarisation[alone_at]))
+            << "repolarisation, node " << i << " field " << b;
       } else {
         ASSERT_EQ(std::isnan(a), std::isnan(c)) << "node " << i << " field " << b;
         if (!std::isnan(a)) ASSERT_NEAR(a, c, 1e-4f * c) << "node " << i << " field " << b;

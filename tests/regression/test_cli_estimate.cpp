@@ -327,7 +327,17 @@ TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
   expect_clean_failure(estimate(out, "--budget 6 --resume"), {checkpoint}, out);
   EXPECT_EQ(file_bytes(checkpoint), before);
   fs::remove(checkpoint);
-  expect_clean_failure(estimate(out, "--budget 6 --resume"), {checkpoint, "no checkpoint"}, out);
+  // No checkpoint yet (a run killed before its first): --resume starts afresh, so that a requeued
+  // job's one command works whenever it was killed.
+  const auto afresh = run_cardiobo(estimate(out, "--budget 6 --batch 1 --resume"));
+  ASSERT_EQ(afresh.exit_code, 0) << afresh.output;
+  EXPECT_EQ(read_trace(out).evaluations(), 6);
+  // A finished estimate whose checkpoint is gone cannot be continued, and is not replaced.
+  fs::remove(checkpoint);
+  const std::string estimated = file_bytes(out);
+  expect_clean_failure(estimate(out, "--budget 8 --batch 1 --resume"), {checkpoint, "no checkpoint to resume " + out});
+  EXPECT_EQ(file_bytes(out), estimated);
+  fs::remove(out);
 
   // A checkpoint of other options: refused, and the checkpoint stays as it was.
   auto run = run_cardiobo(estimate(out, "--budget 6 --batch 1"));

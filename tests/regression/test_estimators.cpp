@@ -75,16 +75,13 @@ const PlantedInfarct& planted(int segment = 7, int duration_ms = 150) {
 /// The planted infarct of the tests that compare two runs: 60 ms, the depolarisation's first part.
 const PlantedInfarct& quick_planted() { return planted(7, 60); }
 
-/// One estimation on its own against @p p; @p batch_invariant pads its lone fields as an
-/// experiment does.
-EstimatorReport run_alone(Estimator& estimator, const PlantedInfarct& p, bool batch_invariant = false) {
+/// One estimation on its own against @p p.
+EstimatorReport run_alone(Estimator& estimator, const PlantedInfarct& p) {
   std::vector<EstimationTask> tasks(1);
   tasks[0].estimator = &estimator;
   tasks[0].simulator = p.simulator.get();
   tasks[0].measured = &p.measured;
-  EstimationRunOptions options;
-  options.batch_invariant = batch_invariant;
-  run_estimations(tasks, options);
+  run_estimations(tasks);
   return estimator.report();
 }
 
@@ -134,12 +131,12 @@ TEST_F(Estimators, TwoStagesRunAsTheirStagesDoOneAfterTheOther) {
     second.anchor = found.best_theta;
     return make_segment_estimator(p.geometry.heart, second);
   };
-  const EstimatorReport first_alone = run_alone(*make_segment_estimator(p.geometry.heart, first), p, true);
-  const EstimatorReport second_alone = run_alone(*refine_from(first_alone), p, true);
+  const EstimatorReport first_alone = run_alone(*make_segment_estimator(p.geometry.heart, first), p);
+  const EstimatorReport second_alone = run_alone(*refine_from(first_alone), p);
 
   const auto both = make_two_stage_estimator(make_segment_estimator(p.geometry.heart, first), 38, refine_from);
   EXPECT_EQ(both->report().budget, 78);
-  const EstimatorReport report = run_alone(*both, p, true);
+  const EstimatorReport report = run_alone(*both, p);
   ASSERT_EQ(report.evaluations(), 78);
   EXPECT_EQ(report.values.head(40), first_alone.values);
   EXPECT_EQ(report.values.tail(38), second_alone.values);
@@ -212,8 +209,8 @@ TEST_F(Estimators, EstimationsRunTogetherGiveTheirResultsAlone) {
   fh.budget = 40;
   fh.batch_size = 3;
   const ClusterTree tree = average_linkage_tree(heart.nodes);
-  const EstimatorReport fs_alone = run_alone(*make_segment_estimator(heart, fs), quick_planted(), true);
-  const EstimatorReport fh_alone = run_alone(*make_hierarchy_estimator(heart, tree, fh), quick_planted(), true);
+  const EstimatorReport fs_alone = run_alone(*make_segment_estimator(heart, fs), quick_planted());
+  const EstimatorReport fh_alone = run_alone(*make_hierarchy_estimator(heart, tree, fh), quick_planted());
 
   auto fs_estimator = make_segment_estimator(heart, fs);
   auto fh_estimator = make_hierarchy_estimator(heart, tree, fh);
@@ -262,7 +259,7 @@ TEST_F(Estimators, ReplayedValuesResumeARunToTheSameEnd) {
   const Heart& heart = quick_planted().geometry.heart;
   SegmentSearchOptions fs;
   fs.budget = 45;
-  const EstimatorReport whole = run_alone(*make_segment_estimator(heart, fs), quick_planted(), true);
+  const EstimatorReport whole = run_alone(*make_segment_estimator(heart, fs), quick_planted());
   auto resumed = make_segment_estimator(heart, fs);
   std::vector<EstimationTask> tasks(1);
   tasks[0].estimator = resumed.get();

@@ -67,5 +67,21 @@ TEST(Metrics, CompareWithTruthThresholdsTheTruthAtTheAuthorsLevelAndTheEstimateB
   EXPECT_DOUBLE_EQ(m.rmse, root_mean_square_error(estimate, truth));
 }
 
+TEST(Metrics, AUniformFieldIsAllInfarctOrAllHealthyByTheTruthsRule) {
+  // Otsu has nothing to split in a uniform field; taking its one value as the threshold would call
+  // a uniformly healthy estimate 100 % infarct.
+  const Eigen::VectorXd healthy = Eigen::VectorXd::Constant(5, 0.15), infarct = Eigen::VectorXd::Constant(5, 0.5);
+  EXPECT_EQ(summarise_theta(healthy).infarct_fraction, 0.0);
+  EXPECT_EQ(summarise_theta(infarct).infarct_fraction, 1.0);
+  const EstimateMetrics none = compare_with_truth(healthy, healthy);
+  EXPECT_EQ(none.dice, 1.0);  // both masks empty
+  EXPECT_EQ(none.estimate_infarct_fraction, 0.0);
+  EXPECT_EQ(none.rmse, 0.0);
+  const EstimateMetrics all = compare_with_truth(infarct, infarct);
+  EXPECT_EQ(all.dice, 1.0);
+  EXPECT_EQ(all.estimate_infarct_fraction, 1.0);
+  EXPECT_EQ(compare_with_truth(healthy, infarct).dice, 0.0);
+}
+
 }  // namespace
 }  // namespace cardiobo

@@ -23,6 +23,12 @@ class Handle {
   Handle(const Handle&) = delete;
   Handle& operator=(const Handle&) = delete;
   std::int64_t get() const { return id_; }
+  /// @brief Gives the identifier up without closing it.
+  std::int64_t release() {
+    const std::int64_t id = id_;
+    id_ = -1;
+    return id;
+  }
   bool valid() const { return id_ >= 0; }
 
  private:
@@ -115,17 +121,20 @@ class File {
   /// @brief Every group and dataset below @p path, depth first, in name order.
   std::vector<Entry> list(const std::string& path = "/") const;
 
-  /// @brief Flushes and closes the file (also done on destruction).
+  /// @brief Flushes and closes the file; FileError when a file opened for writing could not be
+  ///        written in full (a full disk, a quota, an I/O error), so that it is never committed.
+  ///        Destruction closes too, without the check (an error is already on its way).
   void close();
 
  private:
-  File(Handle id, std::string name) : id_(std::move(id)), name_(std::move(name)) {}
+  File(Handle id, std::string name, bool writable) : id_(std::move(id)), name_(std::move(name)), writable_(writable) {}
   [[noreturn]] void fail(const std::string& path, const std::string& problem) const;
   Handle open_object(const std::string& path) const;
   /// The attribute @p name of @p path, which must exist; fails naming both otherwise.
   Handle open_attribute(const std::string& path, const std::string& name) const;
   Handle id_;
   std::string name_;
+  bool writable_ = false;
 };
 
 /// @brief What /meta records.
