@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <vector>
 #include <sstream>
 
 #include "cardiobo/device.hpp"
@@ -156,6 +157,27 @@ TEST(Cli, ExportedMeshesImportBack) {
   EXPECT_LT((g.electrodes.positions - i.electrodes.positions).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_EQ(g.electrodes.names, i.electrodes.names);
   EXPECT_EQ(g.leads12.site_electrode, i.leads12.site_electrode);
+}
+
+TEST(Cli, DuplicatedMeshPointsAreCountedInAWarning) {
+  const std::string dir = test::scratch_dir();
+  ASSERT_EQ(run_cardiobo("geometry -q --nodes 600 -o " + dir + "/g.h5").exit_code, 0);
+  ASSERT_EQ(run_cardiobo("export -q " + dir + "/g.h5 --opencarp " + dir + "/heart").exit_code, 0);
+  // Node 1 moved onto node 0 (the .pts file's first line is the count).
+  std::vector<std::string> lines;
+  {
+    std::ifstream in(dir + "/heart.pts");
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+  }
+  ASSERT_GT(lines.size(), 3u);
+  lines[2] = lines[1];
+  std::string text;
+  for (const std::string& line : lines) text += line + "\n";
+  write_text(dir + "/heart.pts", text);
+  const auto imported = run_cardiobo("geometry -q --set import.heart_mesh=" + dir + "/heart -o " + dir + "/i.h5");
+  ASSERT_EQ(imported.exit_code, 0) << imported.output;
+  EXPECT_NE(imported.output.find("heart.pts: 1 node(s) share their coordinates with another node"), std::string::npos)
+      << imported.output;
 }
 
 class CliBadInput : public ::testing::Test {
