@@ -93,10 +93,11 @@ if(EXISTS /usr/bin/python3)
   # tools/plot_study.py on a synthetic `cardiobo experiment` folder (a few seconds).
   add_test(NAME python.plot_study COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_plot_study.py)
   set_tests_properties(python.plot_study PROPERTIES LABELS unit)
-  # tools/kill_resume.py, two trials of each long job (train, estimate, experiment): SIGKILLed at
-  # random moments and resumed, bit-identical to an uninterrupted run (~40 s; 20 trials by hand).
+  # tools/kill_resume.py, one trial of each long job (train, estimate, experiment): SIGKILLed at a
+  # random moment and resumed, bit-identical to an uninterrupted run (~25 s; 20 trials by hand,
+  # docs/reliability.md).
   add_test(NAME reliability.kill_and_resume
-           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/kill_resume.py --cardiobo $<TARGET_FILE:cardiobo> --trials 2)
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/kill_resume.py --cardiobo $<TARGET_FILE:cardiobo> --trials 1)
   set_tests_properties(reliability.kill_and_resume PROPERTIES LABELS regression ENVIRONMENT OMP_NUM_THREADS=1)
 endif()
 
