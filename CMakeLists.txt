@@ -17,6 +17,7 @@ set_property(CACHE CARDIOBO_CUDA PROPERTY STRINGS AUTO ON OFF)
 set(CARDIOBO_MPI AUTO CACHE STRING "Build with MPI: AUTO (when found), ON or OFF")
 set_property(CACHE CARDIOBO_MPI PROPERTY STRINGS AUTO ON OFF)
 option(CARDIOBO_TESTS "Build the tests" ON)
+option(CARDIOBO_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; see tools/fuzz.sh)" OFF)
 # The CPU kernels are written for wide SIMD; x86-64-v3 (AVX2 + FMA) runs on every x86 server of the
 # last decade. Set to "" for a baseline build or "native" for this machine only.
 set(CARDIOBO_CPU_ARCH "x86-64-v3" CACHE STRING "-march= for the CPU code (empty: compiler default)")
@@ -121,6 +122,14 @@ if(CARDIOBO_CPU_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
                                                $<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-march=${CARDIOBO_CPU_ARCH}>)
   endif()
 endif()
+if(CARDIOBO_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CARDIOBO_FUZZ=ON needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # fuzzer-no-link: the library's edges feed the fuzzer's coverage; only the targets link libFuzzer.
+  target_compile_options(cardiobo_lib PUBLIC -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  target_link_options(cardiobo_lib PUBLIC -fsanitize=address,undefined)
+endif()
 target_link_libraries(cardiobo_lib
   PUBLIC Eigen3::Eigen spdlog::spdlog fmt::fmt
   PRIVATE HDF5::HDF5 ${CARDIOBO_YAML_TARGET} nanoflann::nanoflann NLopt::nlopt OpenMP::OpenMP_CXX)
@@ -151,6 +160,9 @@ target_link_libraries(cardiobo PRIVATE cardiobo_lib CLI11::CLI11 ${CARDIOBO_YAML
 if(CARDIOBO_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CARDIOBO_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # ---- install: the program, its configs, tools, jobs and docs; the library with a package config

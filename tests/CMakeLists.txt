@@ -114,3 +114,9 @@ add_test(NAME install.find_package_example
                  ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(install.find_package_example PROPERTIES LABELS regression PROCESSORS 2
                      ENVIRONMENT "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# ---- fuzz replay: each fuzz target (tests/fuzz) run over its saved inputs, tests/data/fuzz/<target>/
+# (label unit, fuzz_replay.<target>); a CARDIOBO_FUZZ build makes the libFuzzer binaries instead.
+if(NOT CARDIOBO_FUZZ)
+  add_subdirectory(fuzz)
+endif()

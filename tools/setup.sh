@@ -5,6 +5,7 @@
 #   CARDIOBO_CMAKE_ARGS="-DCARDIOBO_CUDA=OFF" tools/setup.sh
 #   CARDIOBO_PARAVIEW=1 tools/setup.sh   # also ParaView (pvbatch) and xvfb: tools/render_xdmf.py
 #                                        # and the test that opens every XDMF in ParaView
+#   CARDIOBO_FUZZ=1 tools/setup.sh       # also clang and libFuzzer: tools/fuzz.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,6 +17,7 @@ packages=(
   python3 python3-h5py python3-numpy python3-matplotlib
 )
 if [[ ${CARDIOBO_PARAVIEW:-0} == 1 ]]; then packages+=(python3-paraview xvfb xauth); fi
+if [[ ${CARDIOBO_FUZZ:-0} == 1 ]]; then packages+=(clang libclang-rt-14-dev); fi
 
 missing=()
 for package in "${packages[@]}"; do

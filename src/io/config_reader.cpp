@@ -20,6 +20,9 @@ std::string format_number(double value) {
   return out.str();
 }
 
+void reject_duplicate_keys(const YAML::Node& node, const std::string& source, const std::string& path,
+                           std::set<int>& visited);
+
 /// Places @p value at the dotted @p key, creating intermediate mappings. Nodes made here carry
 /// no source mark, which is how messages later tell "command line" from a line of the file.
 void apply_override(YAML::Node root, const ConfigOverride& override_entry) {
@@ -34,6 +37,10 @@ void apply_override(YAML::Node root, const ConfigOverride& override_entry) {
     throw ConfigError("command line: " + override_entry.key + ": value '" + override_entry.value +
                       "' is not valid YAML: " + e.msg);
   }
+  // A value such as "{[a]: 1}" gets the checks the file had: the readers look keys up as
+  // strings, which yaml-cpp cannot make of a mapping or sequence key.
+  std::set<int> visited;
+  reject_duplicate_keys(value, "command line", override_entry.key, visited);
   std::vector<YAML::Node> chain{root};
   for (size_t i = 0; i + 1 < parts.size(); ++i) {
     YAML::Node next = chain.back()[parts[i]];

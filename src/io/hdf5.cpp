@@ -92,6 +92,22 @@ std::string utc_now_iso8601() {
   return buffer;
 }
 
+/// False when a file of its size cannot hold a dataset of shape @p dims: deflate, the only
+/// expanding filter cardiobo writes, decodes to at most 1032 times its input, so a larger claim
+/// is a damaged file, and allocating for it would exhaust memory before HDF5 found out.
+bool file_can_hold(hid_t file, const std::vector<std::uint64_t>& dims, std::size_t element_bytes) {
+  constexpr std::uint64_t max_expansion = 1032;
+  hsize_t file_bytes = 0;
+  if (H5Fget_filesize(file, &file_bytes) < 0) return false;
+  const std::uint64_t limit = file_bytes * max_expansion / element_bytes;
+  std::uint64_t count = 1;
+  for (auto d : dims) {
+    if (d != 0 && count > limit / d) return false;
+    count *= d;
+  }
+  return true;
+}
+
 }  // namespace
 
 Handle::~Handle() {
@@ -276,6 +292,9 @@ std::vector<T> File::read(const std::string& path, std::vector<std::uint64_t>* d
   }
   std::uint64_t count = 1;
   for (auto d : shape_found) count *= d;
+  if (!file_can_hold(id_.get(), shape_found, sizeof(T))) {
+    fail(path, "claims more elements than a file of its size can hold (damaged file?)");
+  }
   std::vector<T> values(count);
   // HDF5 clips out-of-range values and truncates fractions silently; a reader asking for int32
   // must not get 2147483647 for 5e9, nor 1 for 1.7.
@@ -329,6 +348,9 @@ std::vector<std::string> File::read_strings(const std::string& path) const {
   Handle file_type(H5Dget_type(dataset.get()));
   if (H5Tget_class(file_type.get()) != H5T_STRING || H5Tis_variable_str(file_type.get()) <= 0 || dims.size() != 1) {
     fail(path, "expected a 1-D dataset of variable-length strings");
+  }
+  if (!file_can_hold(id_.get(), dims, sizeof(char*))) {
+    fail(path, "claims more strings than a file of its size can hold (damaged file?)");
   }
   std::vector<char*> pointers(dims[0], nullptr);
   Handle type = string_type();
@@ -398,6 +420,9 @@ std::string File::attribute_string(const std::string& path, const std::string& n
   Handle attribute = open_attribute(path, name);
   Handle file_type(H5Aget_type(attribute.get()));
   if (H5Tget_class(file_type.get()) != H5T_STRING) fail(path, "attribute '" + name + "' is not a string");
+  // H5Aread fills one element per point of the attribute's dataspace; the buffers below hold one.
+  Handle space(H5Aget_space(attribute.get()));
+  if (H5Sget_simple_extent_npoints(space.get()) != 1) fail(path, "attribute '" + name + "' is not a single string");
   if (H5Tis_variable_str(file_type.get()) > 0) {
     Handle type = string_type();
     char* text = nullptr;
@@ -407,6 +432,7 @@ std::string File::attribute_string(const std::string& path, const std::string& n
     return value;
   }
   size_t size = H5Tget_size(file_type.get());
+  if (!file_can_hold(id_.get(), {size}, 1)) fail(path, "attribute '" + name + "' is longer than the file");
   std::string value(size, '\0');
   Handle type(H5Tcopy(H5T_C_S1));
   H5Tset_size(type.get(), size);
@@ -422,6 +448,9 @@ std::vector<double> File::attribute_doubles(const std::string& path, const std::
   if (type_class != H5T_FLOAT && type_class != H5T_INTEGER) fail(path, "attribute '" + name + "' is not numeric");
   Handle space(H5Aget_space(attribute.get()));
   hssize_t n = H5Sget_simple_extent_npoints(space.get());
+  if (n > 0 && !file_can_hold(id_.get(), {static_cast<std::uint64_t>(n)}, sizeof(double))) {
+    fail(path, "attribute '" + name + "' claims more numbers than the file can hold");
+  }
   std::vector<double> values(static_cast<size_t>(std::max<hssize_t>(n, 0)));
   if (n > 0 && H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, values.data()) < 0) fail(path, "attribute '" + name + "': read failed");
   return values;
@@ -437,6 +466,8 @@ std::int64_t File::attribute_int(const std::string& path, const std::string& nam
   Handle attribute = open_attribute(path, name);
   Handle file_type(H5Aget_type(attribute.get()));
   if (H5Tget_class(file_type.get()) != H5T_INTEGER) fail(path, "attribute '" + name + "' is not an integer");
+  Handle space(H5Aget_space(attribute.get()));
+  if (H5Sget_simple_extent_npoints(space.get()) != 1) fail(path, "attribute '" + name + "' is not a single integer");
   std::int64_t value = 0;
   if (H5Aread(attribute.get(), H5T_NATIVE_INT64, &value) < 0) fail(path, "attribute '" + name + "': read failed");
   return value;

@@ -221,6 +221,13 @@ std::int64_t read_lon(const std::string& path, TetMesh& mesh) {
     ++elements;
     have_line = reader.next(tokens);
   }
+  if (elements == 0) {
+    // A header and no element lines: no data to take column blocks of (the caller compares the
+    // count with the .elem file's).
+    mesh.fibres = Points(0, 3);
+    mesh.sheets = Points(0, 3);
+    return 0;
+  }
   const auto rows = static_cast<Eigen::Index>(elements);
   Eigen::Map<const MatrixRM> all(values.data(), rows, static_cast<Eigen::Index>(per_line));
   mesh.fibres = all.leftCols<3>();

@@ -529,6 +529,9 @@ TriangleMesh parse_ply(const std::string& path, const std::string& content) {
   std::vector<std::int32_t> polygon;
   for (std::size_t e = 0; e < header.elements.size(); ++e) {
     const PlyElement& element = header.elements[e];
+    // An instance without properties takes no bytes of a binary body: walking a declared count
+    // of 10^12 of them one by one would read nothing and never end.
+    if (header.format == PlyFormat::binary_little_endian && element.properties.empty()) continue;
     for (long long i = 0; i < element.count; ++i) {
       reader.begin_instance(element.name, i);
       double xyz[3] = {0.0, 0.0, 0.0};

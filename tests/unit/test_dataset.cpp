@@ -286,7 +286,9 @@ TEST(Dataset, SizesAreUniformOverTheRequestedRangeAndFamiliesMixAsAsked) {
   // 44.8 is the 1e-6 tail of χ² with 9 degrees of freedom.
   constexpr int kBins = 10;
   std::vector<double> observed(kBins, 0.0), expected(kBins, 0.0);
-  auto bin_of = [&](long size) { return static_cast<int>((size - smallest) * kBins / range); };
+  // A copy: C++17 lambdas cannot capture a structured binding (clang refuses; gcc allows it).
+  const long lowest = smallest;
+  auto bin_of = [&](long size) { return static_cast<int>((size - lowest) * kBins / range); };
   for (long size = smallest; size <= largest; ++size) expected[static_cast<size_t>(bin_of(size))] += 4000.0 / range;
   for (const long size : sizes) observed[static_cast<size_t>(bin_of(size))] += 1.0;
   double chi2 = 0.0;
