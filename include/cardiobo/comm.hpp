@@ -18,11 +18,11 @@ class MpiSession {
   MpiSession& operator=(const MpiSession&) = delete;
 };
 
-/// @brief Rank and size of the world communicator, and the few collectives cardiobo uses.
-/// @brief Prints "cardiobo: error: rank R: @p message" to stderr, for a rank other than 0, which has
-///        no console logger (log.cpp).
-void report_rank_error(int rank, const std::string& message);
+/// @brief Prints "cardiobo: @p kind: rank R: @p message" to stderr, for a rank other than 0, which
+///        has no console logger (log.cpp).
+void report_rank_error(int rank, const std::string& message, const char* kind = "error");
 
+/// @brief Rank and size of the world communicator, and the few collectives cardiobo uses.
 class Communicator {
  public:
   /// @brief The world (a single process in a serial build or when MPI is not initialised).

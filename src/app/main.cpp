@@ -148,10 +148,6 @@ cardiobo::Device device_of(const CLI::App& command, int local_rank) {
   return cardiobo::cpu_device();
 }
 
-}  // namespace
-
-namespace {
-
 /// Prints the one line of an error and ends with @p code. Under MPI the other ranks may be waiting
 /// for this one in a collective, so the whole job is aborted. A rank other than 0 first waits a
 /// moment: an error every rank meets alike (a bad input) is then printed by rank 0 alone, whose
@@ -163,7 +159,7 @@ int fail(const cardiobo::Communicator& world, const char* kind, const std::strin
   }
   if (!world.is_root()) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
-    std::cerr << "cardiobo: " << kind << ": rank " << world.rank() << ": " << message << std::endl;
+    cardiobo::report_rank_error(world.rank(), message, kind);
   } else {
     std::cerr << "cardiobo: " << kind << ": " << message << std::endl;
   }

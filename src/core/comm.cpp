@@ -14,8 +14,8 @@
 
 namespace cardiobo {
 
-void report_rank_error(int rank, const std::string& message) {
-  std::cerr << "cardiobo: error: rank " << rank << ": " << message << std::endl;
+void report_rank_error(int rank, const std::string& message, const char* kind) {
+  std::cerr << "cardiobo: " << kind << ": rank " << rank << ": " << message << std::endl;
 }
 
 #ifdef CARDIOBO_HAVE_MPI
