@@ -18,8 +18,12 @@ class MpiSession {
   MpiSession& operator=(const MpiSession&) = delete;
 };
 
-/// @brief Prints "cardiobo: @p kind: rank R: @p message" to stderr, for a rank other than 0, which
-///        has no console logger (log.cpp).
+/// @brief Prints "cardiobo: @p kind: @p message" to stderr in one write, so that under mpirun the
+///        line cannot be interleaved with other output (Open MPI's abort notice) on its way.
+void report_error(const std::string& message, const char* kind = "error");
+
+/// @brief report_error with "rank R: " before @p message, for a rank other than 0, which has no
+///        console logger (log.cpp).
 void report_rank_error(int rank, const std::string& message, const char* kind = "error");
 
 /// @brief Rank and size of the world communicator, and the few collectives cardiobo uses.

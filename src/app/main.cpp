@@ -154,14 +154,14 @@ cardiobo::Device device_of(const CLI::App& command, int local_rank) {
 /// abort ends the others before they print it again.
 int fail(const cardiobo::Communicator& world, const char* kind, const std::string& message, int code) {
   if (world.size() == 1) {
-    std::cerr << "cardiobo: " << kind << ": " << message << "\n";
+    cardiobo::report_error(message, kind);
     return code;
   }
   if (!world.is_root()) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     cardiobo::report_rank_error(world.rank(), message, kind);
   } else {
-    std::cerr << "cardiobo: " << kind << ": " << message << std::endl;
+    cardiobo::report_error(message, kind);
   }
   world.abort(code);
 }
@@ -220,11 +220,11 @@ int main(int argc, char** argv) {
   } catch (const CLI::RequiredError& e) {
     const std::string subcommand = app::unknown_subcommand_or(app, argc, argv, e.what());
     const std::string message = subcommand != e.what() ? subcommand : app::unknown_argument_or(app, e.what());
-    if (world.is_root()) std::cerr << "cardiobo: error: " << message << " (see --help)\n";
+    if (world.is_root()) cardiobo::report_error(message + " (see --help)");
     return 2;
   } catch (const CLI::ParseError& e) {
     // The same one-line form as every other error; --help says what is accepted.
-    if (world.is_root()) std::cerr << "cardiobo: error: " << app::unknown_subcommand_or(app, argc, argv, e.what()) << " (see --help)\n";
+    if (world.is_root()) cardiobo::report_error(app::unknown_subcommand_or(app, argc, argv, e.what()) + " (see --help)");
     return 2;
   }
   configure_logging(quiet ? Verbosity::Quiet : (verbose ? Verbosity::Verbose : Verbosity::Normal), world.rank());

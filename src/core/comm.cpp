@@ -1,21 +1,35 @@
 #include "cardiobo/comm.hpp"
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdlib>
 #include <iostream>
+#include <string>
 
 #ifdef CARDIOBO_HAVE_MPI
 #include <mpi.h>
 
 #include <climits>
-#include <string>
 
 #include "cardiobo/error.hpp"
 #endif
 
 namespace cardiobo {
 
+void report_error(const std::string& message, const char* kind) {
+  const std::string line = "cardiobo: " + std::string(kind) + ": " + message + "\n";
+  std::cerr.flush();
+  for (size_t written = 0; written < line.size();) {
+    const ssize_t n = ::write(STDERR_FILENO, line.data() + written, line.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return;
+    written += static_cast<size_t>(n);
+  }
+}
+
 void report_rank_error(int rank, const std::string& message, const char* kind) {
-  std::cerr << "cardiobo: " << kind << ": rank " << rank << ": " << message << std::endl;
+  report_error("rank " + std::to_string(rank) + ": " + message, kind);
 }
 
 #ifdef CARDIOBO_HAVE_MPI

@@ -20,18 +20,20 @@ bool on_path(const std::string& program) {
   return std::system(("command -v " + program + " > /dev/null 2>&1").c_str()) == 0;
 }
 
-/// pvbatch, under xvfb-run when there is no display; empty when ParaView cannot render here.
+/// pvbatch under a private X server from xvfb-run when it is installed (a DISPLAY inherited from
+/// the environment may name a server that is not there), else on the display; empty when
+/// ParaView cannot render here.
 std::string paraview_command() {
   if (!on_path("pvbatch")) return "";
-  if (std::getenv("DISPLAY") != nullptr) return "pvbatch";
-  return on_path("xvfb-run") ? "xvfb-run -a pvbatch" : "";
+  if (on_path("xvfb-run")) return "xvfb-run -a pvbatch";
+  return std::getenv("DISPLAY") != nullptr ? "pvbatch" : "";
 }
 
 class ParaView : public ::testing::Test {
  protected:
   void SetUp() override {
     pvbatch = paraview_command();
-    if (pvbatch.empty()) GTEST_SKIP() << "ParaView (pvbatch, and xvfb-run without a display) not installed; "
+    if (pvbatch.empty()) GTEST_SKIP() << "ParaView (pvbatch, and xvfb-run or a display) not installed; "
                                          "CARDIOBO_PARAVIEW=1 tools/setup.sh installs it";
     dir = test::scratch_dir();
   }
