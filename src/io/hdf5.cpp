@@ -69,11 +69,37 @@ std::string parent_of(const std::string& path) {
   return path.substr(0, slash);
 }
 
-Handle string_type() {
+/// A variable-length string in @p cset: a reader asks for the file's own character set, as HDF5
+/// does not convert ASCII to UTF-8 (h5py and C writers store either).
+Handle variable_string_type(H5T_cset_t cset = H5T_CSET_UTF8) {
   Handle type(H5Tcopy(H5T_C_S1));
   H5Tset_size(type.get(), H5T_VARIABLE);
+  H5Tset_cset(type.get(), cset);
+  return type;
+}
+
+// cardiobo writes its strings fixed-length, NUL-terminated. A variable-length string is read
+// through HDF5's global heap, and libhdf5 1.10 crashes in its own code on a damaged heap
+// (H5HG_read, H5T__conv_vlen: docs/reliability.md, fuzzing); fixed-length strings are plain bytes
+// in an object header or a checksummed chunk. Files with variable-length strings (earlier
+// versions of cardiobo, other tools) are still read.
+Handle fixed_string_type(std::size_t bytes) {
+  Handle type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type.get(), std::max<std::size_t>(1, bytes));
+  H5Tset_strpad(type.get(), H5T_STR_NULLTERM);
   H5Tset_cset(type.get(), H5T_CSET_UTF8);
   return type;
+}
+
+// An attribute lives in its object's header, which holds at most 64 KiB; a longer text (a very
+// large configuration) goes to the global heap as a variable-length string.
+constexpr std::size_t kLongestFixedAttribute = 32 * 1024;
+
+/// The text of one fixed-length string element of @p bytes bytes with the padding @p pad.
+std::string fixed_string_text(const char* element, std::size_t bytes, H5T_str_t pad) {
+  std::string text(element, strnlen(element, bytes));
+  if (pad == H5T_STR_SPACEPAD) text.erase(text.find_last_not_of(' ') + 1);
+  return text;
 }
 
 H5T_conv_ret_t abort_on_lossy_conversion(H5T_conv_except_t kind, hid_t, hid_t, void*, void*, void*) {
@@ -259,13 +285,21 @@ void File::write_strings(const std::string& path, const std::vector<std::string>
   create_group(parent_of(path));
   remove(path);
   hsize_t n = values.size();
+  std::size_t bytes = 1;
+  for (const auto& v : values) bytes = std::max(bytes, v.size() + 1);
+  std::vector<char> buffer(static_cast<std::size_t>(n) * bytes, '\0');
+  for (std::size_t i = 0; i < values.size(); ++i) std::copy(values[i].begin(), values[i].end(), buffer.begin() + i * bytes);
   Handle space(H5Screate_simple(1, &n, nullptr));
-  Handle type = string_type();
-  Handle dataset(H5Dcreate2(id_.get(), path.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  Handle type = fixed_string_type(bytes);
+  // Chunked for the same Fletcher-32 checksum as the numeric datasets (File::write).
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+  if (n > 0) {
+    H5Pset_chunk(dcpl.get(), 1, &n);
+    H5Pset_fletcher32(dcpl.get());
+  }
+  Handle dataset(H5Dcreate2(id_.get(), path.c_str(), type.get(), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
   if (!dataset.valid()) fail(path, "cannot create dataset");
-  std::vector<const char*> pointers;
-  for (const auto& v : values) pointers.push_back(v.c_str());
-  if (n > 0 && H5Dwrite(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, pointers.data()) < 0) {
+  if (n > 0 && H5Dwrite(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()) < 0) {
     fail(path, "write failed");
   }
 }
@@ -346,14 +380,28 @@ std::vector<std::string> File::read_strings(const std::string& path) const {
   std::vector<std::uint64_t> dims = shape(path);
   Handle dataset(H5Dopen2(id_.get(), path.c_str(), H5P_DEFAULT));
   Handle file_type(H5Dget_type(dataset.get()));
-  if (H5Tget_class(file_type.get()) != H5T_STRING || H5Tis_variable_str(file_type.get()) <= 0 || dims.size() != 1) {
-    fail(path, "expected a 1-D dataset of variable-length strings");
+  if (H5Tget_class(file_type.get()) != H5T_STRING || dims.size() != 1) fail(path, "expected a 1-D dataset of strings");
+  if (H5Tis_variable_str(file_type.get()) <= 0) {
+    const std::size_t bytes = H5Tget_size(file_type.get());
+    if (bytes == 0 || !file_can_hold(id_.get(), dims, bytes)) {
+      fail(path, "claims more text than a file of its size can hold (damaged file?)");
+    }
+    Handle type(H5Tcopy(file_type.get()));
+    std::vector<char> buffer(static_cast<std::size_t>(dims[0]) * bytes);
+    if (!buffer.empty() && H5Dread(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()) < 0) {
+      fail(path, "read failed (a data checksum mismatch: the file is damaged)");
+    }
+    std::vector<std::string> values;
+    for (std::size_t i = 0; i < dims[0]; ++i) {
+      values.push_back(fixed_string_text(buffer.data() + i * bytes, bytes, H5Tget_strpad(file_type.get())));
+    }
+    return values;
   }
   if (!file_can_hold(id_.get(), dims, sizeof(char*))) {
     fail(path, "claims more strings than a file of its size can hold (damaged file?)");
   }
   std::vector<char*> pointers(dims[0], nullptr);
-  Handle type = string_type();
+  Handle type = variable_string_type(H5Tget_cset(file_type.get()));
   if (!pointers.empty() && H5Dread(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, pointers.data()) < 0) {
     fail(path, "read failed");
   }
@@ -375,11 +423,13 @@ Handle replace_attribute(hid_t object, const std::string& name, hid_t type, hid_
 
 void File::set_attribute(const std::string& path, const std::string& name, const std::string& value) {
   Handle object = open_object(path);
-  Handle type = string_type();
   Handle space(H5Screate(H5S_SCALAR));
+  const bool fixed = value.size() + 1 <= kLongestFixedAttribute;
+  Handle type = fixed ? fixed_string_type(value.size() + 1) : variable_string_type();
   Handle attribute = replace_attribute(object.get(), name, type.get(), space.get());
   const char* text = value.c_str();
-  if (!attribute.valid() || H5Awrite(attribute.get(), type.get(), &text) < 0) fail(path, "attribute " + name + ": write failed");
+  const void* data = fixed ? static_cast<const void*>(text) : static_cast<const void*>(&text);
+  if (!attribute.valid() || H5Awrite(attribute.get(), type.get(), data) < 0) fail(path, "attribute " + name + ": write failed");
 }
 
 void File::set_attribute(const std::string& path, const std::string& name, double value) {
@@ -424,7 +474,7 @@ std::string File::attribute_string(const std::string& path, const std::string& n
   Handle space(H5Aget_space(attribute.get()));
   if (H5Sget_simple_extent_npoints(space.get()) != 1) fail(path, "attribute '" + name + "' is not a single string");
   if (H5Tis_variable_str(file_type.get()) > 0) {
-    Handle type = string_type();
+    Handle type = variable_string_type(H5Tget_cset(file_type.get()));
     char* text = nullptr;
     if (H5Aread(attribute.get(), type.get(), &text) < 0) fail(path, "attribute '" + name + "': read failed");
     std::string value = text ? text : "";
@@ -432,13 +482,11 @@ std::string File::attribute_string(const std::string& path, const std::string& n
     return value;
   }
   size_t size = H5Tget_size(file_type.get());
-  if (!file_can_hold(id_.get(), {size}, 1)) fail(path, "attribute '" + name + "' is longer than the file");
-  std::string value(size, '\0');
-  Handle type(H5Tcopy(H5T_C_S1));
-  H5Tset_size(type.get(), size);
-  if (H5Aread(attribute.get(), type.get(), value.data()) < 0) fail(path, "attribute '" + name + "': read failed");
-  value.resize(std::strlen(value.c_str()));
-  return value;
+  if (size == 0 || !file_can_hold(id_.get(), {size}, 1)) fail(path, "attribute '" + name + "' is longer than the file");
+  std::vector<char> buffer(size);
+  Handle type(H5Tcopy(file_type.get()));
+  if (H5Aread(attribute.get(), type.get(), buffer.data()) < 0) fail(path, "attribute '" + name + "': read failed");
+  return fixed_string_text(buffer.data(), size, H5Tget_strpad(file_type.get()));
 }
 
 std::vector<double> File::attribute_doubles(const std::string& path, const std::string& name) const {

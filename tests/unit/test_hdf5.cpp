@@ -353,6 +353,99 @@ TEST(Hdf5Strings, ReadingStringsAsNumbersOrNumbersAsStringsThrows) {
   expect_file_error([&] { file.read<double>("/missing"); }, {path, "/missing"});
 }
 
+/// Whether @p object's @p name (an attribute when @p attribute, else a dataset) is a
+/// variable-length string, through the C API.
+bool variable_length_string(const std::string& file, const std::string& object, const char* attribute) {
+  hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  hid_t o = attribute ? H5Aopen_by_name(f, object.c_str(), attribute, H5P_DEFAULT, H5P_DEFAULT)
+                      : H5Dopen2(f, object.c_str(), H5P_DEFAULT);
+  hid_t type = attribute ? H5Aget_type(o) : H5Dget_type(o);
+  const bool variable = H5Tget_class(type) == H5T_STRING && H5Tis_variable_str(type) > 0;
+  H5Tclose(type);
+  if (attribute) H5Aclose(o); else H5Dclose(o);
+  H5Fclose(f);
+  return variable;
+}
+
+// Fixed-length strings keep libhdf5 off its global heap, whose decoding of a damaged file crashes
+// it (fuzzing, docs/reliability.md), and in a chunk they carry a checksum like the numbers.
+TEST(Hdf5Strings, AreStoredFixedLengthWithAChecksumSoAFlippedByteIsAnError) {
+  const std::string path = test::scratch_dir() + "/fixed.h5";
+  const std::vector<std::string> names{"V1", "a-rather-long-electrode-name-found-once", ""};
+  {
+    auto file = h5::File::create(path);
+    file.set_display_name(path);
+    file.write_strings("/names", names);
+    file.set_attribute("/names", "units", std::string("mV"));
+  }
+  EXPECT_FALSE(variable_length_string(path, "/names", nullptr));
+  EXPECT_FALSE(variable_length_string(path, "/names", "units"));
+  EXPECT_TRUE(storage_of(path, "/names").fletcher32);
+  std::string bytes = read_bytes(path);
+  const size_t at = bytes.find(names[1]);
+  ASSERT_NE(at, std::string::npos) << "the raw text is not in the file";
+  bytes[at + 5] = static_cast<char>(bytes[at + 5] ^ 0x01);
+  write_bytes(path, bytes);
+  const auto file = h5::File::open_read(path);
+  expect_file_error([&] { file.read_strings("/names"); }, {path, "/names", "checksum"});
+}
+
+// Reference: the strings another writer (h5py, earlier cardiobo) stored through the C API as
+// variable-length strings, and as fixed-length ones padded with spaces.
+TEST(Hdf5Strings, VariableLengthAndSpacePaddedStringsOfOtherWritersAreRead) {
+  const std::string path = test::scratch_dir() + "/other_writers.h5";
+  const std::vector<std::string> names{"I", "", "aVF"};
+  {
+    hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    hsize_t n = names.size();
+    hid_t space = H5Screate_simple(1, &n, nullptr);
+    hid_t variable = H5Tcopy(H5T_C_S1);
+    H5Tset_size(variable, H5T_VARIABLE);
+    std::vector<const char*> pointers;
+    for (const auto& name : names) pointers.push_back(name.c_str());
+    hid_t d = H5Dcreate2(f, "/variable", variable, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    H5Dwrite(d, variable, H5S_ALL, H5S_ALL, H5P_DEFAULT, pointers.data());
+    hid_t scalar = H5Screate(H5S_SCALAR);
+    hid_t a = H5Acreate2(d, "note", variable, scalar, H5P_DEFAULT, H5P_DEFAULT);
+    const char* note = "written by another tool";
+    H5Awrite(a, variable, &note);
+    H5Aclose(a);
+    H5Dclose(d);
+    hid_t padded = H5Tcopy(H5T_C_S1);
+    H5Tset_size(padded, 4);
+    H5Tset_strpad(padded, H5T_STR_SPACEPAD);
+    const char text[] = "I   " "    " "aVF ";
+    d = H5Dcreate2(f, "/padded", padded, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    H5Dwrite(d, padded, H5S_ALL, H5S_ALL, H5P_DEFAULT, text);
+    H5Dclose(d);
+    H5Tclose(padded);
+    H5Tclose(variable);
+    H5Sclose(scalar);
+    H5Sclose(space);
+    H5Fclose(f);
+  }
+  ASSERT_TRUE(variable_length_string(path, "/variable", nullptr));
+  const auto file = h5::File::open_read(path);
+  EXPECT_EQ(file.read_strings("/variable"), names);
+  EXPECT_EQ(file.attribute_string("/variable", "note"), "written by another tool");
+  EXPECT_EQ(file.read_strings("/padded"), names);
+}
+
+// An attribute lives in its object's header (64 KiB at most): a text longer than fits there is
+// stored variable-length instead, and round-trips either way.
+TEST(Hdf5Strings, ATextTooLongForAnObjectHeaderStillRoundTrips) {
+  const std::string path = test::scratch_dir() + "/long_text.h5";
+  std::string config;
+  while (config.size() < 100000) config += "key_" + std::to_string(config.size()) + ": value\n";
+  {
+    auto file = h5::File::create(path);
+    file.create_group("/meta");
+    file.set_attribute("/meta", "config", config);
+  }
+  EXPECT_TRUE(variable_length_string(path, "/meta", "config"));
+  EXPECT_EQ(h5::File::open_read(path).attribute_string("/meta", "config"), config);
+}
+
 // ---- attributes ----------------------------------------------------------------------------------
 
 // Reference: the values set. Overwriting (also with another type or length) must leave exactly one
