@@ -40,11 +40,18 @@ for target in "${targets[@]}"; do
   log=$build/logs/$target.log
   echo "fuzz: $target for ${seconds}s (log $log)"
   read -r -a extra <<<"${CARDIOBO_FUZZ_ARGS:-}"
-  # libhdf5 leaks on some error paths of damaged files (an object it opened and then fails to
-  # close); cardiobo closes every handle, and a leak inside the library would end each run early.
-  if [[ $target == hdf5_files ]]; then extra+=(-detect_leaks=0); fi
+  # libhdf5 leaks on some error paths of damaged files (a header it read for an H5Dopen2 or
+  # H5Oopen that then fails, leaving no handle to close; seen with fast_unwind_on_malloc=0), and
+  # such a leak would end each run, or each -fork job at its exit, early. And it asks malloc for
+  # sizes read from a damaged header (2^40 bytes and more, in H5C_protect): glibc returns NULL and
+  # libhdf5 reports an error, which ASan's default abort on such a request would hide.
+  asan_options=${ASAN_OPTIONS:-}
+  if [[ $target == hdf5_files ]]; then
+    extra+=(-detect_leaks=0)
+    asan_options=${ASAN_OPTIONS:-allocator_may_return_null=1:detect_leaks=0}
+  fi
   # New inputs go to the first folder (the corpus); the seeds stay as they are.
-  "$build/bin/fuzz_$target" "$build/corpus/$target" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
+  ASAN_OPTIONS=$asan_options "$build/bin/fuzz_$target" "$build/corpus/$target" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
     -artifact_prefix="$findings/" -print_final_stats=1 "${extra[@]}" >"$log" 2>&1 || status=1
   executed=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
   coverage=$(grep -o 'cov: [0-9]* ft: [0-9]*' "$log" | tail -n 1 || true)
