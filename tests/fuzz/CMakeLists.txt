@@ -15,6 +15,12 @@ foreach(target IN LISTS CARDIOBO_FUZZ_TARGETS)
     add_executable(${binary} ${CMAKE_CURRENT_SOURCE_DIR}/${target}.cpp ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp)
     add_test(NAME fuzz_replay.${target} COMMAND ${binary} ${CMAKE_SOURCE_DIR}/tests/data/fuzz/${target})
     set_tests_properties(fuzz_replay.${target} PROPERTIES LABELS unit TIMEOUT 60)
+    # Under tools/sanitize.sh, the damaged HDF5 files get malloc's NULL for libhdf5's 2^40-byte
+    # requests, as glibc gives it, and no leak check of libhdf5's own leaks (tools/fuzz.sh says why).
+    if(target STREQUAL "hdf5_files")
+      set_tests_properties(fuzz_replay.${target} PROPERTIES
+        ENVIRONMENT_MODIFICATION "ASAN_OPTIONS=string_append::allocator_may_return_null=1:detect_leaks=0")
+    endif()
   endif()
   target_compile_options(${binary} PRIVATE -Wall -Wextra -Wpedantic)
   target_link_libraries(${binary} PRIVATE cardiobo_lib)
