@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
-#include <iostream>
 #include <map>
 #include <thread>
 
@@ -153,16 +152,13 @@ cardiobo::Device device_of(const CLI::App& command, int local_rank) {
 /// moment: an error every rank meets alike (a bad input) is then printed by rank 0 alone, whose
 /// abort ends the others before they print it again.
 int fail(const cardiobo::Communicator& world, const char* kind, const std::string& message, int code) {
-  if (world.size() == 1) {
+  if (world.is_root()) {
     cardiobo::report_error(message, kind);
-    return code;
-  }
-  if (!world.is_root()) {
+  } else {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     cardiobo::report_rank_error(world.rank(), message, kind);
-  } else {
-    cardiobo::report_error(message, kind);
   }
+  if (world.size() == 1) return code;
   world.abort(code);
 }
 

@@ -78,11 +78,11 @@ Handle variable_string_type(H5T_cset_t cset = H5T_CSET_UTF8) {
   return type;
 }
 
-// cardiobo writes its strings fixed-length, NUL-terminated. A variable-length string is read
-// through HDF5's global heap, and libhdf5 1.10 crashes in its own code on a damaged heap
-// (H5HG_read, H5T__conv_vlen: docs/reliability.md, fuzzing); fixed-length strings are plain bytes
-// in an object header or a checksummed chunk. Files with variable-length strings (earlier
-// versions of cardiobo, other tools) are still read.
+/// cardiobo writes its strings fixed-length, NUL-terminated. A variable-length string is read
+/// through HDF5's global heap, and libhdf5 1.10 crashes in its own code on a damaged heap
+/// (H5HG_read, H5T__conv_vlen: docs/reliability.md, fuzzing); fixed-length strings are plain bytes
+/// in an object header or a checksummed chunk. Files with variable-length strings (earlier
+/// versions of cardiobo, other tools) are still read.
 Handle fixed_string_type(std::size_t bytes) {
   Handle type(H5Tcopy(H5T_C_S1));
   H5Tset_size(type.get(), std::max<std::size_t>(1, bytes));
@@ -391,10 +391,9 @@ std::vector<std::string> File::read_strings(const std::string& path) const {
     if (!buffer.empty() && H5Dread(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()) < 0) {
       fail(path, "read failed (a data checksum mismatch: the file is damaged)");
     }
+    const H5T_str_t pad = H5Tget_strpad(file_type.get());
     std::vector<std::string> values;
-    for (std::size_t i = 0; i < dims[0]; ++i) {
-      values.push_back(fixed_string_text(buffer.data() + i * bytes, bytes, H5Tget_strpad(file_type.get())));
-    }
+    for (std::size_t i = 0; i < dims[0]; ++i) values.push_back(fixed_string_text(buffer.data() + i * bytes, bytes, pad));
     return values;
   }
   if (!file_can_hold(id_.get(), dims, sizeof(char*))) {
