@@ -40,8 +40,14 @@ class ParaView : public ::testing::Test {
   /// Renders @p xdmf coloured by @p array; the tool's output on failure.
   ::testing::AssertionResult renders(const std::string& xdmf, const std::string& array) const {
     const std::string png = dir + "/" + std::filesystem::path(xdmf).stem().string() + "_" + array + ".png";
-    const auto run = test::run_command(pvbatch + " " + test::source_path("tools/render_xdmf.py") + " " + xdmf +
-                                       " --array " + array + " -o " + png);
+    const std::string command = pvbatch + " " + test::source_path("tools/render_xdmf.py") + " " + xdmf +
+                                " --array " + array + " -o " + png;
+    // The X server xvfb-run starts is now and then not there when pvbatch connects (seen in CI,
+    // about one run in three); that is the machine, not the file, so it is tried again.
+    auto run = test::run_command(command);
+    for (int retry = 0; retry < 3 && run.exit_code != 0 && run.output.find("bad X server connection") != std::string::npos; ++retry) {
+      run = test::run_command(command);
+    }
     if (run.exit_code != 0) return ::testing::AssertionFailure() << run.output;
     if (!std::filesystem::exists(png) || std::filesystem::file_size(png) < 1000) {
       return ::testing::AssertionFailure() << png << " missing or empty\n" << run.output;
