@@ -27,6 +27,12 @@ cardiobo_test_binary(unit)
 cardiobo_test_binary(regression)
 cardiobo_test_binary(cuda)
 
+# A test binary copied away from its build finds the repository files through CARDIOBO_SOURCE_DIR.
+add_test(NAME support.test_binaries_travel
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/support/test_binaries_travel.sh $<TARGET_FILE:cardiobo_unit_tests>
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(support.test_binaries_travel PROPERTIES LABELS unit)
+
 # Backend tests are written once and instantiated per backend (tests/backend): the CPU instances
 # run with the unit tests, the CUDA ones carry the cuda label and skip without a device.
 add_executable(cardiobo_backend_tests ${CMAKE_CURRENT_SOURCE_DIR}/backend/test_ensemble_backends.cpp

@@ -13,6 +13,9 @@ T set to its time, up to three times). After every kill each HDF5 file at an out
 path (the result, the checkpoint, a study's run files; not the `.tmp` temporaries) must open and
 read whole, and after the last resume the result must equal the reference's: every dataset and
 every attribute except wall times, dates and the commit stamp. Exit status 1 when any trial fails.
+The job experiment-moved is the study continued on another machine: after each kill its output
+folder goes through a tar archive into a new folder beside fresh copies of the inputs, as
+tools/round.sh carries a study from one GPU allocation to the next.
 """
 
 import argparse
@@ -22,6 +25,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -78,10 +82,14 @@ def make_inputs(cardiobo, folder):
 
 
 class Job:
-    """A command, how to resume it, and where its outputs are."""
+    """A command, how to resume it, and where its outputs are. A job that @p moves resumes after
+    each kill on "another node": a fresh folder with its own copy of the inputs at another path,
+    and the output folder brought over through a tar archive, as tools/round.sh carries a study
+    between machines."""
 
-    def __init__(self, name, command, resume, outputs, result):
+    def __init__(self, name, command, resume, outputs, result, moves=False):
         self.name, self.command, self.resume, self.outputs, self.result = name, command, resume, outputs, result
+        self.moves = moves
 
 
 def jobs(inputs):
@@ -99,10 +107,37 @@ def jobs(inputs):
                         lambda out: [Path(out) / "estimate.h5"]),
         "experiment": Job("experiment",
                           lambda out: ["experiment", f"{i}/study.yaml", "--checkpoint-interval", "0", "-o", f"{out}/study"],
-                          [], lambda out: sorted(Path(out).rglob("*.h5")),
-                          lambda out: [Path(out) / "study" / "results.h5",
-                                       *sorted((Path(out) / "study" / "runs").rglob("*.h5"))]),
+                          [], lambda out: sorted(Path(out).rglob("*.h5")), study_result),
+        "experiment-moved": Job("experiment-moved",
+                                lambda out: ["experiment", f"{out}/inputs/study.yaml", "--checkpoint-interval", "0",
+                                             "-o", f"{out}/study"],
+                                [], lambda out: sorted((Path(out) / "study").rglob("*.h5")), study_result, moves=True),
     }
+
+
+def study_result(out):
+    return [Path(out) / "study" / "results.h5", *sorted((Path(out) / "study" / "runs").rglob("*.h5"))]
+
+
+def place_inputs(job, inputs, out):
+    """A moving job's copy of the inputs, inside its own folder."""
+    if job.moves:
+        shutil.copytree(inputs, Path(out) / "inputs")
+
+
+def move(job, inputs, out, hop):
+    """The folder the job resumes in after its @p hop-th kill: new inputs, the output through tar."""
+    moved = out.with_name(f"{out.name}-node{hop}")
+    moved.mkdir()
+    place_inputs(job, inputs, moved)
+    archive = out.with_name(f"{out.name}-node{hop}.tar.gz")
+    with tarfile.open(archive, "w:gz") as packed:
+        if (out / "study").exists():  # a kill before the study made its folder carries nothing
+            packed.add(out / "study", arcname="study")
+    with tarfile.open(archive) as packed:
+        packed.extractall(moved)
+    archive.unlink()
+    return moved
 
 
 def damaged(path):
@@ -160,7 +195,7 @@ def results_of(job, out):
     return {str(p.relative_to(out)): fingerprint(p) for p in job.result(out)}
 
 
-def trial(cardiobo, job, out, reference, wall, rng, second_kill):
+def trial(cardiobo, job, inputs, out, reference, wall, rng, second_kill):
     """One kill (two with @p second_kill: the first resume is killed too) and the resumes that
     follow; returns the kills that hit a running process, the problems (none: identical), and the
     first run's wall time when it finished before its kill (None otherwise)."""
@@ -174,6 +209,7 @@ def trial(cardiobo, job, out, reference, wall, rng, second_kill):
                     problems.append(f"{path.relative_to(out)} damaged after a kill: {why}")
 
     out.mkdir(parents=True)
+    place_inputs(job, inputs, out)
     began = time.monotonic()
     process = start(cardiobo, job.command(out))
     killed = kill_at(process, rng.uniform(0.02, 0.98) * wall)
@@ -186,6 +222,8 @@ def trial(cardiobo, job, out, reference, wall, rng, second_kill):
             problems.append("three resumes did not finish")
             return kills, problems, finished_in
         resumes += 1
+        if job.moves:
+            out = move(job, inputs, out, resumes)
         process = start(cardiobo, job.command(out) + job.resume)
         killed = second_kill and kills == 1 and kill_at(process, rng.uniform(0.02, 0.5) * wall)
         kills += int(killed)
@@ -207,7 +245,7 @@ def trial(cardiobo, job, out, reference, wall, rng, second_kill):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cardiobo", default=str(ROOT / "build" / "bin" / "cardiobo"))
-    parser.add_argument("--jobs", default="train,estimate,experiment")
+    parser.add_argument("--jobs", default="train,estimate,experiment,experiment-moved")
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1, help="of the kill moments")
     parser.add_argument("--work", help="folder for inputs and runs (default: a temporary one, removed)")
@@ -223,12 +261,13 @@ def main():
         make_inputs(cardiobo, work / "inputs")
         all_jobs = jobs(work / "inputs")
         failures = 0
-        print(f"{'job':<11} {'trials':>6} {'kills':>6} {'identical':>9} {'damaged':>7} {'T (s)':>7}", flush=True)
+        print(f"{'job':<16} {'trials':>6} {'kills':>6} {'identical':>9} {'damaged':>7} {'T (s)':>7}", flush=True)
         for name in args.jobs.split(","):
             job = all_jobs[name]
             reference_out = work / name / "reference"
             shutil.rmtree(work / name, ignore_errors=True)
             reference_out.mkdir(parents=True)
+            place_inputs(job, work / "inputs", reference_out)
             began = time.monotonic()
             run(cardiobo, job.command(reference_out), work)
             wall = time.monotonic() - began
@@ -239,12 +278,13 @@ def main():
                 # with the shorter time, so that the kills land inside the runs.
                 for attempt in range(3):
                     out = work / name / f"trial{t:02d}-{attempt}"
-                    k, problems, finished_in = trial(cardiobo, job, out, reference, wall, rng, t % 3 == 2)
+                    k, problems, finished_in = trial(cardiobo, job, work / "inputs", out, reference, wall, rng, t % 3 == 2)
                     if finished_in is None or problems:
                         break
                     print(f"  {name} trial {t}: ended in {finished_in:.2f} s, before its kill", file=sys.stderr)
                     wall = min(wall, finished_in)
-                    shutil.rmtree(out, ignore_errors=True)
+                    for folder in out.parent.glob(f"{out.name}*"):
+                        shutil.rmtree(folder, ignore_errors=True)
                 kills += k
                 damaged_count += sum("damaged" in p for p in problems)
                 if problems:
@@ -253,7 +293,7 @@ def main():
                         print(f"  {name} trial {t}: {p}", file=sys.stderr)
                 else:
                     identical += 1
-            print(f"{name:<11} {args.trials:>6} {kills:>6} {identical:>9} {damaged_count:>7} {wall:>7.1f}", flush=True)
+            print(f"{name:<16} {args.trials:>6} {kills:>6} {identical:>9} {damaged_count:>7} {wall:>7.1f}", flush=True)
         return 1 if failures else 0
     finally:
         if not args.work:

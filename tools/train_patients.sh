@@ -31,7 +31,11 @@ for patient in patient1 patient2 patient3; do
   $cardiobo train "${out}/heart.h5" "${out}/train.h5" -o "${out}/vae.h5" --device "${device}" --resume \
     ${train_args[@]+"${train_args[@]}"}
   $cardiobo encode "${out}/vae.h5" "${out}/train.h5" -o "${out}/codes.h5" --device "${device}"
-  "$python" tools/plot_latent.py "${out}/codes.h5" --vae "${out}/vae.h5" --heart "${out}/heart.h5" \
-    --maps "${out}/latent_maps.png" -o "${out}/latent.png"
+  if "$python" -c "import h5py, matplotlib" 2>/dev/null; then
+    "$python" tools/plot_latent.py "${out}/codes.h5" --vae "${out}/vae.h5" --heart "${out}/heart.h5" \
+      --maps "${out}/latent_maps.png" -o "${out}/latent.png"
+  else
+    echo "train_patients: ${python} has no h5py or matplotlib; the latent figures of ${patient} are skipped"
+  fi
 done
 echo "train_patients: VAEs in out/patient{1,2,3}/vae.h5, figures out/*/latent*.png"

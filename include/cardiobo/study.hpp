@@ -93,6 +93,7 @@ struct StudyRun {
   std::string case_id, heart, method, kind;  ///< kind: "bo-vae", "fs", "fh"
   std::vector<int> segments;                 ///< the case's infarct
   std::string options;                       ///< the method's options as text (study_method_options)
+  std::string inputs;                        ///< checksums of its measured ECG and VAE ("" in older files)
   bool finished = false;                     ///< false: a checkpoint
   EstimatorReport report;
   double seconds = 0.0;                      ///< its share of the wall time (EstimationTask::seconds)

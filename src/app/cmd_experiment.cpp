@@ -23,6 +23,7 @@
 #include "cardiobo/estimate.hpp"
 #include "cardiobo/estimator.hpp"
 #include "cardiobo/forward_model.hpp"
+#include "cardiobo/hash.hpp"
 #include "cardiobo/infarct.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
@@ -319,6 +320,29 @@ void add_uncertainty(const std::vector<CaseContext*>& mine, const StudyConfig& s
   }
 }
 
+/// What a run's result depends on besides its method: the checksums of its case's measured ECG
+/// (which the heart's operators and transfer, measure_on, the noise seed and the device's rounding
+/// all shape) and, for BO-VAE, of its VAE's parameters. A study continued on another machine, whose
+/// inputs were rebuilt there, goes on only if they came out the same.
+std::string run_inputs(const CaseContext& c, const StudyMethod& method) {
+  std::string text = "measured=" + hash_text(fnv1a64(c.measured.data(), static_cast<size_t>(c.measured.size()) * sizeof(double)));
+  if (method.kind == StudyMethodKind::BoVae) {
+    const std::vector<float>& parameters = c.heart->vaes.at(method.vae).state.parameters;
+    text += " vae=" + hash_text(fnv1a64(parameters.data(), parameters.size() * sizeof(float)));
+  }
+  return text;
+}
+
+/// A run kept from an earlier start belongs to the study only if its inputs are the ones the study
+/// has now (runs written before inputs were recorded carry none and are taken as they are).
+void require_same_inputs(const std::string& path, const StudyRun& earlier, const std::string& now) {
+  if (!earlier.inputs.empty() && earlier.inputs != now) {
+    throw InputError(path + ": @inputs: ran on \"" + earlier.inputs + "\", the study's inputs now give \"" + now +
+                     "\" (a heart, VAE or the device changed since); resume on the inputs and device it began "
+                     "with, or delete the run to run it again");
+  }
+}
+
 /// A run kept from an earlier start belongs to the study only if it ran the method as it stands.
 void require_same_method(const std::string& path, const StudyRun& earlier, const StudyMethod& method) {
   const std::string now = study_method_options(method);
@@ -337,6 +361,7 @@ StudyRun finished_run(const CaseContext& c, const StudyMethod& method, const Est
   run.kind = kind_name(method.kind);
   run.segments = c.spec.segments;
   run.options = study_method_options(method);
+  run.inputs = run_inputs(c, method);
   run.report = task.estimator->report();
   run.seconds = task.seconds;
   run.truth = c.truth;
@@ -389,7 +414,9 @@ int run_experiment(const ExperimentCommandOptions& command, const Device& device
     for (const StudyMethod& method : study.methods) {
       const std::string done = run_path(command.output, c->spec.id, method.name);
       if (fs::exists(done)) {
-        require_same_method(done, read_study_run(done), method);
+        const StudyRun earlier = read_study_run(done);
+        require_same_method(done, earlier, method);
+        require_same_inputs(done, earlier, run_inputs(*c, method));
         ++skipped;
         continue;
       }
@@ -402,6 +429,7 @@ int run_experiment(const ExperimentCommandOptions& command, const Device& device
       if (fs::exists(checkpoint)) {
         const StudyRun earlier = read_study_run(checkpoint);
         require_same_method(checkpoint, earlier, method);
+        require_same_inputs(checkpoint, earlier, run_inputs(*c, method));
         task.replay_values.assign(earlier.report.values.data(),
                                   earlier.report.values.data() + earlier.report.values.size());
         task.replay_parameters = earlier.report.parameters;

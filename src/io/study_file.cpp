@@ -61,6 +61,7 @@ void write_run_body(h5::File& file, const std::string& group, const StudyRun& ru
   file.set_attribute(group, "kind", run.kind);
   file.set_attribute(group, "segments", join(run.segments, ","));
   file.set_attribute(group, "options", run.options);
+  file.set_attribute(group, "inputs", run.inputs);
   file.set_attribute(group, "finished", static_cast<std::int64_t>(run.finished ? 1 : 0));
   file.set_attribute(group, "stop_reason", r.stop_reason);
   file.set_attribute(group, "budget", static_cast<std::int64_t>(r.budget));
@@ -134,6 +135,7 @@ StudyRun read_study_run(const std::string& path) {
   run.kind = file.attribute_string("/", "kind");
   run.segments = parse_segments(file.attribute_string("/", "segments"));
   run.options = file.attribute_string("/", "options");
+  if (file.has_attribute("/", "inputs")) run.inputs = file.attribute_string("/", "inputs");
   run.finished = file.attribute_int("/", "finished") != 0;
   run.seconds = file.attribute_double("/", "seconds");
   run.vae_reconstruction_dice = file.attribute_double("/", "vae_reconstruction_dice");

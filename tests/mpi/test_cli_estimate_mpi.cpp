@@ -26,7 +26,7 @@ long occurrences(const std::string& text, const std::string& what) {
 }
 
 std::string mpirun(int ranks) {
-  return std::string(CARDIOBO_MPIEXEC_RANKS) + " " + std::to_string(ranks) + " --oversubscribe " + CARDIOBO_EXECUTABLE;
+  return std::string(CARDIOBO_MPIEXEC_RANKS) + " " + std::to_string(ranks) + " --oversubscribe " + test::cardiobo_executable();
 }
 
 TEST(MpiEstimate, TwoAndThreeRanksFollowTheSerialTraceBitForBit) {
@@ -58,7 +58,7 @@ TEST(MpiExperiment, TwoRanksGiveTheSerialResultsAndARankFailingAloneEndsTheJob) 
   const std::string folder = test::study_folder(test::kQuickStudy);
   const auto serial = test::run_cardiobo("experiment -q " + folder + "/ci.yaml -o " + folder + "/serial");
   ASSERT_EQ(serial.exit_code, 0) << serial.output;
-  const std::string command = std::string(CARDIOBO_MPIRUN) + " " + CARDIOBO_EXECUTABLE + " experiment -q " + folder +
+  const std::string command = std::string(CARDIOBO_MPIRUN) + " " + test::cardiobo_executable() + " experiment -q " + folder +
                               "/ci.yaml -o " + folder + "/mpi 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
   EXPECT_EQ(test::csv_without_seconds(folder + "/mpi/results.csv"), test::csv_without_seconds(folder + "/serial/results.csv"));

@@ -271,7 +271,7 @@ TEST_F(CliEstimate, ReportIsOneSelfContainedPageWhoseFitReproducesTheMisfit) {
   const auto run = run_cardiobo(estimate(out, "--budget 8 --batch 2 --seed 5"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const auto report = test::run_command("/usr/bin/python3 " + test::source_path("tools/report.py") + " " + out +
-                                        " -o " + page + " --cardiobo " + CARDIOBO_EXECUTABLE + " --vae " + vae);
+                                        " -o " + page + " --cardiobo " + test::cardiobo_executable() + " --vae " + vae);
   ASSERT_EQ(report.exit_code, 0) << report.output;
   const std::string html = file_bytes(page);
   long images = 0;

@@ -97,6 +97,19 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   std::ofstream(folder + "/changed.yaml") << changed;
   test::expect_clean_failure("experiment " + folder + "/changed.yaml -o " + out,
                              {"runs/small-lateral/fs.h5", "@options", "budget=50", "budget=60"});
+
+  // Nor are runs kept from other inputs (here the noise level: every measured ECG differs), as when a
+  // study is continued on a machine that rebuilt its inputs differently.
+  const StudyRun recorded = read_study_run(kept);
+  EXPECT_EQ(recorded.inputs.rfind("measured=0x", 0), 0u) << recorded.inputs;
+  EXPECT_NE(recorded.inputs.find(" vae=0x"), std::string::npos) << recorded.inputs;
+  std::string noisier = read_text(folder + "/ci.yaml");
+  const size_t snr = noisier.find("snr_db: 20");
+  ASSERT_NE(snr, std::string::npos);
+  noisier.replace(snr, std::string("snr_db: 20").size(), "snr_db: 30");
+  std::ofstream(folder + "/noisier.yaml") << noisier;
+  test::expect_clean_failure("experiment " + folder + "/noisier.yaml -o " + out,
+                             {"runs/small-lateral/", "@inputs", recorded.inputs, "delete the run"});
 }
 
 TEST_F(CliExperiment, EnsembleAcrossEstimationsGivesTheResultsOfOneFieldPerRun) {

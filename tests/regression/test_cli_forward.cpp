@@ -275,7 +275,7 @@ TEST_F(CliForward, ResultsFlowOnAsThetaAndHealthyNeedsNoFile) {
 TEST_F(CliForward, TwoRunsWritingTheSameOutputBothSucceed) {
   // Each run writes a temporary of its own; the last rename wins and leaves a whole file.
   const std::string out = dir + "/shared.h5";
-  const std::string one = std::string(CARDIOBO_EXECUTABLE) + " " + simulate("--healthy -o " + out);
+  const std::string one = test::cardiobo_executable() + " " + simulate("--healthy -o " + out);
   const auto run = test::run_command("sh -c '" + one + " & a=$!; " + one + " & b=$!; wait $a; x=$?; wait $b; " +
                                      "echo codes $x $?'");
   EXPECT_NE(run.output.find("codes 0 0"), std::string::npos) << run.output;

@@ -41,8 +41,8 @@ inline const EstimateInputs& estimate_inputs() {
     }
     in.heart = shared.prepared;
     std::error_code ec;
-    const auto size = fs::file_size(CARDIOBO_EXECUTABLE, ec);
-    const auto time = fs::last_write_time(CARDIOBO_EXECUTABLE, ec).time_since_epoch().count();
+    const auto size = fs::file_size(test::cardiobo_executable(), ec);
+    const auto time = fs::last_write_time(test::cardiobo_executable(), ec).time_since_epoch().count();
     const fs::path cache =
         fs::temp_directory_path() / ("cardiobo_cli_estimate_" + std::to_string(size) + "_" + std::to_string(time));
     if (!fs::exists(cache / "done")) {

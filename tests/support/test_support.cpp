@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -28,12 +29,85 @@ std::string scratch_dir() {
   return dir.string();
 }
 
+namespace {
+
+/// The folder holding this test binary (/proc/self/exe), for a build copied to another machine.
+fs::path binary_folder() {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path() : self.parent_path();
+}
+
+/// A repository's files are there when its forward-model config is.
+bool holds_repository_files(const fs::path& folder) {
+  std::error_code ec;
+  return !folder.empty() && fs::is_regular_file(folder / "configs" / "simulation.yaml", ec);
+}
+
+/// Where the repository files are: $CARDIOBO_SOURCE_DIR when set (and nowhere else then, so that a
+/// wrong value is not papered over), else the source folder this binary was built from, else the
+/// binary's folder or the one above it (a packed GPU round keeps bin/ inside a copy of the
+/// repository files). Empty when none holds them; @p tried lists where it looked.
+fs::path find_repository_files(std::string& tried) {
+  if (const char* from_environment = std::getenv("CARDIOBO_SOURCE_DIR")) {
+    tried = std::string("CARDIOBO_SOURCE_DIR=") + from_environment;
+    return holds_repository_files(from_environment) ? fs::path(from_environment) : fs::path();
+  }
+  const fs::path binary = binary_folder();
+  for (const fs::path& candidate : {fs::path(CARDIOBO_SOURCE_DIR), binary, binary.parent_path()}) {
+    tried += (tried.empty() ? "" : ", ") + candidate.string();
+    if (holds_repository_files(candidate)) return candidate;
+  }
+  return {};
+}
+
+/// The cardiobo executable the command-line tests run: $CARDIOBO_EXECUTABLE when set, else the one
+/// built beside this binary's build, else the one in this binary's folder.
+std::string find_cardiobo() {
+  if (const char* from_environment = std::getenv("CARDIOBO_EXECUTABLE")) return from_environment;
+  std::error_code ec;
+  if (fs::is_regular_file(CARDIOBO_EXECUTABLE, ec)) return CARDIOBO_EXECUTABLE;
+  return (binary_folder() / "cardiobo").string();
+}
+
+/// Checks once, before any test, that the repository files can be found: without them a build
+/// copied to another machine would fail every test that reads a config, each with its own
+/// unrelated-looking error. GoogleTest runs the tests after a failed global set-up, so the binary
+/// ends here instead, with one line.
+class RepositoryFilesCheck : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    std::string tried;
+    if (find_repository_files(tried).empty()) {
+      std::fprintf(stderr,
+                   "cardiobo tests: the repository files (configs/simulation.yaml) were not found in %s; set "
+                   "CARDIOBO_SOURCE_DIR to a copy of the repository\n",
+                   tried.c_str());
+      std::exit(1);
+    }
+  }
+};
+
+[[maybe_unused]] ::testing::Environment* const repository_files_check =
+    ::testing::AddGlobalTestEnvironment(new RepositoryFilesCheck);
+
+}  // namespace
+
 std::string source_path(const std::string& relative) {
-  return (fs::path(CARDIOBO_SOURCE_DIR) / relative).string();
+  static const fs::path folder = [] {
+    std::string tried;
+    return find_repository_files(tried);
+  }();
+  return (folder / relative).string();
+}
+
+const std::string& cardiobo_executable() {
+  static const std::string path = find_cardiobo();
+  return path;
 }
 
 CommandResult run_cardiobo(const std::string& arguments) {
-  return run_command(std::string(CARDIOBO_EXECUTABLE) + " " + arguments);
+  return run_command(cardiobo_executable() + " " + arguments);
 }
 
 CommandResult run_command(const std::string& shell_command) {
@@ -121,8 +195,8 @@ const SharedHeart& shared_prepared_heart() {
   static const SharedHeart heart = [] {
     SharedHeart h;
     std::error_code ec;
-    const auto size = fs::file_size(CARDIOBO_EXECUTABLE, ec);
-    const auto time = fs::last_write_time(CARDIOBO_EXECUTABLE, ec).time_since_epoch().count();
+    const auto size = fs::file_size(cardiobo_executable(), ec);
+    const auto time = fs::last_write_time(cardiobo_executable(), ec).time_since_epoch().count();
     const fs::path cache =
         fs::temp_directory_path() / ("cardiobo_cli_heart_" + std::to_string(size) + "_" + std::to_string(time));
     fs::path folder = cache;

@@ -23,8 +23,13 @@ Matrix random_uniform(long rows, long cols, typename Matrix::Scalar low, typenam
 /// A fresh empty folder under the system temporary directory, unique to the calling test.
 std::string scratch_dir();
 
-/// Path of a file in the source tree (configs, tests/data).
+/// Path of a file in the repository (configs, tests/data): under $CARDIOBO_SOURCE_DIR, else the
+/// source folder of the build, else beside the test binary (test_support.cpp says why).
 std::string source_path(const std::string& relative);
+
+/// The cardiobo executable the tests run: $CARDIOBO_EXECUTABLE, else the build's, else the one in
+/// the test binary's folder.
+const std::string& cardiobo_executable();
 
 /// The bytes of the file @p path ("" when it cannot be read), to check that a failed run left a
 /// file unchanged.
