@@ -78,11 +78,13 @@ int run_bench_simulate(const BenchOptions& options, const Device& device) {
   GeometryConfig heart_config;
   std::printf("cardiobo bench simulate on %s, %.0f ms simulated per case, float32\n", device.description.c_str(),
               options.simulated_ms);
-  DevicePeaks peaks;
+  const DevicePeaks peaks = measure_device_peaks(device);
   if (device.kind == DeviceKind::Cuda) {
-    peaks = measure_device_peaks(device);
     std::printf("measured peaks: %.2f TB/s device copy (read + write), %.1f TFLOP/s float32 FMA\n", peaks.bandwidth / 1e12,
                 peaks.flops / 1e12);
+  } else {
+    std::printf("measured peaks: %.1f GB/s memory copy (read + write, 256 MiB), %.1f GFLOP/s float32 FMA\n",
+                peaks.bandwidth / 1e9, peaks.flops / 1e9);
   }
   std::FILE* results = nullptr;
   if (!options.export_folder.empty()) {

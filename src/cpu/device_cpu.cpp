@@ -1,7 +1,13 @@
 // The CPU backend's device entry points (backend_seam.hpp): one device, every precision, one way
-// to step, and no peak measurement (the CPU benchmarks compare against a reference run instead).
+// to step, and the machine's peaks measured as the CUDA backend measures a card's: a large copy
+// (bytes read + written) and a float32 FMA loop free of dependent chains, on every OpenMP thread.
 
 #include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
 
 #include "cardiobo/backend_seam.hpp"
 #include "cardiobo/error.hpp"
@@ -17,10 +23,73 @@ BackendCapabilities capabilities(int) {
   can.simulator_precisions = {Precision::Float32, Precision::Float64};
   can.vae_precisions = {Precision::Float32, Precision::Float64};
   can.step_paths = {StepPath::Automatic};
-  can.measures_peaks = false;
+  can.measures_peaks = true;
   return can;
 }
 
-DevicePeaks measure_device_peaks(int) { throw DeviceError("bench: peaks are measured on CUDA devices only"); }
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+/// acc ← acc · a + b over 64 independent accumulators per thread: 8 AVX2 (4 AVX-512) registers,
+/// enough chains to cover the FMA latency on both pipes. Returns flop/s, the best of three.
+double fma_peak() {
+  constexpr long kAccumulators = 64, kIterations = 4000000;
+  double best = 0.0;
+  for (int trial = 0; trial < 3; ++trial) {
+    double checksum = 0.0;
+    const auto start = std::chrono::steady_clock::now();
+#pragma omp parallel reduction(+ : checksum)
+    {
+      float acc[kAccumulators];
+      for (long j = 0; j < kAccumulators; ++j) acc[j] = 1.0f + 1e-3f * static_cast<float>(j + omp_get_thread_num());
+      const float a = 0.999999f, b = 1e-7f;
+      for (long i = 0; i < kIterations; ++i) {
+#pragma omp simd
+        for (long j = 0; j < kAccumulators; ++j) acc[j] = std::fma(acc[j], a, b);
+      }
+      for (long j = 0; j < kAccumulators; ++j) checksum += acc[j];  // keeps the loop from being removed
+    }
+    const double seconds = seconds_since(start);
+    if (std::isfinite(checksum)) {
+      best = std::max(best, 2.0 * kAccumulators * kIterations * omp_get_max_threads() / seconds);
+    }
+  }
+  return best;
+}
+
+/// A copy of 256 MiB (far past the last-level cache), split over the threads, each thread's part
+/// first touched by that thread; bytes read + written per second, the best of five.
+double copy_bandwidth() {
+  const long count = 64L << 20;
+  std::vector<float> from(static_cast<size_t>(count)), to(static_cast<size_t>(count));
+#pragma omp parallel for schedule(static)
+  for (long i = 0; i < count; ++i) {
+    from[static_cast<size_t>(i)] = static_cast<float>(i & 1023);
+    to[static_cast<size_t>(i)] = 0.0f;
+  }
+  double best = 0.0;
+  for (int trial = 0; trial < 5; ++trial) {
+    const auto start = std::chrono::steady_clock::now();
+#pragma omp parallel for schedule(static)
+    for (long i = 0; i < count; ++i) to[static_cast<size_t>(i)] = from[static_cast<size_t>(i)];
+    const double seconds = seconds_since(start);
+    if (to[static_cast<size_t>(count - 1)] == from[static_cast<size_t>(count - 1)]) {
+      best = std::max(best, 2.0 * static_cast<double>(count) * sizeof(float) / seconds);
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+DevicePeaks measure_device_peaks(int) {
+  DevicePeaks peaks;
+  peaks.bandwidth = copy_bandwidth();
+  peaks.flops = fma_peak();
+  return peaks;
+}
 
 }  // namespace cardiobo::cpu

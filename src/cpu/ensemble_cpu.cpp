@@ -1,7 +1,8 @@
 // The CPU ensemble simulator: state N×B node-major (the B fields of a node side by side), so that
 // one sweep over the CSR rows applies the diffusion operator to every field with unit-stride,
-// vectorisable inner loops, and the reaction update is fused into the same sweep (forward Euler,
-// cardiobo/aliev_panfilov_math.hpp, the formulas the CUDA kernels apply too).
+// vectorisable inner loops, and the reaction, vectorised across the fields (across the nodes for
+// one field), is fused into the same sweep (cardiobo/aliev_panfilov_math.hpp, the formulas the CUDA
+// kernels apply too).
 
 #include <omp.h>
 
@@ -128,7 +129,7 @@ inline void row_times_narrow(long width, const std::int32_t* column, const Scala
   }
 }
 
-/// A single field's diffusion for every row: each row summed over its non-zeros in ascending
+/// A single field's diffusion for rows i0…i1 − 1: each row summed over its non-zeros in ascending
 /// order — the order of row_times_chunk, so that a field's result is the same alone as beside
 /// others (an estimate over R MPI ranks then equals the serial one bit for bit) — with kRowsAtOnce
 /// rows in flight together so that the additions of one row do not wait on each other.
@@ -136,17 +137,15 @@ constexpr long kRowsAtOnce = 4;
 
 template <class Scalar>
 void single_field_diffusion(const std::int32_t* row_start, const std::int32_t* column, const Scalar* value,
-                            const Scalar* u, long n, bool threaded, Scalar* out) {
-  const long groups = (n + kRowsAtOnce - 1) / kRowsAtOnce;
-#pragma omp parallel for schedule(static) if (threaded)
-  for (long g = 0; g < groups; ++g) {
-    const long i0 = g * kRowsAtOnce, rows = std::min(kRowsAtOnce, n - i0);
+                            const Scalar* u, long i0, long i1, Scalar* out) {
+  for (long g0 = i0; g0 < i1; g0 += kRowsAtOnce) {
+    const long rows = std::min(kRowsAtOnce, i1 - g0);
     Scalar acc[kRowsAtOnce] = {};
     std::int32_t k[kRowsAtOnce] = {}, end[kRowsAtOnce] = {};
     std::int32_t common = std::numeric_limits<std::int32_t>::max();
     for (long r = 0; r < kRowsAtOnce; ++r) {
-      k[r] = r < rows ? row_start[i0 + r] : 0;
-      end[r] = r < rows ? row_start[i0 + r + 1] : 0;
+      k[r] = r < rows ? row_start[g0 + r] : 0;
+      end[r] = r < rows ? row_start[g0 + r + 1] : 0;
       common = std::min(common, end[r] - k[r]);
     }
     for (std::int32_t j = 0; j < common; ++j) {
@@ -154,7 +153,48 @@ void single_field_diffusion(const std::int32_t* row_start, const std::int32_t* c
     }
     for (long r = 0; r < rows; ++r) {
       for (std::int32_t kk = k[r] + common; kk < end[r]; ++kk) acc[r] += value[kk] * u[column[kk]];
-      out[i0 + r] = acc[r];
+      out[g0 + r] = acc[r];
+    }
+  }
+}
+
+/// node_step (aliev_panfilov_math.hpp) of @p count consecutive node-fields, written so that the
+/// loop over them vectorises: the sub-step loop sits outside it (node_step's inner loop inside a
+/// loop over fields keeps GCC from vectorising), each sub-step the same operations in the same order
+/// as node_step's. @p current is the applied current of each (PerElement) or of all (the fields of
+/// one node).
+template <class Scalar, bool PerElement>
+inline void node_steps(long count, const Scalar* __restrict u, Scalar* __restrict v, const Scalar* __restrict theta,
+                       const Scalar* __restrict current, const Scalar* __restrict diffusion,
+                       const aliev_panfilov_math::ReactionConstants<Scalar>& constants, Scalar dt,
+                       Scalar* __restrict u_next) {
+  // A copy the stores below cannot alias, so that the choice of ε is made once, not per element
+  // (a branch in the loop keeps it from vectorising).
+  const aliev_panfilov_math::ReactionConstants<Scalar> c = constants;
+  const Scalar h = c.reaction_substeps <= 1 ? dt : dt / Scalar(c.reaction_substeps);
+  const int substeps = std::max(1, c.reaction_substeps);
+#pragma omp simd
+  for (long e = 0; e < count; ++e) u_next[e] = u[e];
+  for (int s = 0; s < substeps; ++s) {
+#pragma omp simd
+    for (long e = 0; e < count; ++e) {
+      Scalar du, dv;
+      aliev_panfilov_math::reaction_rates(u_next[e], v[e], theta[e], current[PerElement ? e : 0], c, du, dv);
+      v[e] = v[e] + h * dv;
+      u_next[e] = u_next[e] + h * (diffusion[e] + du);
+    }
+  }
+}
+
+/// track_crossings for @p count node-fields that share the step start @p t: only those whose u
+/// crossed 0.5 during the step can record anything, a few in a thousand, so the vectorised test
+/// comes first.
+template <class Scalar>
+inline void track_steps(long count, const Scalar* u, const Scalar* u_next, Scalar t, Scalar dt, Scalar* activation,
+                        Scalar* repolarisation) {
+  for (long e = 0; e < count; ++e) {
+    if ((u[e] < Scalar(0.5)) != (u_next[e] < Scalar(0.5))) {
+      aliev_panfilov_math::track_crossings(u[e], u_next[e], t, dt, activation[e], repolarisation[e]);
     }
   }
 }
@@ -276,40 +316,61 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
   const std::int32_t* row_start = row_start_.data();
   const std::int32_t* column = column_.data();
   const Scalar* value = value_.data();
-  std::vector<Scalar> single_field(fields == 1 ? static_cast<size_t>(n) : 0);
+  // B = 1: the diffusion of every node first, then the reaction vectorised over the nodes, each
+  // with its own stimulus current. B > 1: per node, the diffusion of its B fields, then their
+  // reaction vectorised over the fields, which share the node's current.
+  std::vector<Scalar> single_diffusion(fields == 1 ? static_cast<size_t>(n) : 0);
+  std::vector<Scalar> single_current(fields == 1 ? static_cast<size_t>(n) : 0);
   // Above a million multiply-adds a step the threads always pay; below, ThreadingChoice measures.
   ThreadingChoice& threading = threading_;
   threading.reset(static_cast<double>(value_.size()) * static_cast<double>(fields) > 1e6, omp_get_max_threads(), fields);
   for (long step = 0; step < steps; ++step) {
     const auto step_start = std::chrono::steady_clock::now();
     const double t = step * problem_.dt;
+    const Scalar t_scalar = static_cast<Scalar>(t);
     const Scalar* u_data = u.data();
     const bool threaded = threading.threaded();
-    if (fields == 1) single_field_diffusion(row_start, column, value, u_data, n, threaded, single_field.data());
-#pragma omp parallel for schedule(static) if (threaded)
-    for (long i = 0; i < n; ++i) {
+    const auto current_at = [&](long i) {
       const bool stimulated = t >= stimulus.onset[static_cast<size_t>(i)] && t < stimulus.end[static_cast<size_t>(i)];
-      const Scalar current = stimulated ? static_cast<Scalar>(stimulus.amplitude[static_cast<size_t>(i)]) : Scalar(0);
-      const std::int32_t k0 = row_start[i], k1 = row_start[i + 1];
-      Scalar diffusion[kChunk];
-      for (long b0 = 0; b0 < fields; b0 += kChunk) {
-        const long width = std::min<long>(kChunk, fields - b0);
-        // Every width accumulates a field's row in the same order, so a field's result does not
-        // depend on how many fields share its run.
-        if (fields == 1) {
-          diffusion[0] = single_field[static_cast<size_t>(i)];
-        } else if (width == kChunk) {
-          row_times_chunk<Scalar, kChunk>(column, value, k0, k1, u_data, fields, b0, diffusion);
-        } else {
-          row_times_narrow<Scalar>(width, column, value, k0, k1, u_data, fields, b0, diffusion);
-        }
-        for (long b = b0; b < b0 + width; ++b) {
-          const Scalar ui = u(i, b);
-          Scalar vi = v(i, b);
-          const Scalar un = aliev_panfilov_math::node_step(ui, vi, theta(i, b), current, diffusion[b - b0], constants, dt);
-          u_next(i, b) = un;
-          v(i, b) = vi;
-          aliev_panfilov_math::track_crossings(ui, un, static_cast<Scalar>(t), dt, activation(i, b), repolarisation(i, b));
+      return stimulated ? static_cast<Scalar>(stimulus.amplitude[static_cast<size_t>(i)]) : Scalar(0);
+    };
+    if (fields == 1) {
+      // A block's reaction needs only the block's own diffusion: one pass, no barrier between.
+      constexpr long kBlock = 128;  // nodes per block: the block's arrays stay in L1
+      const long blocks = (n + kBlock - 1) / kBlock;
+#pragma omp parallel for schedule(static) if (threaded)
+      for (long block = 0; block < blocks; ++block) {
+        const long i0 = block * kBlock, count = std::min(kBlock, n - i0);
+        single_field_diffusion(row_start, column, value, u_data, i0, i0 + count, single_diffusion.data());
+        for (long i = i0; i < i0 + count; ++i) single_current[static_cast<size_t>(i)] = current_at(i);
+        node_steps<Scalar, true>(count, u_data + i0, v.data() + i0, theta.data() + i0, single_current.data() + i0,
+                                 single_diffusion.data() + i0, constants, dt, u_next.data() + i0);
+        track_steps(count, u_data + i0, u_next.data() + i0, t_scalar, dt, activation.data() + i0,
+                    repolarisation.data() + i0);
+      }
+    } else {
+#pragma omp parallel if (threaded)
+      {
+        std::vector<Scalar> diffusion(static_cast<size_t>(fields));
+#pragma omp for schedule(static)
+        for (long i = 0; i < n; ++i) {
+          const std::int32_t k0 = row_start[i], k1 = row_start[i + 1];
+          for (long b0 = 0; b0 < fields; b0 += kChunk) {
+            const long width = std::min<long>(kChunk, fields - b0);
+            // Every width accumulates a field's row in the same order, so a field's result does
+            // not depend on how many fields share its run.
+            if (width == kChunk) {
+              row_times_chunk<Scalar, kChunk>(column, value, k0, k1, u_data, fields, b0, diffusion.data() + b0);
+            } else {
+              row_times_narrow<Scalar>(width, column, value, k0, k1, u_data, fields, b0, diffusion.data() + b0);
+            }
+          }
+          const Scalar current = current_at(i);
+          const long row = i * fields;
+          node_steps<Scalar, false>(fields, u_data + row, v.data() + row, theta.data() + row, &current,
+                                    diffusion.data(), constants, dt, u_next.data() + row);
+          track_steps(fields, u_data + row, u_next.data() + row, t_scalar, dt, activation.data() + row,
+                      repolarisation.data() + row);
         }
       }
     }
