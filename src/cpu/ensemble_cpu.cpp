@@ -161,9 +161,8 @@ void single_field_diffusion(const std::int32_t* row_start, const std::int32_t* c
 /// node_step (aliev_panfilov_math.hpp) of @p count consecutive node-fields, written so that the
 /// loop over them vectorises: the sub-step loop sits outside it (node_step's inner loop inside a
 /// loop over fields keeps GCC from vectorising), each sub-step the same operations in the same order
-/// as node_step's. @p current is the applied current of each (PerElement) or of all (the fields of
-/// one node).
-template <class Scalar, bool PerElement>
+/// as node_step's, @p current the applied current of each.
+template <class Scalar>
 inline void node_steps(long count, const Scalar* __restrict u, Scalar* __restrict v, const Scalar* __restrict theta,
                        const Scalar* __restrict current, const Scalar* __restrict diffusion,
                        const aliev_panfilov_math::ReactionConstants<Scalar>& constants, Scalar dt,
@@ -179,7 +178,7 @@ inline void node_steps(long count, const Scalar* __restrict u, Scalar* __restric
 #pragma omp simd
     for (long e = 0; e < count; ++e) {
       Scalar du, dv;
-      aliev_panfilov_math::reaction_rates(u_next[e], v[e], theta[e], current[PerElement ? e : 0], c, du, dv);
+      aliev_panfilov_math::reaction_rates(u_next[e], v[e], theta[e], current[e], c, du, dv);
       v[e] = v[e] + h * dv;
       u_next[e] = u_next[e] + h * (diffusion[e] + du);
     }
@@ -316,9 +315,9 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
   const std::int32_t* row_start = row_start_.data();
   const std::int32_t* column = column_.data();
   const Scalar* value = value_.data();
-  // B = 1: the diffusion of every node first, then the reaction vectorised over the nodes, each
-  // with its own stimulus current. B > 1: per node, the diffusion of its B fields, then their
-  // reaction vectorised over the fields, which share the node's current.
+  // B = 1: per block of nodes, their diffusion, then their reaction vectorised over the nodes.
+  // B > 1: per block of nodes, the diffusion of their B fields each, then the reaction vectorised
+  // over the block's node-fields, which lie side by side in the state.
   std::vector<Scalar> single_diffusion(fields == 1 ? static_cast<size_t>(n) : 0);
   std::vector<Scalar> single_current(fields == 1 ? static_cast<size_t>(n) : 0);
   // Above a million multiply-adds a step the threads always pay; below, ThreadingChoice measures.
@@ -343,34 +342,44 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
         const long i0 = block * kBlock, count = std::min(kBlock, n - i0);
         single_field_diffusion(row_start, column, value, u_data, i0, i0 + count, single_diffusion.data());
         for (long i = i0; i < i0 + count; ++i) single_current[static_cast<size_t>(i)] = current_at(i);
-        node_steps<Scalar, true>(count, u_data + i0, v.data() + i0, theta.data() + i0, single_current.data() + i0,
+        node_steps<Scalar>(count, u_data + i0, v.data() + i0, theta.data() + i0, single_current.data() + i0,
                                  single_diffusion.data() + i0, constants, dt, u_next.data() + i0);
         track_steps(count, u_data + i0, u_next.data() + i0, t_scalar, dt, activation.data() + i0,
                     repolarisation.data() + i0);
       }
     } else {
+      // Rows in blocks of at least kReactionWidth node-fields, so that the reaction's vector loop is
+      // long enough for narrow batches too (B = 2…7 per node was slower than the scalar loop).
+      constexpr long kReactionWidth = 64;
+      const long block_rows = std::max(1L, kReactionWidth / fields);
+      const long blocks = (n + block_rows - 1) / block_rows;
 #pragma omp parallel if (threaded)
       {
-        std::vector<Scalar> diffusion(static_cast<size_t>(fields));
+        std::vector<Scalar> diffusion(static_cast<size_t>(block_rows * fields)), current(diffusion.size());
 #pragma omp for schedule(static)
-        for (long i = 0; i < n; ++i) {
-          const std::int32_t k0 = row_start[i], k1 = row_start[i + 1];
-          for (long b0 = 0; b0 < fields; b0 += kChunk) {
-            const long width = std::min<long>(kChunk, fields - b0);
-            // Every width accumulates a field's row in the same order, so a field's result does
-            // not depend on how many fields share its run.
-            if (width == kChunk) {
-              row_times_chunk<Scalar, kChunk>(column, value, k0, k1, u_data, fields, b0, diffusion.data() + b0);
-            } else {
-              row_times_narrow<Scalar>(width, column, value, k0, k1, u_data, fields, b0, diffusion.data() + b0);
+        for (long block = 0; block < blocks; ++block) {
+          const long i0 = block * block_rows, rows = std::min(block_rows, n - i0);
+          for (long r = 0; r < rows; ++r) {
+            const long i = i0 + r;
+            const std::int32_t k0 = row_start[i], k1 = row_start[i + 1];
+            Scalar* out = diffusion.data() + r * fields;
+            for (long b0 = 0; b0 < fields; b0 += kChunk) {
+              const long width = std::min<long>(kChunk, fields - b0);
+              // Every width accumulates a field's row in the same order, so a field's result does
+              // not depend on how many fields share its run.
+              if (width == kChunk) {
+                row_times_chunk<Scalar, kChunk>(column, value, k0, k1, u_data, fields, b0, out + b0);
+              } else {
+                row_times_narrow<Scalar>(width, column, value, k0, k1, u_data, fields, b0, out + b0);
+              }
             }
+            std::fill_n(current.data() + r * fields, fields, current_at(i));
           }
-          const Scalar current = current_at(i);
-          const long row = i * fields;
-          node_steps<Scalar, false>(fields, u_data + row, v.data() + row, theta.data() + row, &current,
-                                    diffusion.data(), constants, dt, u_next.data() + row);
-          track_steps(fields, u_data + row, u_next.data() + row, t_scalar, dt, activation.data() + row,
-                      repolarisation.data() + row);
+          const long first = i0 * fields, count = rows * fields;
+          node_steps<Scalar>(count, u_data + first, v.data() + first, theta.data() + first, current.data(),
+                             diffusion.data(), constants, dt, u_next.data() + first);
+          track_steps(count, u_data + first, u_next.data() + first, t_scalar, dt, activation.data() + first,
+                      repolarisation.data() + first);
         }
       }
     }
