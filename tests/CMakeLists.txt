@@ -114,6 +114,13 @@ add_test(NAME jobs.run_without_slurm
 set_tests_properties(jobs.run_without_slurm PROPERTIES LABELS regression PROCESSORS 2 ENVIRONMENT
   "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 
+# tools/round.sh (the paper's studies in rounds) at CI size on the CPU: steps put off, a study run
+# to the end and packed, restored on another copy of the tree and skipped (~15 s).
+add_test(NAME jobs.round_resumes_on_another_machine
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/jobs/test_round.sh $<TARGET_FILE:cardiobo> ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(jobs.round_resumes_on_another_machine PROPERTIES LABELS regression PROCESSORS 2
+                     ENVIRONMENT "OMP_NUM_THREADS=1;OMPI_MCA_ess_singleton_isolated=1")
+
 # `cmake --install` and a program of one's own on the installed library (examples/heart_summary).
 add_test(NAME install.find_package_example
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/test_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
