@@ -29,7 +29,7 @@ while [ $# -gt 0 ]; do
     --seconds) seconds=$2; shift 2 ;;
     --results) results=$2; shift 2 ;;
     --restore) restore=$2; shift 2 ;;
-    -h|--help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "round: unknown argument '$1' (--device, --seconds, --results, --restore)" >&2; exit 2 ;;
   esac
 done
