@@ -123,7 +123,11 @@ bench() {
     tools/bench_gpu.sh out/round/bench/torch || return
   if [ -x "$bin/cardiobo-baseline" ]; then
     A=$bin/cardiobo-baseline B=$CARDIOBO CASES="1200x1 1200x64 1200x256 1200x1024 250000x1 250000x8" \
-      tools/bench_ab_gpu.sh out/round/bench/ab
+      tools/bench_ab_gpu.sh out/round/bench/ab | tee out/round/bench/ab.txt || return
+    # The verdict on the current binary: no case below 0.95 of the earlier one on this card.
+    awk 'NF == 4 && $4 ~ /^[0-9.]+$/ { if ($4 < 0.95) slow = slow " " $1 " (" $4 ")" }
+         END { print (slow ? "A/B: slower than 0.95 × the baseline:" slow : "A/B: no case slower than 0.95 × the baseline") }' \
+      out/round/bench/ab.txt | tee -a "$log"
   fi
 }
 studies() {
