@@ -137,8 +137,10 @@ studies() {
     [ "$(left)" -lt 60 ] && { echo "$study: put off, $(left) s left"; continue; }
     ( while sleep 60; do pack "$study.tar.gz" "out/$study" "out/$study.done"; done ) &
     local packer=$!
-    /usr/bin/time -f "$study: %e s in this round" timeout "$(($(left) - 20))" "$CARDIOBO" experiment \
+    local began=$SECONDS
+    timeout "$(($(left) - 20))" "$CARDIOBO" experiment \
       "configs/experiments/$study.yaml" -o "out/$study" --device "$device" && touch "out/$study.done"
+    echo "$study: $((SECONDS - began)) s in this round"
     kill "$packer" 2>/dev/null; wait "$packer" 2>/dev/null
     pack "$study.tar.gz" "out/$study" "out/$study.done"
     echo "$study: $(find "out/$study/runs" -name '*.h5' ! -name '*.checkpoint.h5' 2>/dev/null | wc -l) runs finished"
@@ -151,8 +153,9 @@ timings() {
   "$CARDIOBO" synth "$heart" --infarct "segments=7,8 theta=0.5" --seed 4 -o "$folder/measured.h5" || return
   for q in 1 5; do
     rm -f "$folder/estimate_q$q.h5"
-    /usr/bin/time -f "estimate q = $q: %e s wall" "$CARDIOBO" estimate "$heart" "$vae" --ecg "$folder/measured.h5" \
-      --truth "$folder/measured.h5" --batch "$q" --seed 5 --device "$device" -o "$folder/estimate_q$q.h5" || return
+    # estimate prints its wall time and where it went; no /usr/bin/time on a bare node
+    "$CARDIOBO" estimate "$heart" "$vae" --ecg "$folder/measured.h5" --truth "$folder/measured.h5" --batch "$q" \
+      --seed 5 --device "$device" -o "$folder/estimate_q$q.h5" || return
     "$CARDIOBO" info "$folder/estimate_q$q.h5"
   done
   if [ "$device" = cuda ]; then CARDIOBO=$CARDIOBO MEASURE_EPOCHS=3 tools/bench_train_gpu.sh "$folder/train"; fi
