@@ -152,7 +152,7 @@ timings() {
   mkdir -p "$folder"
   "$CARDIOBO" synth "$heart" --infarct "segments=7,8 theta=0.5" --seed 4 -o "$folder/measured.h5" || return
   for q in 1 5; do
-    rm -f "$folder/estimate_q$q.h5"
+    rm -f "$folder/estimate_q$q.h5" "$folder/estimate_q$q.h5.checkpoint.h5"
     # estimate prints its wall time and where it went; no /usr/bin/time on a bare node
     "$CARDIOBO" estimate "$heart" "$vae" --ecg "$folder/measured.h5" --truth "$folder/measured.h5" --batch "$q" \
       --seed 5 --device "$device" -o "$folder/estimate_q$q.h5" || return
