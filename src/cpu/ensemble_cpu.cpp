@@ -333,6 +333,14 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       const bool stimulated = t >= stimulus.onset[static_cast<size_t>(i)] && t < stimulus.end[static_cast<size_t>(i)];
       return stimulated ? static_cast<Scalar>(stimulus.amplitude[static_cast<size_t>(i)]) : Scalar(0);
     };
+    // The reaction and the crossings of the node-fields first…first + count − 1, whose diffusion
+    // terms and applied currents are given.
+    const auto react = [&](long first, long count, const Scalar* current, const Scalar* diffusion) {
+      node_steps<Scalar>(count, u_data + first, v.data() + first, theta.data() + first, current, diffusion, constants,
+                         dt, u_next.data() + first);
+      track_steps(count, u_data + first, u_next.data() + first, t_scalar, dt, activation.data() + first,
+                  repolarisation.data() + first);
+    };
     if (fields == 1) {
       // A block's reaction needs only the block's own diffusion: one pass, no barrier between.
       constexpr long kBlock = 128;  // nodes per block: the block's arrays stay in L1
@@ -342,10 +350,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
         const long i0 = block * kBlock, count = std::min(kBlock, n - i0);
         single_field_diffusion(row_start, column, value, u_data, i0, i0 + count, single_diffusion.data());
         for (long i = i0; i < i0 + count; ++i) single_current[static_cast<size_t>(i)] = current_at(i);
-        node_steps<Scalar>(count, u_data + i0, v.data() + i0, theta.data() + i0, single_current.data() + i0,
-                                 single_diffusion.data() + i0, constants, dt, u_next.data() + i0);
-        track_steps(count, u_data + i0, u_next.data() + i0, t_scalar, dt, activation.data() + i0,
-                    repolarisation.data() + i0);
+        react(i0, count, single_current.data() + i0, single_diffusion.data() + i0);
       }
     } else {
       // Rows in blocks of at least kReactionWidth node-fields, so that the reaction's vector loop is
@@ -375,11 +380,7 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
             }
             std::fill_n(current.data() + r * fields, fields, current_at(i));
           }
-          const long first = i0 * fields, count = rows * fields;
-          node_steps<Scalar>(count, u_data + first, v.data() + first, theta.data() + first, current.data(),
-                             diffusion.data(), constants, dt, u_next.data() + first);
-          track_steps(count, u_data + first, u_next.data() + first, t_scalar, dt, activation.data() + first,
-                      repolarisation.data() + first);
+          react(i0 * fields, rows * fields, current.data(), diffusion.data());
         }
       }
     }

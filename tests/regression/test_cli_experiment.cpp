@@ -89,12 +89,16 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   EXPECT_FALSE(fs::exists(out + "/runs/small-lateral/fs.checkpoint.h5"));
   EXPECT_EQ(csv_without_seconds(out + "/results.csv"), csv);
 
+  // The study file with one text replaced, written beside it as @p name.
+  const auto write_changed = [&](const std::string& from, const std::string& to, const std::string& name) {
+    std::string text = read_text(folder + "/ci.yaml");
+    const size_t at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+    std::ofstream(folder + "/" + name) << text;
+  };
   // A method changed under its old name is not passed off as the runs kept from before.
-  std::string changed = read_text(folder + "/ci.yaml");
-  const size_t budget = changed.find("kind: fs, budget: 50");
-  ASSERT_NE(budget, std::string::npos);
-  changed.replace(budget, std::string("kind: fs, budget: 50").size(), "kind: fs, budget: 60");
-  std::ofstream(folder + "/changed.yaml") << changed;
+  write_changed("kind: fs, budget: 50", "kind: fs, budget: 60", "changed.yaml");
   test::expect_clean_failure("experiment " + folder + "/changed.yaml -o " + out,
                              {"runs/small-lateral/fs.h5", "@options", "budget=50", "budget=60"});
 
@@ -103,11 +107,7 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   const StudyRun recorded = read_study_run(kept);
   EXPECT_EQ(recorded.inputs.rfind("measured=0x", 0), 0u) << recorded.inputs;
   EXPECT_NE(recorded.inputs.find(" vae=0x"), std::string::npos) << recorded.inputs;
-  std::string noisier = read_text(folder + "/ci.yaml");
-  const size_t snr = noisier.find("snr_db: 20");
-  ASSERT_NE(snr, std::string::npos);
-  noisier.replace(snr, std::string("snr_db: 20").size(), "snr_db: 30");
-  std::ofstream(folder + "/noisier.yaml") << noisier;
+  write_changed("snr_db: 20", "snr_db: 30", "noisier.yaml");
   test::expect_clean_failure("experiment " + folder + "/noisier.yaml -o " + out,
                              {"runs/small-lateral/", "@inputs", recorded.inputs, "delete the run"});
 }
