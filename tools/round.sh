@@ -53,7 +53,6 @@ export OMPI_MCA_ess_singleton_isolated=1 OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN
 if [ -x "$root/bin/cardiobo" ]; then bin=$root/bin; else bin=$root/build/bin; fi
 export CARDIOBO=${CARDIOBO:-$bin/cardiobo}
 export PYTHON=${PYTHON:-python3}
-python=$PYTHON
 
 say() { echo "round: $*" | tee -a "$log"; }
 left() { echo $((deadline - $(date +%s))); }
@@ -161,7 +160,7 @@ timings() {
   if [ "$device" = cuda ]; then CARDIOBO=$CARDIOBO MEASURE_EPOCHS=3 tools/bench_train_gpu.sh "$folder/train"; fi
 }
 
-export root device results deadline log bin python
+export root device results deadline log bin
 export -f say left pack cuda_tests bench studies timings
 [ "$device" = cpu ] || step cuda_tests 120 cuda_tests
 step bench 150 bench
