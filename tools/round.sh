@@ -164,7 +164,10 @@ export root device results deadline log bin
 export -f say left pack cuda_tests bench studies timings
 [ "$device" = cpu ] || step cuda_tests 120 cuda_tests
 step bench 150 bench
-step inputs 300 tools/study_inputs.sh --device "$device"
+# On the CPU the six VAE trainings run one thread each, as many at a time as there are threads.
+input_jobs=1
+if [ "$device" = cpu ]; then input_jobs=${OMP_NUM_THREADS:-$(nproc)}; [ "$input_jobs" -le 6 ] || input_jobs=6; fi
+step inputs 300 tools/study_inputs.sh --device "$device" --jobs "$input_jobs"
 [ -f out/round/inputs.done ] && touch out/inputs.done
 pack_inputs
 step studies 90 studies

@@ -6,25 +6,27 @@
 # inverse crime. Steps already done are kept, so an interrupted run continues where it stopped.
 #   tools/study_inputs.sh --device cuda       # then: cardiobo experiment configs/experiments/synthetic27.yaml -o out/synthetic27
 #   SAMPLES=20000 tools/study_inputs.sh --epochs 10   # a quicker set (extra arguments go to train)
+#   OMP_NUM_THREADS=2 tools/study_inputs.sh --device cpu --jobs 2   # two trainings at a time
 set -euo pipefail
 cd "$(dirname "$0")/.."
 device=auto
+jobs=1
 train_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --device) device="$2"; shift 2 ;;
     --device=*) device="${1#--device=}"; shift ;;
+    --jobs) jobs="$2"; shift 2 ;;
+    --jobs=*) jobs="${1#--jobs=}"; shift ;;
     *) train_args+=("$1"); shift ;;
   esac
 done
 cardiobo=${CARDIOBO:-build/bin/cardiobo}
-tools/train_patients.sh --device "${device}" ${train_args[@]+"${train_args[@]}"}
+tools/train_patients.sh --device "${device}" --jobs "${jobs}" --latent-dims "2 5" ${train_args[@]+"${train_args[@]}"}
 for patient in patient1 patient2 patient3; do
   out=out/${patient}
   # prepare adds the operators to the heart file in place; the VAE's heart identity is unchanged.
   [ -f "${out}/prepared.done" ] || { $cardiobo prepare "${out}/heart.h5" --device "${device}" && touch "${out}/prepared.done"; }
-  $cardiobo train "${out}/heart.h5" "${out}/train.h5" -o "${out}/vae_d5.h5" --latent-dim 5 --device "${device}" \
-    --resume ${train_args[@]+"${train_args[@]}"}
   nodes=$(grep -E '^\s+nodes:' "configs/hearts/${patient}.yaml" | head -1 | awk '{print $2}')
   if [ ! -f "${out}/fine.done" ]; then
     $cardiobo geometry --config "configs/hearts/${patient}.yaml" --nodes $((2 * nodes)) -o "${out}/heart_fine.h5"

@@ -1,35 +1,70 @@
 #!/usr/bin/env bash
-# Trains the VAE of each of the three patients (configs/hearts/patient{1,2,3}.yaml), one after
-# the other, on this machine: geometry → dataset → train → encode, and the latent-space figures.
-# Everything lands in out/<patient>/. Extra arguments go to `cardiobo train` (e.g. --epochs 20).
+# Trains the VAE of each of the three patients (configs/hearts/patient{1,2,3}.yaml) on this
+# machine: geometry → dataset, then every training, then encode and the latent-space figures.
+# Everything lands in out/<patient>/: vae.h5 (d = 2, the paper's) and vae_d<d>.h5 for each further
+# --latent-dims entry. Other arguments go to `cardiobo train` (e.g. --epochs 20).
 #   tools/train_patients.sh                       # --device auto
 #   tools/train_patients.sh --device cuda         # or cpu; passed to train and encode
+#   tools/train_patients.sh --device cpu --jobs 2 --latent-dims "2 5"
 #   SAMPLES=20000 tools/train_patients.sh --epochs 10    # a quicker run
 #   CARDIOBO=build-cuda/bin/cardiobo PYTHON=python3 tools/train_patients.sh --device cuda
-# A run that is interrupted continues from its checkpoint when started again (--resume); delete
-# out/<patient>/ to start over.
+# --jobs J runs J trainings at a time, each on OMP_NUM_THREADS / J threads (OMP_NUM_THREADS
+# defaults to the cores): on the CPU two one-thread trainings do ~1.6× the samples per second of
+# one two-thread training (docs/vae.md). A VAE's bits depend on its thread count, so keep --jobs
+# when resuming. A run that is interrupted continues from its checkpoints when started again
+# (--resume); delete out/<patient>/ to start over.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-device=auto
+device=auto jobs=1 latent_dims=2
 train_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --device) device="$2"; shift 2 ;;
     --device=*) device="${1#--device=}"; shift ;;
+    --jobs) jobs="$2"; shift 2 ;;
+    --jobs=*) jobs="${1#--jobs=}"; shift ;;
+    --latent-dims) latent_dims="$2"; shift 2 ;;
+    --latent-dims=*) latent_dims="${1#--latent-dims=}"; shift ;;
     *) train_args+=("$1"); shift ;;
   esac
+done
+[[ $jobs =~ ^[1-9][0-9]*$ ]] || { echo "train_patients: --jobs $jobs: a positive whole number" >&2; exit 2; }
+for d in $latent_dims; do
+  [[ $d =~ ^[1-9][0-9]*$ ]] || { echo "train_patients: --latent-dims '$latent_dims': $d is not a positive whole number" >&2; exit 2; }
 done
 cardiobo=${CARDIOBO:-build/bin/cardiobo}
 python=${PYTHON:-/usr/bin/python3}
 samples=${SAMPLES:-120000}
-for patient in patient1 patient2 patient3; do
+patients="patient1 patient2 patient3"
+for patient in $patients; do
   out=out/${patient}
   mkdir -p "${out}"
   # Kept from an earlier run: both are deterministic, and a resumed train checks that they match.
   [ -f "${out}/heart.h5" ] || $cardiobo geometry --config configs/hearts/${patient}.yaml -o "${out}/heart.h5"
   [ -f "${out}/train.h5" ] || $cardiobo dataset "${out}/heart.h5" -o "${out}/train.h5" --samples "${samples}"
-  $cardiobo train "${out}/heart.h5" "${out}/train.h5" -o "${out}/vae.h5" --device "${device}" --resume \
-    ${train_args[@]+"${train_args[@]}"}
+done
+
+# One training: [train arguments…] patient d; vae.h5 for d = 2, vae_d<d>.h5 otherwise. Its output
+# goes to a log beside the VAE, so that trainings running together do not interleave.
+train_one() {
+  local patient=${*: -2:1} d=${*: -1}
+  set -- "${@:1:$#-2}"
+  local out=out/$patient name=vae.h5
+  [ "$d" = 2 ] || name=vae_d$d.h5
+  OMP_NUM_THREADS=$threads $cardiobo train "${out}/heart.h5" "${out}/train.h5" -o "${out}/${name}" \
+    --latent-dim "$d" --device "${device}" --resume "$@" > "${out}/${name%.h5}.log" 2>&1 ||
+    { echo "train_patients: training ${out}/${name} failed:" >&2; tail -3 "${out}/${name%.h5}.log" >&2; return 1; }
+  echo "train_patients: ${out}/${name}: $(grep -o 'trained .*samples/s)' "${out}/${name%.h5}.log" | tail -1)"
+}
+threads=${OMP_NUM_THREADS:-$(nproc)}
+threads=$(( threads / jobs > 0 ? threads / jobs : 1 ))
+export cardiobo device threads
+export -f train_one
+for d in $latent_dims; do for patient in $patients; do echo "$patient $d"; done; done |
+  xargs -P "$jobs" -L 1 bash -c 'train_one "$@"' train_one ${train_args[@]+"${train_args[@]}"}
+
+for patient in $patients; do
+  out=out/${patient}
   $cardiobo encode "${out}/vae.h5" "${out}/train.h5" -o "${out}/codes.h5" --device "${device}"
   if "$python" -c "import h5py, matplotlib" 2>/dev/null; then
     "$python" tools/plot_latent.py "${out}/codes.h5" --vae "${out}/vae.h5" --heart "${out}/heart.h5" \
@@ -38,4 +73,4 @@ for patient in patient1 patient2 patient3; do
     echo "train_patients: ${python} has no h5py or matplotlib; the latent figures of ${patient} are skipped"
   fi
 done
-echo "train_patients: VAEs in out/patient{1,2,3}/vae.h5, figures out/*/latent*.png"
+echo "train_patients: VAEs in out/patient{1,2,3}/vae*.h5 (logs beside them), figures out/*/latent*.png"
