@@ -98,11 +98,83 @@ class ThreadingChoice {
   double serial_ = 0.0, threaded_time_ = 0.0, watched_ = 0.0;
 };
 
-/// Fields per register block: 16 floats are two AVX2 (one AVX-512) registers of accumulators.
-constexpr long kChunk = 16;
+/// An AVX2 register of Scalars (GCC and Clang vector extension): element-wise arithmetic on it is
+/// the scalar arithmetic lane by lane, so results are those of the scalar loops bit for bit. Read
+/// and written through pointers to it at the Scalar's alignment (unaligned vector moves).
+template <class Scalar>
+using Vec [[gnu::vector_size(32), gnu::aligned(alignof(Scalar)), gnu::may_alias]] = Scalar;
+/// Scalars per AVX2 register.
+template <class Scalar>
+constexpr long kLanes = 32 / static_cast<long>(sizeof(Scalar));
+constexpr long kRowsAtOnce = 4;
 
-/// One row of A times a block of W fields: the W accumulators stay in registers across the row's
-/// non-zeros, and each non-zero costs one broadcast and W/lanes fused multiply-adds.
+/// @p x in every lane (a broadcast; 0 + x would turn −0 into +0).
+template <class Scalar>
+inline Vec<Scalar> splat(Scalar x) {
+  if constexpr (kLanes<Scalar> == 8) {
+    return Vec<Scalar>{x, x, x, x, x, x, x, x};
+  } else {
+    static_assert(kLanes<Scalar> == 4);
+    return Vec<Scalar>{x, x, x, x};
+  }
+}
+
+/// Rows of A times a block of V registers of fields, R rows at once: the R × V accumulators stay
+/// in registers across the rows' non-zeros, each non-zero costing one broadcast and V multiplies
+/// and adds. Each field's row is summed over its non-zeros in ascending order whatever V and R
+/// are, so a field's result does not depend on how many fields share its run. R rows in flight
+/// keep the adders busy: one row's additions form a chain of 3-cycle latencies, which R × V ≥ 4
+/// independent chains hide (a lone row of two registers waits on its chain two cycles in three).
+/// Writes out[r · out_stride + b] for the @p rows ≤ R rows from @p i.
+template <class Scalar, long V, long R>
+inline void rows_times_registers(const std::int32_t* row_start, const std::int32_t* column, const Scalar* value,
+                                 long i, long rows, const Scalar* u, long stride, long b0, Scalar* out,
+                                 long out_stride) {
+  using Reg = Vec<Scalar>;
+  constexpr long L = kLanes<Scalar>;
+  Reg acc[R][V];
+#pragma GCC unroll 8
+  for (long r = 0; r < R; ++r) {
+#pragma GCC unroll 8
+    for (long v = 0; v < V; ++v) acc[r][v] = Reg{};
+  }
+  // Missing rows (the last group of a block) repeat the first one, so the common stretch is the
+  // shortest of the rows that are there; their sums are not stored.
+  std::int32_t k[R], end[R];
+  std::int32_t common = std::numeric_limits<std::int32_t>::max();
+  for (long r = 0; r < R; ++r) {
+    const long row = i + (r < rows ? r : 0);
+    k[r] = row_start[row];
+    end[r] = row_start[row + 1];
+    common = std::min(common, end[r] - k[r]);
+  }
+  for (std::int32_t j = 0; j < common; ++j) {
+#pragma GCC unroll 8
+    for (long r = 0; r < R; ++r) {
+      const Reg a = splat(value[k[r] + j]);
+      const Scalar* u_j = u + static_cast<long>(column[k[r] + j]) * stride + b0;
+#pragma GCC unroll 8
+      for (long v = 0; v < V; ++v) acc[r][v] += a * *reinterpret_cast<const Reg*>(u_j + v * L);
+    }
+  }
+#pragma GCC unroll 8
+  for (long r = 0; r < R; ++r) {
+    if (r >= rows) break;
+    for (std::int32_t kk = k[r] + common; kk < end[r]; ++kk) {
+      const Reg a = splat(value[kk]);
+      const Scalar* u_j = u + static_cast<long>(column[kk]) * stride + b0;
+#pragma GCC unroll 8
+      for (long v = 0; v < V; ++v) acc[r][v] += a * *reinterpret_cast<const Reg*>(u_j + v * L);
+    }
+#pragma GCC unroll 8
+    for (long v = 0; v < V; ++v) *reinterpret_cast<Reg*>(out + r * out_stride + v * L) = acc[r][v];
+  }
+}
+
+/// One row of A times a block of W < lanes fields in one pass: the W accumulators stay in
+/// registers across the row's non-zeros; the same sums in the same order as rows_times_registers.
+/// One pass for all W, because each narrower register block would read the rows' values and
+/// columns again.
 template <class Scalar, long W>
 inline void row_times_chunk(const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
                             const Scalar* u, long stride, long b0, Scalar* out) {
@@ -116,24 +188,51 @@ inline void row_times_chunk(const std::int32_t* column, const Scalar* value, std
   for (long b = 0; b < W; ++b) out[b] = acc[b];
 }
 
-/// row_times_chunk for a block of @p width < kChunk fields, dispatched to the width's own
+/// row_times_chunk for a block of @p width < lanes fields, dispatched to the width's own
 /// instantiation so that its accumulators stay in registers too: accumulating into memory instead,
 /// which the compiler must assume may alias the state, runs B = 2…7 several times slower per field
-/// than B = 1 or 8 (docs/performance.md).
-template <class Scalar, long W = kChunk - 1>
-inline void row_times_narrow(long width, const std::int32_t* column, const Scalar* value, std::int32_t k0, std::int32_t k1,
-                             const Scalar* u, long stride, long b0, Scalar* out) {
+/// than B = 1 or 8.
+template <class Scalar, long W = kLanes<Scalar> - 1>
+inline void row_times_narrow(long width, const std::int32_t* column, const Scalar* value, std::int32_t k0,
+                             std::int32_t k1, const Scalar* u, long stride, long b0, Scalar* out) {
   if constexpr (W >= 1) {
     if (width == W) return row_times_chunk<Scalar, W>(column, value, k0, k1, u, stride, b0, out);
     row_times_narrow<Scalar, W - 1>(width, column, value, k0, k1, u, stride, b0, out);
   }
 }
 
+/// The diffusion of every field of @p rows rows from @p i into out (rows × fields): the fields in
+/// blocks of 8, 4, 2 and 1 AVX2 registers, each over the rows in groups (1, 2, 4, 4 rows) that give
+/// it at least four accumulator chains, then the fields left (fewer than a register) row by row.
+template <class Scalar>
+void rows_times_fields(const std::int32_t* row_start, const std::int32_t* column, const Scalar* value, long i,
+                       long rows, const Scalar* u, long fields, Scalar* out) {
+  long b0 = 0;
+  const auto blocks_of = [&](auto registers, auto rows_at_once) {
+    constexpr long V = decltype(registers)::value, R = decltype(rows_at_once)::value;
+    for (; b0 + V * kLanes<Scalar> <= fields; b0 += V * kLanes<Scalar>) {
+      for (long r = 0; r < rows; r += R) {
+        rows_times_registers<Scalar, V, R>(row_start, column, value, i + r, std::min(R, rows - r), u, fields, b0,
+                                           out + r * fields + b0, fields);
+      }
+    }
+  };
+  using std::integral_constant;
+  blocks_of(integral_constant<long, 8>{}, integral_constant<long, 1>{});
+  blocks_of(integral_constant<long, 4>{}, integral_constant<long, 2>{});
+  blocks_of(integral_constant<long, 2>{}, integral_constant<long, kRowsAtOnce>{});
+  blocks_of(integral_constant<long, 1>{}, integral_constant<long, kRowsAtOnce>{});
+  if (b0 == fields) return;
+  for (long r = 0; r < rows; ++r) {
+    row_times_narrow<Scalar>(fields - b0, column, value, row_start[i + r], row_start[i + r + 1], u, fields, b0,
+                             out + r * fields + b0);
+  }
+}
+
 /// A single field's diffusion for rows i0…i1 − 1: each row summed over its non-zeros in ascending
-/// order — the order of row_times_chunk, so that a field's result is the same alone as beside
+/// order — the order of rows_times_registers, so that a field's result is the same alone as beside
 /// others (an estimate over R MPI ranks then equals the serial one bit for bit) — with kRowsAtOnce
 /// rows in flight together so that the additions of one row do not wait on each other.
-constexpr long kRowsAtOnce = 4;
 
 template <class Scalar>
 void single_field_diffusion(const std::int32_t* row_start, const std::int32_t* column, const Scalar* value,
@@ -354,9 +453,10 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       }
     } else {
       // Rows in blocks of at least kReactionWidth node-fields, so that the reaction's vector loop is
-      // long enough for narrow batches too (B = 2…7 per node was slower than the scalar loop).
+      // long enough for narrow batches too (B = 2…7 per node was slower than the scalar loop), and
+      // of at least the rows a register block takes at once.
       constexpr long kReactionWidth = 64;
-      const long block_rows = std::max(1L, kReactionWidth / fields);
+      const long block_rows = std::max(kRowsAtOnce, kReactionWidth / fields);
       const long blocks = (n + block_rows - 1) / block_rows;
 #pragma omp parallel if (threaded)
       {
@@ -364,22 +464,8 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
 #pragma omp for schedule(static)
         for (long block = 0; block < blocks; ++block) {
           const long i0 = block * block_rows, rows = std::min(block_rows, n - i0);
-          for (long r = 0; r < rows; ++r) {
-            const long i = i0 + r;
-            const std::int32_t k0 = row_start[i], k1 = row_start[i + 1];
-            Scalar* out = diffusion.data() + r * fields;
-            for (long b0 = 0; b0 < fields; b0 += kChunk) {
-              const long width = std::min<long>(kChunk, fields - b0);
-              // Every width accumulates a field's row in the same order, so a field's result does
-              // not depend on how many fields share its run.
-              if (width == kChunk) {
-                row_times_chunk<Scalar, kChunk>(column, value, k0, k1, u_data, fields, b0, out + b0);
-              } else {
-                row_times_narrow<Scalar>(width, column, value, k0, k1, u_data, fields, b0, out + b0);
-              }
-            }
-            std::fill_n(current.data() + r * fields, fields, current_at(i));
-          }
+          rows_times_fields(row_start, column, value, i0, rows, u_data, fields, diffusion.data());
+          for (long r = 0; r < rows; ++r) std::fill_n(current.data() + r * fields, fields, current_at(i0 + r));
           react(i0 * fields, rows * fields, current.data(), diffusion.data());
         }
       }

@@ -53,7 +53,9 @@ class EnsembleBackend : public ::testing::TestWithParam<Target> {
 
 TEST_P(EnsembleBackend, FieldsSimulatedTogetherEqualSingleRuns) {
   const SimulationProblem problem = chain_problem(80, 30.0, 1.0);
-  const MatrixRM theta = test::random_uniform<MatrixRM>(80, 19, 0.1, 0.3, 99);  // 16 + 3 wide; printed seed: 99
+  // 127 fields take every register block of the CPU sweep, in float32 (8 lanes: 64 + 32 + 16 + 8
+  // + 7 left) and float64 (4 lanes: 3 × 32 + 16 + 8 + 4 + 3 left); printed seed: 99
+  const MatrixRM theta = test::random_uniform<MatrixRM>(80, 127, 0.1, 0.3, 99);
   const auto run = simulator(problem);
   const SimulationResult together = run->run(theta);
   // The CPU backend advances each field by the same arithmetic whatever B (a field alone included)
