@@ -19,25 +19,25 @@ namespace cardiobo::cpu {
 
 namespace {
 
-/// Whether a step's sweep runs on the OpenMP threads, for runs too small to be sure it pays. A
-/// step of a small run is tens of µs, the threads' fork and join a few µs on idle cores — and a
-/// time slice (milliseconds) when another process holds a core, which makes every step hundreds
-/// of times slower. So such a run times a stretch of steps on one thread, then on all, takes the
-/// faster, and asks again every kRecheckSteps (the choice carries over from one run to the next);
-/// a threaded trial step slower than twice the serial step ends its trial at once, except the
-/// first, which may wake the threads. Either way every node's arithmetic is the same, so the
-/// result does not depend on the choice.
+/// Whether a step's sweep runs on the OpenMP threads. On idle cores the threads pay from tens of
+/// µs a step; but when another process holds a core, a threaded step waits for the preempted
+/// thread's time slice (milliseconds): a small run's steps become hundreds of times slower, and a
+/// large one's several times (1.2 k nodes × 64 fields beside two one-thread trainings: 3.8–7.5 × 10⁷
+/// node-steps/s on two threads against 1.7 × 10⁸ on one). So every run times a stretch of steps on
+/// one thread, then on all, takes the faster, and asks again every kRecheckSteps (the choice carries
+/// over from one run to the next); a threaded trial step slower than twice the serial step ends its
+/// trial at once, except the first, which may wake the threads. Either way every node's arithmetic
+/// is the same, so the result does not depend on the choice.
 class ThreadingChoice {
  public:
-  /// A run of @p fields fields on @p threads threads; @p large: big enough for the threads always
-  /// to pay. The choice so far is kept when the run is like the last.
-  void reset(bool large, int threads, long fields) {
-    if (large == large_ && threads == threads_ && fields == fields_) return;
-    large_ = large;
+  /// A run of @p fields fields on @p threads threads. The choice so far is kept when the run is
+  /// like the last.
+  void reset(int threads, long fields) {
+    if (threads == threads_ && fields == fields_) return;
     threads_ = threads;
     fields_ = fields;
-    fixed_ = large || threads < 2;
-    start(Phase::SerialTrial, large && threads >= 2);
+    fixed_ = threads < 2;
+    start(Phase::SerialTrial, false);
   }
 
   bool threaded() const { return threaded_; }
@@ -88,7 +88,6 @@ class ThreadingChoice {
     watched_ = 0.0;
   }
 
-  bool large_ = false;
   int threads_ = 0;
   long fields_ = 0;
   bool fixed_ = true;
@@ -419,9 +418,8 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
   // over the block's node-fields, which lie side by side in the state.
   std::vector<Scalar> single_diffusion(fields == 1 ? static_cast<size_t>(n) : 0);
   std::vector<Scalar> single_current(fields == 1 ? static_cast<size_t>(n) : 0);
-  // Above a million multiply-adds a step the threads always pay; below, ThreadingChoice measures.
   ThreadingChoice& threading = threading_;
-  threading.reset(static_cast<double>(value_.size()) * static_cast<double>(fields) > 1e6, omp_get_max_threads(), fields);
+  threading.reset(omp_get_max_threads(), fields);
   for (long step = 0; step < steps; ++step) {
     const auto step_start = std::chrono::steady_clock::now();
     const double t = step * problem_.dt;
