@@ -45,14 +45,15 @@ for patient in $patients; do
 done
 
 # One training: [train arguments…] patient d; vae.h5 for d = 2, vae_d<d>.h5 otherwise. Its output
-# goes to a log beside the VAE, so that trainings running together do not interleave.
+# goes to a log beside the VAE (appended, so a resumed training keeps its history), so that
+# trainings running together do not interleave.
 train_one() {
   local patient=${*: -2:1} d=${*: -1}
   set -- "${@:1:$#-2}"
   local out=out/$patient name=vae.h5
   [ "$d" = 2 ] || name=vae_d$d.h5
   OMP_NUM_THREADS=$threads $cardiobo train "${out}/heart.h5" "${out}/train.h5" -o "${out}/${name}" \
-    --latent-dim "$d" --device "${device}" --resume "$@" > "${out}/${name%.h5}.log" 2>&1 ||
+    --latent-dim "$d" --device "${device}" --resume "$@" >> "${out}/${name%.h5}.log" 2>&1 ||
     { echo "train_patients: training ${out}/${name} failed:" >&2; tail -3 "${out}/${name%.h5}.log" >&2; return 1; }
   echo "train_patients: ${out}/${name}: $(grep -o 'trained .*samples/s)' "${out}/${name%.h5}.log" | tail -1)"
 }
