@@ -67,8 +67,8 @@ pack() {
   tar -czf "$archive.part" "${present[@]}" 2>/dev/null && mv "$archive.part" "$archive"
 }
 pack_inputs() {
-  [ -f out/inputs.done ] || return 0
-  pack inputs.tar.gz out/inputs.done out/patient*/*.done \
+  [ -f out/inputs.done ] || [ -f "out/$inputs_step.done" ] || return 0
+  pack inputs.tar.gz out/inputs*.done out/patient*/*.done \
     out/patient*/{heart,heart_fine,vae,vae_d5}.h5 out/patient*/latent*.png
 }
 # The benchmark's exported problems (operators of 250 k nodes) stay behind; its tables are in bench.log.
@@ -84,7 +84,8 @@ step() {
   if [ -f "out/round/$name.done" ]; then say "$name: done in an earlier round, skipped"; return 0; fi
   if [[ " ${ROUND_SKIP:-} " == *" $name "* ]]; then say "$name: skipped (ROUND_SKIP)"; return 0; fi
   if [ "$name" = studies ] || [ "$name" = timings ]; then
-    [ -f out/inputs.done ] || { say "$name: put off until the study inputs are done"; return 0; }
+    [ -f out/inputs.done ] || [ -f "out/$inputs_step.done" ] ||
+      { say "$name: put off until the study inputs are done"; return 0; }
   fi
   if [ "$(left)" -lt "$needs" ]; then say "$name: put off ($(left) s left, needs ~$needs s)"; return 0; fi
   local began=$SECONDS status=0
@@ -160,15 +161,20 @@ timings() {
   if [ "$device" = cuda ]; then CARDIOBO=$CARDIOBO MEASURE_EPOCHS=3 tools/bench_train_gpu.sh "$folder/train"; fi
 }
 
-export root device results deadline log bin
+# ablation27 needs only the paper's d = 2 VAEs; a round of it alone trains no d = 5 ones.
+latent_dims=2 inputs_step=inputs-d2
+for study in ${STUDIES:-synthetic27 mismatch27 ablation27}; do
+  [ "$study" = ablation27 ] || { latent_dims="2 5" inputs_step=inputs; }
+done
+export root device results deadline log bin inputs_step
 export -f say left pack cuda_tests bench studies timings
 [ "$device" = cpu ] || step cuda_tests 120 cuda_tests
 step bench 150 bench
 # On the CPU the six VAE trainings run one thread each, as many at a time as there are threads.
 input_jobs=1
 if [ "$device" = cpu ]; then input_jobs=${OMP_NUM_THREADS:-$(nproc)}; [ "$input_jobs" -le 6 ] || input_jobs=6; fi
-step inputs 300 tools/study_inputs.sh --device "$device" --jobs "$input_jobs"
-[ -f out/round/inputs.done ] && touch out/inputs.done
+step "$inputs_step" 300 tools/study_inputs.sh --device "$device" --jobs "$input_jobs" --latent-dims "$latent_dims"
+[ -f "out/round/$inputs_step.done" ] && touch "out/$inputs_step.done"
 pack_inputs
 step studies 90 studies
 step timings 60 timings

@@ -7,10 +7,12 @@
 #   tools/study_inputs.sh --device cuda       # then: cardiobo experiment configs/experiments/synthetic27.yaml -o out/synthetic27
 #   SAMPLES=20000 tools/study_inputs.sh --epochs 10   # a quicker set (extra arguments go to train)
 #   OMP_NUM_THREADS=2 tools/study_inputs.sh --device cpu --jobs 2   # two trainings at a time
+#   tools/study_inputs.sh --latent-dims 2     # no d = 5 VAEs: enough for ablation27
 set -euo pipefail
 cd "$(dirname "$0")/.."
 device=auto
 jobs=1
+latent_dims="2 5"
 train_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -18,11 +20,13 @@ while [ $# -gt 0 ]; do
     --device=*) device="${1#--device=}"; shift ;;
     --jobs) jobs="$2"; shift 2 ;;
     --jobs=*) jobs="${1#--jobs=}"; shift ;;
+    --latent-dims) latent_dims="$2"; shift 2 ;;
+    --latent-dims=*) latent_dims="${1#--latent-dims=}"; shift ;;
     *) train_args+=("$1"); shift ;;
   esac
 done
 cardiobo=${CARDIOBO:-build/bin/cardiobo}
-tools/train_patients.sh --device "${device}" --jobs "${jobs}" --latent-dims "2 5" ${train_args[@]+"${train_args[@]}"}
+tools/train_patients.sh --device "${device}" --jobs "${jobs}" --latent-dims "${latent_dims}" ${train_args[@]+"${train_args[@]}"}
 for patient in patient1 patient2 patient3; do
   out=out/${patient}
   # prepare adds the operators to the heart file in place; the VAE's heart identity is unchanged.
@@ -34,4 +38,4 @@ for patient in patient1 patient2 patient3; do
     touch "${out}/fine.done"
   fi
 done
-echo "study_inputs: out/patient{1,2,3}/{heart,heart_fine}.h5 prepared, vae.h5 (d = 2), vae_d5.h5 (d = 5)"
+echo "study_inputs: out/patient{1,2,3}/{heart,heart_fine}.h5 prepared, VAEs of d = ${latent_dims// /, }"

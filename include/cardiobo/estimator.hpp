@@ -8,7 +8,8 @@
 ///        (run_estimations) runs many estimators at once and simulates the fields they ask for
 ///        together, one ensemble run per heart, so the device is full even when each asks for one
 ///        field. Every estimator is a deterministic function of the values it is told, so a
-///        checkpoint is the record of its told values, and a killed run resumes by replaying them.
+///        checkpoint is the record of its told values, and a killed run resumes by replaying them
+///        (a BO estimator taking its recorded proposals rather than fitting its GPs again).
 
 #include <Eigen/Core>
 #include <functional>
@@ -57,6 +58,11 @@ struct EstimatorReport {
   double best_value = 0.0;
   Eigen::VectorXd best_theta;  ///< N, the θ simulated for the best evaluation
   std::vector<HierarchyDecision> hierarchy;  ///< FH only
+  /// BO methods (BO-VAE, FH): the iteration of its BO run that proposed each evaluation, and that
+  /// proposal's GP hyperparameters (p + 2 values each, NaN for an initial design), concatenated.
+  /// A resumed run takes these proposals instead of fitting its GPs again. Empty for FS.
+  std::vector<long> proposal_iteration;
+  std::vector<double> proposal_hyperparameters;
   long evaluations() const { return values.size(); }
 };
 
@@ -78,6 +84,12 @@ class Estimator {
   virtual bool wants_outputs() const { return false; }
   /// @brief The ECG (T × L, mV) of each field of the last ask, in order; just before tell().
   virtual void tell_outputs(const std::vector<MatrixRM>& ecgs) { (void)ecgs; }
+  /// @brief The report of an earlier, interrupted run of this estimator with the same options and
+  ///        inputs (a checkpoint's), which the driver is about to replay. A BO estimator takes the
+  ///        proposals it records instead of computing them again: the GP fits and acquisition, not
+  ///        the simulations the replay skips anyway, are most of a resumed FH's cost. The driver
+  ///        still checks every asked point against the record. Keeps a reference to @p record.
+  virtual void resume_from(const EstimatorReport& record) { (void)record; }
   bool finished() const { return finished_; }
 
  protected:
@@ -159,10 +171,10 @@ struct EstimationTask {
   Estimator* estimator = nullptr;
   EnsembleSimulator* simulator = nullptr;  ///< of its heart; tasks sharing it are simulated together
   const MatrixRM* measured = nullptr;      ///< T × L, mV
-  /// Values already known from a checkpoint, told without simulating (the estimator must ask for
-  /// the same parameters again, bit for bit, or the driver throws).
-  std::vector<double> replay_values;
-  std::vector<double> replay_parameters;
+  /// The report of a checkpoint: its values are told without simulating (the estimator must ask
+  /// for the same parameters again, bit for bit, or the driver throws), and its proposals are
+  /// handed to the estimator (Estimator::resume_from). Empty: a fresh start.
+  EstimatorReport replay;
   /// Wall seconds spent for this task, accumulated by the driver: its asks and tells, and its
   /// share (by fields) of the ensemble runs it took part in.
   double seconds = 0.0;

@@ -430,9 +430,7 @@ int run_experiment(const ExperimentCommandOptions& command, const Device& device
         const StudyRun earlier = read_study_run(checkpoint);
         require_same_method(checkpoint, earlier, method);
         require_same_inputs(checkpoint, earlier, run_inputs(*c, method));
-        task.replay_values.assign(earlier.report.values.data(),
-                                  earlier.report.values.data() + earlier.report.values.size());
-        task.replay_parameters = earlier.report.parameters;
+        task.replay = earlier.report;
         task.seconds = earlier.seconds;
         ++resumed;
       }

@@ -81,19 +81,20 @@ struct ReplayCursor {
 bool answer_from_replay(const EstimationTask& task, ReplayCursor& cursor, const EstimatorRequest& request,
                         Eigen::VectorXd& values, long task_index) {
   const long q = request.fields();
-  if (cursor.value + static_cast<size_t>(q) > task.replay_values.size()) return false;
+  const EstimatorReport& replay = task.replay;
+  if (cursor.value + static_cast<size_t>(q) > static_cast<size_t>(replay.values.size())) return false;
   const size_t width = static_cast<size_t>(request.parameters.cols());
   for (long i = 0; i < q; ++i) {
     for (size_t j = 0; j < width; ++j) {
       const size_t k = cursor.parameter + static_cast<size_t>(i) * width + j;
       const double asked = request.parameters(i, static_cast<long>(j));
-      if (k >= task.replay_parameters.size() || std::memcmp(&asked, &task.replay_parameters[k], sizeof(double)) != 0) {
+      if (k >= replay.parameters.size() || std::memcmp(&asked, &replay.parameters[k], sizeof(double)) != 0) {
         throw Error("estimation " + std::to_string(task_index) + ": evaluation " + std::to_string(cursor.value + i) +
                     " asks for other parameters than its checkpoint recorded (options or inputs changed?)");
       }
     }
   }
-  values = Eigen::Map<const Eigen::VectorXd>(task.replay_values.data() + cursor.value, q);
+  values = replay.values.segment(static_cast<long>(cursor.value), q);
   cursor.value += static_cast<size_t>(q);
   cursor.parameter += static_cast<size_t>(q) * width;
   return true;
@@ -125,7 +126,7 @@ void prepare_proposals(std::vector<EstimationTask>& tasks) {
 /// The requests of @p members (task indices) simulated as one ensemble run, each task told its values.
 void simulate_together(std::vector<EstimationTask>& tasks, const std::vector<EstimatorRequest>& requests,
                        const std::vector<long>& members, EnsembleSimulator& simulator,
-                       const EstimationRunOptions& options, const TaskObserver& after_tell, Progress& progress) {
+                       const TaskObserver& after_tell, Progress& progress) {
   long fields = 0;
   for (long t : members) fields += requests[static_cast<size_t>(t)].fields();
   MatrixRM theta(requests[static_cast<size_t>(members.front())].theta.rows(), fields);
@@ -170,6 +171,10 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
   }
   Progress progress("estimations", total, "evaluations");
   progress.advance(done);
+  for (EstimationTask& task : tasks) {
+    // An estimator that wants the ECGs simulates its points again, so it computes its proposals too.
+    if (task.replay.evaluations() > 0 && !task.estimator->wants_outputs()) task.estimator->resume_from(task.replay);
+  }
   std::vector<ReplayCursor> cursors(tasks.size());
   std::vector<EstimatorRequest> requests(tasks.size());
   for (;;) {
@@ -204,14 +209,14 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
       for (long t : waiting) {
         const long q = requests[static_cast<size_t>(t)].fields();
         if (!members.empty() && options.max_fields_per_run > 0 && fields + q > options.max_fields_per_run) {
-          simulate_together(tasks, requests, members, *simulator, options, after_tell, progress);
+          simulate_together(tasks, requests, members, *simulator, after_tell, progress);
           members.clear();
           fields = 0;
         }
         members.push_back(t);
         fields += q;
       }
-      simulate_together(tasks, requests, members, *simulator, options, after_tell, progress);
+      simulate_together(tasks, requests, members, *simulator, after_tell, progress);
     }
   }
   progress.finish();

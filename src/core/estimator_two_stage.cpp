@@ -1,5 +1,5 @@
 // Two estimators in sequence as one (estimator.hpp): BO-VAE's latent search, then a refinement of θ
-// itself anchored on its best (issue 19's second stage past the decoder). The second is built only
+// itself anchored on its best (a second stage past the decoder). The second is built only
 // when the first has finished, from what the first found, so the pair stays a deterministic function
 // of the values it is told and resumes by replay like any other estimator.
 
@@ -47,7 +47,15 @@ class TwoStageEstimator final : public Estimator {
   void tell(const Eigen::VectorXd& values) override {
     record(report_, asked_, values);
     (second_ ? second_ : first_)->tell(values);
+    if (!second_) {
+      // The first stage's proposals lead the report, as its evaluations do, so a resumed pair hands
+      // the whole record to its first stage.
+      report_.proposal_iteration = first_->report().proposal_iteration;
+      report_.proposal_hyperparameters = first_->report().proposal_hyperparameters;
+    }
   }
+
+  void resume_from(const EstimatorReport& record) override { first_->resume_from(record); }
 
   const EstimatorReport& report() const override { return report_; }
 

@@ -74,6 +74,10 @@ void write_run_body(h5::File& file, const std::string& group, const StudyRun& ru
   file.write(group + "/stage", as_int64(r.stage));
   file.write(group + "/parameters", r.parameters);
   file.write(group + "/parameter_count", as_int64(r.parameter_count));
+  if (!r.proposal_iteration.empty()) {
+    file.write(group + "/proposal_iteration", as_int64(r.proposal_iteration));
+    file.write(group + "/proposal_hyperparameters", r.proposal_hyperparameters);
+  }
   file.write(group + "/truth_theta", as_vector(run.truth));
   if (r.best_index >= 0) {
     file.write(group + "/theta", as_vector(r.best_theta));
@@ -155,6 +159,20 @@ StudyRun read_study_run(const std::string& path) {
     total += p;
   }
   r.parameters = file.read_vector<double>("/parameters", total);
+  // Written by BO methods only (and not before resumed runs took their proposals from it).
+  if (file.exists("/proposal_iteration")) {
+    const auto iteration = file.read_vector<std::int64_t>("/proposal_iteration", -1);
+    if (static_cast<long>(iteration.size()) > n) {
+      throw FileError(path + ": /proposal_iteration: " + std::to_string(iteration.size()) + " entries for " +
+                      std::to_string(n) + " evaluations");
+    }
+    long width = 0;
+    for (size_t i = 0; i < iteration.size(); ++i) {
+      r.proposal_iteration.push_back(static_cast<long>(iteration[i]));
+      width += r.parameter_count[i] + 2;
+    }
+    r.proposal_hyperparameters = file.read_vector<double>("/proposal_hyperparameters", width);
+  }
   const std::vector<double> truth = file.read_vector<double>("/truth_theta", -1);
   run.truth = Eigen::Map<const Eigen::VectorXd>(truth.data(), static_cast<long>(truth.size()));
   if (file.exists("/theta")) {

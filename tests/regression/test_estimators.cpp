@@ -6,6 +6,8 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <map>
 #include <set>
 
@@ -83,6 +85,23 @@ EstimatorReport run_alone(Estimator& estimator, const PlantedInfarct& p) {
   tasks[0].measured = &p.measured;
   run_estimations(tasks);
   return estimator.report();
+}
+
+/// The first @p n evaluations of @p whole, as a checkpoint written after them holds them.
+EstimatorReport first_evaluations(const EstimatorReport& whole, long n) {
+  EstimatorReport part = whole;
+  part.values = whole.values.head(n);
+  part.stage.resize(static_cast<size_t>(n));
+  part.parameter_count.resize(static_cast<size_t>(n));
+  long parameters = 0, hyperparameters = 0;
+  for (long i = 0; i < n; ++i) {
+    parameters += whole.parameter_count[static_cast<size_t>(i)];
+    if (i < static_cast<long>(whole.proposal_iteration.size())) hyperparameters += whole.parameter_count[static_cast<size_t>(i)] + 2;
+  }
+  part.parameters.resize(static_cast<size_t>(parameters));
+  part.proposal_iteration.resize(std::min(whole.proposal_iteration.size(), static_cast<size_t>(n)));
+  part.proposal_hyperparameters.resize(static_cast<size_t>(hyperparameters));
+  return part;
 }
 
 class Estimators : public ::testing::Test {
@@ -265,16 +284,73 @@ TEST_F(Estimators, ReplayedValuesResumeARunToTheSameEnd) {
   tasks[0].estimator = resumed.get();
   tasks[0].simulator = quick_planted().simulator.get();
   tasks[0].measured = &quick_planted().measured;
-  tasks[0].replay_values.assign(whole.values.data(), whole.values.data() + 30);
-  tasks[0].replay_parameters.assign(whole.parameters.begin(), whole.parameters.begin() + 30 * whole.parameter_count[0]);
+  tasks[0].replay = first_evaluations(whole, 30);
   run_estimations(tasks);
   EXPECT_EQ(resumed->report().values, whole.values);
 
   // A replay that does not match what the estimator asks for is refused.
   auto diverged = make_segment_estimator(heart, fs);
   tasks[0].estimator = diverged.get();
-  tasks[0].replay_parameters[0] += 0.01;
+  tasks[0].replay.parameters[0] += 0.01;
   EXPECT_THROW(run_estimations(tasks), Error);
+}
+
+// FH's cost is its GP fits, one per evaluation, so a resume that proposed its replayed points
+// again would cost as much as the run it resumes (seen on a GPU: a 10-minute round of synthetic27
+// re-fitted the GPs of 24 FH runs and got no further). The recorded proposals are taken instead.
+TEST_F(Estimators, AResumedBoRunTakesItsRecordedProposalsAndEndsAsTheWholeRun) {
+  const Heart& heart = quick_planted().geometry.heart;
+  const ClusterTree tree = average_linkage_tree(heart.nodes);
+  HierarchySearchOptions fh;
+  fh.budget = 40;
+  fh.initial_partitions = 3;
+  fh.evaluations_per_partition = 6;
+  fh.batch_size = 2;
+  const EstimatorReport whole = run_alone(*make_hierarchy_estimator(heart, tree, fh), quick_planted());
+  ASSERT_EQ(whole.proposal_iteration.size(), static_cast<size_t>(whole.evaluations()));
+  ASSERT_GT(whole.stage.back(), 0) << "the run should pass a level boundary";
+
+  const auto resume = [&](const EstimatorReport& record) {
+    auto resumed = make_hierarchy_estimator(heart, tree, fh);
+    std::vector<EstimationTask> tasks(1);
+    tasks[0].estimator = resumed.get();
+    tasks[0].simulator = quick_planted().simulator.get();
+    tasks[0].measured = &quick_planted().measured;
+    tasks[0].replay = record;
+    run_estimations(tasks);
+    return resumed->report();
+  };
+  // Past level 0's 18 evaluations, inside level 1, at the end of a proposal (a checkpoint is
+  // written after a whole batch is told).
+  long cut = 25;
+  const auto same_proposal = [&](long a, long b) {
+    return whole.stage[static_cast<size_t>(a)] == whole.stage[static_cast<size_t>(b)] &&
+           whole.proposal_iteration[static_cast<size_t>(a)] == whole.proposal_iteration[static_cast<size_t>(b)];
+  };
+  while (cut < whole.evaluations() && same_proposal(cut, cut - 1)) ++cut;
+  ASSERT_LT(cut, whole.evaluations());
+  const EstimatorReport resumed = resume(first_evaluations(whole, cut));
+  EXPECT_EQ(resumed.values, whole.values);
+  EXPECT_EQ(resumed.parameters, whole.parameters);
+  EXPECT_EQ(resumed.stage, whole.stage);
+  EXPECT_EQ(resumed.proposal_iteration, whole.proposal_iteration);
+  ASSERT_EQ(resumed.proposal_hyperparameters.size(), whole.proposal_hyperparameters.size());
+  for (size_t i = 0; i < whole.proposal_hyperparameters.size(); ++i) {
+    const double a = resumed.proposal_hyperparameters[i], b = whole.proposal_hyperparameters[i];
+    ASSERT_TRUE(std::memcmp(&a, &b, sizeof a) == 0) << "hyperparameter " << i << ": " << a << " vs " << b;
+  }
+
+  // A record whose last replayed GP was altered: the resumed run carries the altered value, so it
+  // took the proposal rather than fitting that GP again.
+  // (Each evaluation holds a copy of its proposal's row; the proposal is read from its first.)
+  EstimatorReport altered = first_evaluations(whole, cut);
+  long first_of_last = cut - 1;
+  while (same_proposal(first_of_last - 1, cut - 1)) --first_of_last;
+  size_t row = 0;
+  for (long i = 0; i < first_of_last; ++i) row += static_cast<size_t>(whole.parameter_count[static_cast<size_t>(i)] + 2);
+  ASSERT_TRUE(std::isfinite(altered.proposal_hyperparameters[row])) << "the last replayed proposal should have a GP";
+  altered.proposal_hyperparameters[row] += 0.25;
+  EXPECT_EQ(resume(altered).proposal_hyperparameters[row], altered.proposal_hyperparameters[row]);
 }
 
 }  // namespace

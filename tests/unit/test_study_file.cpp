@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
+#include "cardiobo/error.hpp"
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/study_file.hpp"
@@ -84,6 +87,41 @@ TEST(StudyFiles, EachRunReportsTheTruthThroughItsOwnVae) {
   EXPECT_NE(row("bo").find("| 0.600"), std::string::npos) << row("bo");
   EXPECT_NE(row("fs").find("| — |"), std::string::npos) << row("fs");
   EXPECT_NE(summary.find("through the default VAE: Dice 0.600"), std::string::npos) << summary;
+}
+
+}  // namespace
+}  // namespace cardiobo
+
+namespace cardiobo {
+namespace {
+
+TEST(StudyFiles, ARunKeepsItsProposalsBitForBitAndRefusesMoreThanItsEvaluations) {
+  const fs::path dir = fs::path(testing::TempDir()) / "study_file_proposals";
+  fs::create_directories(dir);
+  StudyRun run = finished_run("bo", "bo-vae", "default", 0.6);
+  run.report.values = Eigen::Vector2d(-2.0, -1.5);
+  run.report.stage = {0, 1};
+  run.report.parameter_count = {1, 1};
+  run.report.parameters = {0.25, -0.75};
+  run.report.proposal_iteration = {0, 1};
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  run.report.proposal_hyperparameters = {nan, nan, nan, 0.1, -0.3, -13.815510557964274};
+  const std::string path = (dir / "run.h5").string();
+  write_study_run(path, run);
+  const StudyRun back = read_study_run(path);
+  EXPECT_EQ(back.report.proposal_iteration, run.report.proposal_iteration);
+  ASSERT_EQ(back.report.proposal_hyperparameters.size(), 6u);
+  EXPECT_TRUE(std::isnan(back.report.proposal_hyperparameters[0]));
+  EXPECT_EQ(back.report.proposal_hyperparameters[5], run.report.proposal_hyperparameters[5]);
+
+  run.report.proposal_iteration = {0, 1, 2};
+  write_study_run(path, run);
+  try {
+    read_study_run(path);
+    FAIL() << "three proposals for two evaluations were read";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("/proposal_iteration"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
