@@ -8,6 +8,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -45,6 +46,7 @@ struct ExperimentCommandOptions {
   std::string study_file, output;
   double checkpoint_interval_s = 10.0;
   long max_fields_per_run = -1;  ///< -1: the study's
+  bool summarize = false;
 };
 
 const char* kind_name(StudyMethodKind kind) {
@@ -373,10 +375,44 @@ StudyRun finished_run(const CaseContext& c, const StudyMethod& method, const Est
   return run;
 }
 
+/// results.csv and summary.md of the runs finished so far in DIR/runs, read as they are: where a
+/// study stands while it runs, or after its allocation ended. No heart or VAE is read, so
+/// results.h5 (which holds the hearts) is left as it is.
+int summarize_finished_runs(const ExperimentCommandOptions& command, const StudyConfig& study) {
+  const fs::path runs_folder = fs::path(command.output) / "runs";
+  if (!fs::is_directory(runs_folder)) throw FileError(runs_folder.string() + ": no runs (has the study started here?)");
+  std::vector<fs::path> case_folders;
+  for (const auto& entry : fs::directory_iterator(runs_folder)) {
+    if (entry.is_directory()) case_folders.push_back(entry.path());
+  }
+  std::sort(case_folders.begin(), case_folders.end());
+  std::vector<StudyRun> runs;
+  long checkpointed = 0;
+  for (const fs::path& folder : case_folders) {
+    const std::string id = folder.filename().string();
+    for (const StudyMethod& method : study.methods) {
+      const std::string path = run_path(command.output, id, method.name);
+      if (fs::exists(path)) {
+        runs.push_back(read_study_run(path));
+        require_same_method(path, runs.back(), method);
+      }
+      checkpointed += fs::exists(checkpoint_path(command.output, id, method.name)) ? 1 : 0;
+    }
+  }
+  if (runs.empty()) throw FileError(runs_folder.string() + ": no finished run of the study's methods yet");
+  const fs::path out(command.output);
+  write_study_csv((out / "results.csv").string(), runs);
+  write_study_summary((out / "summary.md").string(), study, runs);
+  spdlog::info("study {}: {} finished runs in {} case folders ({} checkpointed, unfinished); wrote {}/results.csv, "
+               "summary.md", study.name, runs.size(), case_folders.size(), checkpointed, command.output);
+  return 0;
+}
+
 int run_experiment(const ExperimentCommandOptions& command, const Device& device) {
   const auto start = std::chrono::steady_clock::now();
   const Communicator comm = Communicator::world();
   const StudyConfig study = read_study_config(command.study_file);
+  if (command.summarize) return comm.is_root() ? summarize_finished_runs(command, study) : 0;
   std::vector<ConfigOverride> overrides;
   for (const std::string& text : study.simulation_set) overrides.push_back(parse_override(text));
   for (const ConfigOverride& o : overrides_of(command.common)) overrides.push_back(o);
@@ -501,6 +537,9 @@ Runner register_experiment(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--max-fields-per-run", options->max_fields_per_run,
                       "Cap on the fields simulated together (0: all pending fields of a heart; default: the study's)");
+  command->add_flag("--summarize", options->summarize,
+                    "Only write results.csv and summary.md of the runs finished so far (nothing is run; no heart "
+                    "or VAE is read)");
   command->footer("Run again with the same arguments to resume: finished case × method runs are skipped and\n"
                   "checkpointed ones replayed. Under mpirun the cases are spread over the ranks (a shared folder).");
   return [options](const Device& device) { return run_experiment(*options, device); };

@@ -81,6 +81,14 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
     fs::remove(out + "/runs/small-lateral/" + std::string(method) + ".h5");
   }
   fs::remove(out + "/results.csv");
+  // Where the killed study stands: the one finished run, nothing simulated, no heart read.
+  const auto standing = run_cardiobo("experiment " + folder + "/ci.yaml -o " + out + " --summarize");
+  ASSERT_EQ(standing.exit_code, 0) << standing.output;
+  EXPECT_NE(standing.output.find("1 finished runs in 1 case folders (1 checkpointed, unfinished)"), std::string::npos)
+      << standing.output;
+  const std::string partial = read_text(out + "/results.csv");
+  EXPECT_EQ(std::count(partial.begin(), partial.end(), '\n'), 2) << partial;
+  EXPECT_NE(partial.find(",bo-ei,"), std::string::npos) << partial;
   const auto resumed = run_cardiobo("experiment " + folder + "/ci.yaml -o " + out);
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
   EXPECT_NE(resumed.output.find("1 resumed from checkpoints"), std::string::npos) << resumed.output;
