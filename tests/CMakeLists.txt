@@ -46,7 +46,7 @@ gtest_discover_tests(cardiobo_backend_tests TEST_FILTER "*/cpu_*" PROPERTIES LAB
 gtest_discover_tests(cardiobo_backend_tests TEST_FILTER "*/cuda_*" PROPERTIES LABELS cuda
                      ENVIRONMENT OMP_NUM_THREADS=1 DISCOVERY_MODE PRE_TEST)
 
-# The layering rule on the sources (STYLE.md "Layout shows the architecture"): core free of io,
+# The layering rule on the sources (docs/architecture.md, "The rooms"): core free of io,
 # of the CUDA build flag and of the backends' private headers.
 foreach(check io cuda backends)
   add_test(NAME layering.${check} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_layering.sh ${CMAKE_SOURCE_DIR} ${check})

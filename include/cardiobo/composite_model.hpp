@@ -1,7 +1,7 @@
 #pragma once
 /// @file composite_model.hpp
 /// @brief BO of a composite objective (Astudillo & Frazier, ICML 2019, "Bayesian optimization of
-///        composite functions"; issue 19's lever 2). The misfit f(z) = −‖y* − h(z)‖² is a known
+///        composite functions"). The misfit f(z) = −‖y* − h(z)‖² is a known
 ///        function of the simulated ECG h(z) (flattened, m = T × L values), so the model is of h,
 ///        not of f: the evaluated outputs' leading principal components, one GP per component
 ///        score, and f's expected improvement under that model by a sample average over the GPs'

@@ -1,6 +1,6 @@
 #pragma once
 /// @file latent_posterior.hpp
-/// @brief How sure an estimate is (issue 19's uncertainty): the posterior over the latent code z
+/// @brief How sure an estimate is: the posterior over the latent code z
 ///        given the measured ECG, p(z | Y) ∝ p(Y | z) N(z; 0, I), sampled by random-walk
 ///        Metropolis on a surrogate of the misfit, and decoded into a per-node probability of
 ///        infarct. The likelihood is Gaussian in the ECG residual with the noise variance

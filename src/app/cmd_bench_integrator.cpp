@@ -4,7 +4,7 @@
 // diffusion's stability limit) on the device in each precision it offers, all fields of one
 // scheme as one ensemble run: steps, wall time and its ratio to the first scheme's (forward Euler
 // at the old default, 1@0.5), and the largest activation, repolarisation and ECG errors over the
-// fields against the bounds issue 20 set (1 ms, 2 ms, 1 %).
+// fields against the accuracy bounds of docs/simulation.md (1 ms, 2 ms, 1 %).
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>

@@ -311,7 +311,7 @@ std::vector<bool> truth_mask(const Eigen::VectorXd& truth) {
 }
 
 /// P(infarct) of the BO-VAE runs: the Dice of the P ≥ ½ map and the reliability table pooled over
-/// every case's nodes (issue 19: within 0.1 of the diagonal in each bin holding ≥ 1 % of them).
+/// every case's nodes (calibrated: within 0.1 of the diagonal in each bin holding ≥ 1 % of them).
 void write_uncertainty_section(std::ostream& md, const std::vector<std::string>& methods,
                                const std::vector<StudyRun>& runs) {
   bool any = false;

@@ -1,5 +1,6 @@
 #!/bin/sh
-# The layering rule of STYLE.md ("Layout shows the architecture"), checked on the sources:
+# The layering rule of docs/architecture.md ("The rooms": which folder may include which),
+# checked on the sources:
 #   io       src/core and the core headers (include/cardiobo/*.hpp) include no io header
 #            (cardiobo/io/*, src/io's private io/*) and no file-format library (HDF5, yaml-cpp);
 #   cuda     src/core never asks whether CUDA is built (CARDIOBO_HAVE_CUDA): backends are chosen
