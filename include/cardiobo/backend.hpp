@@ -21,6 +21,14 @@ struct StimulusSchedule {
   std::vector<double> onset, end, amplitude;
 };
 
+/// @brief The first step s whose time s·dt (a double product) is at or after @p time: a node is
+///        stimulated at step s when first_step_at_or_after(onset) ≤ s < first_step_at_or_after(end),
+///        which is t = s·dt in [onset, end). Every backend switches the stimulus by this rule, so all
+///        switch it at the same step; INT_MAX for a time that never comes.
+int first_step_at_or_after(double time, double dt);
+/// @brief first_step_at_or_after of each of @p times.
+std::vector<int> first_steps_at_or_after(const std::vector<double>& times, double dt);
+
 /// @brief Everything an ensemble run needs besides θ. Times are dimensionless (AP units).
 struct SimulationProblem {
   SparseMatrixRM diffusion;       ///< A = −M⁻¹K, N×N
@@ -37,6 +45,9 @@ struct SimulationProblem {
   long leads() const { return transfer.rows(); }
   long steps() const;             ///< round(duration / dt)
   long steps_per_sample() const;  ///< round(sample_interval / dt)
+  /// @brief InputError unless the stimulus covers every node, the sub-steps are in [1, 64] and the
+  ///        transfer has a column per node; make_ensemble_simulator checks it for every backend.
+  void validate() const;
 };
 
 /// @brief Outputs of one ensemble run of B fields.

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "cardiobo/backend_seam.hpp"
@@ -14,6 +15,34 @@ namespace cardiobo {
 long SimulationProblem::steps() const { return std::lround(duration / dt); }
 
 long SimulationProblem::steps_per_sample() const { return std::max(1L, std::lround(sample_interval / dt)); }
+
+void SimulationProblem::validate() const {
+  const auto n = static_cast<size_t>(nodes());
+  if (stimulus.onset.size() != n || stimulus.end.size() != n || stimulus.amplitude.size() != n) {
+    throw InputError("simulate: the stimulus schedule does not cover every node");
+  }
+  if (reaction_substeps < 1 || reaction_substeps > 64) {
+    throw InputError("simulate: time.reaction_substeps: " + std::to_string(reaction_substeps) + " is not in [1, 64]");
+  }
+  if (leads() > 0 && transfer.cols() != nodes()) {
+    throw InputError("simulate: the ECG transfer matrix has " + std::to_string(transfer.cols()) + " columns for " +
+                     std::to_string(nodes()) + " nodes");
+  }
+}
+
+int first_step_at_or_after(double time, double dt) {
+  if (!(time < std::numeric_limits<int>::max() * dt)) return std::numeric_limits<int>::max();
+  long step = std::max(0L, static_cast<long>(std::ceil(time / dt)) - 1);
+  while (static_cast<double>(step) * dt < time) ++step;
+  while (step > 0 && static_cast<double>(step - 1) * dt >= time) --step;
+  return static_cast<int>(step);
+}
+
+std::vector<int> first_steps_at_or_after(const std::vector<double>& times, double dt) {
+  std::vector<int> steps(times.size());
+  for (size_t i = 0; i < times.size(); ++i) steps[i] = first_step_at_or_after(times[i], dt);
+  return steps;
+}
 
 void validate_theta(const MatrixRM& theta, long nodes, const std::string& source) {
   if (theta.rows() != nodes) {
@@ -113,6 +142,7 @@ int ordinal(const Device& device) { return device.kind == DeviceKind::Cuda ? dev
 
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const Device& device, const SimulationProblem& problem,
                                                            Precision precision, StepPath path) {
+  problem.validate();
   Request request{"the simulator", precision, std::nullopt, path, false};
   const Device serving = serving_device(device, request);
   return serving.kind == DeviceKind::Cuda ? cuda::make_ensemble_simulator(problem, precision, ordinal(serving), path)

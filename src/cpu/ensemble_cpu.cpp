@@ -332,6 +332,8 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
     value_.resize(static_cast<size_t>(a.nonZeros()));
     for (long k = 0; k < a.nonZeros(); ++k) value_[static_cast<size_t>(k)] = static_cast<Scalar>(a.valuePtr()[k]);
     transfer_t_ = problem.transfer.transpose().template cast<Scalar>();
+    stimulus_first_ = first_steps_at_or_after(problem.stimulus.onset, problem.dt);
+    stimulus_last_ = first_steps_at_or_after(problem.stimulus.end, problem.dt);
   }
 
   std::string description() const override {
@@ -354,6 +356,7 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
   std::vector<std::int32_t> row_start_, column_;
   std::vector<Scalar> value_;
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> transfer_t_;  ///< N × L
+  std::vector<int> stimulus_first_, stimulus_last_;  ///< per node: first step with the current, first without it again
   ThreadingChoice threading_;
 };
 
@@ -427,8 +430,9 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
     const Scalar* u_data = u.data();
     const bool threaded = threading.threaded();
     const auto current_at = [&](long i) {
-      const bool stimulated = t >= stimulus.onset[static_cast<size_t>(i)] && t < stimulus.end[static_cast<size_t>(i)];
-      return stimulated ? static_cast<Scalar>(stimulus.amplitude[static_cast<size_t>(i)]) : Scalar(0);
+      const auto node = static_cast<size_t>(i);
+      const bool stimulated = step >= stimulus_first_[node] && step < stimulus_last_[node];
+      return stimulated ? static_cast<Scalar>(stimulus.amplitude[node]) : Scalar(0);
     };
     // The reaction and the crossings of the node-fields first…first + count − 1, whose diffusion
     // terms and applied currents are given.
@@ -494,18 +498,6 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
 
 std::unique_ptr<EnsembleSimulator> make_ensemble_simulator(const SimulationProblem& problem, Precision precision, int,
                                                            StepPath) {
-  if (problem.stimulus.onset.size() != static_cast<size_t>(problem.nodes()) ||
-      problem.stimulus.end.size() != static_cast<size_t>(problem.nodes()) ||
-      problem.stimulus.amplitude.size() != static_cast<size_t>(problem.nodes())) {
-    throw InputError("simulate: the stimulus schedule does not cover every node");
-  }
-  if (problem.reaction_substeps < 1 || problem.reaction_substeps > 64) {
-    throw InputError("simulate: time.reaction_substeps: " + std::to_string(problem.reaction_substeps) + " is not in [1, 64]");
-  }
-  if (problem.leads() > 0 && problem.transfer.cols() != problem.nodes()) {
-    throw InputError("simulate: the ECG transfer matrix has " + std::to_string(problem.transfer.cols()) +
-                     " columns for " + std::to_string(problem.nodes()) + " nodes");
-  }
   if (precision == Precision::Float64) return std::make_unique<CpuEnsembleSimulator<double>>(problem);
   return std::make_unique<CpuEnsembleSimulator<float>>(problem);
 }

@@ -86,17 +86,7 @@ class RunPhases {
   std::string summary_;
 };
 
-/// The first step s whose time s·dt is at or after @p time, by the CPU backend's own test (the
-/// double product s·dt against the double time), so that both backends switch the stimulus on and
-/// off at the same step; INT_MAX for a stimulus that never comes.
-int first_step_at_or_after(double time, double dt) {
-  if (!(time < std::numeric_limits<int>::max() * dt)) return std::numeric_limits<int>::max();
-  long step = std::max(0L, static_cast<long>(std::ceil(time / dt)) - 1);
-  while (static_cast<double>(step) * dt < time) ++step;
-  while (step > 0 && static_cast<double>(step - 1) * dt >= time) --step;
-  return static_cast<int>(step);
-}
-
+/// The stimulus windows (backend.hpp's rule) of the nodes in slice order.
 std::vector<int> step_windows(const std::vector<double>& times, const std::vector<long>& order, double dt) {
   std::vector<int> out(order.size());
   for (size_t k = 0; k < order.size(); ++k) out[k] = first_step_at_or_after(times[static_cast<size_t>(order[k])], dt);

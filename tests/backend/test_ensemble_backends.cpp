@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <ostream>
 #include <random>
 #include <string>
@@ -140,6 +141,52 @@ TEST_P(EnsembleBackend, BadThetaIsAnInputErrorAndABlowUpANumericalError) {
   } catch (const NumericalError& e) {
     EXPECT_NE(std::string(e.what()).find("non-finite"), std::string::npos) << e.what();
   }
+}
+
+TEST_P(EnsembleBackend, AProblemThatDoesNotFitTheHeartIsRefusedBeforeAnyBackendTakesIt) {
+  const SimulationProblem good = chain_problem(20, 30.0, 1.0);
+  SimulationProblem short_stimulus = good;
+  short_stimulus.stimulus.amplitude.pop_back();
+  SimulationProblem substeps = good;
+  substeps.reaction_substeps = 65;
+  SimulationProblem transfer = good;
+  transfer.transfer = MatrixRM::Zero(3, 19);
+  for (const SimulationProblem* bad : {&short_stimulus, &substeps, &transfer}) {
+    EXPECT_THROW(simulator(*bad), InputError);
+  }
+}
+
+// The stimulus is switched at the steps of backend.hpp's rule on every backend: a cell whose
+// stimulus window starts between two steps activates one step after the window's first step, as
+// the rule puts it, not as its own rounding would.
+TEST_P(EnsembleBackend, TheStimulusStartsAtTheFirstStepAtOrAfterItsOnset) {
+  SimulationProblem problem = chain_problem(20, 30.0, 1.0);
+  const double dt = problem.dt;
+  for (size_t i = 0; i < problem.stimulus.onset.size(); ++i) {
+    if (std::isfinite(problem.stimulus.onset[i])) {
+      problem.stimulus.onset[i] = 10.3 * dt;
+      problem.stimulus.end[i] += 10.3 * dt;
+    }
+  }
+  const SimulationResult late = simulator(problem)->run(MatrixRM::Constant(20, 1, 0.15));
+  for (size_t i = 0; i < problem.stimulus.onset.size(); ++i) {
+    if (std::isfinite(problem.stimulus.onset[i])) problem.stimulus.onset[i] = 11.0 * dt;
+  }
+  const SimulationResult at_step = simulator(problem)->run(MatrixRM::Constant(20, 1, 0.15));
+  // Onset 10.3 dt and 11 dt switch the current on at the same step, 11, so every node activates
+  // at the same time to the bit.
+  EXPECT_EQ(late.activation, at_step.activation);
+}
+
+TEST(StimulusSteps, TheFirstStepIsTheSmallestWhoseDoubleTimeReachesTheGivenTime) {
+  const double dt = 0.0666666666666667;
+  for (double time : {0.0, 1e-12, 0.5, 2.0 * dt, 2.0 * dt + 1e-15, 3.7, 123.456}) {
+    long expected = 0;
+    while (static_cast<double>(expected) * dt < time) ++expected;
+    EXPECT_EQ(first_step_at_or_after(time, dt), expected) << "time " << time;
+  }
+  EXPECT_EQ(first_step_at_or_after(std::numeric_limits<double>::infinity(), dt), std::numeric_limits<int>::max());
+  EXPECT_EQ(first_steps_at_or_after({0.5, 1.0}, 0.25), (std::vector<int>{2, 4}));
 }
 
 TEST_P(EnsembleBackend, ReactionSubStepsTrackAFineReferenceAtAStepNearTheStabilityLimit) {
