@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The GPU benchmark of the ensemble simulator (issue 4, docs/performance.md): cardiobo's figures
+# The GPU benchmark of the ensemble simulator (docs/performance.md): cardiobo's figures
 # with their rooflines, then the same cases in PyTorch on the same card, with the ratio.
 #
 #   tools/bench_gpu.sh [OUTPUT_FOLDER]

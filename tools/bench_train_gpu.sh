@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The GPU benchmark of VAE training (issue 5, docs/vae.md "CUDA engine"): cardiobo's figures at the
+# The GPU benchmark of VAE training (docs/vae.md "CUDA engine"): cardiobo's figures at the
 # paper's scale (N = 1200, 120 k samples, batch 128, 85 epochs projected, d = 2), then the same
 # network and data shape in PyTorch eager on the same card, with the ratio.
 #

@@ -1,8 +1,8 @@
-# Issue 19's ablation on the paper's 27 cases (docs/results.md): BO-VAE ei-post1 as the paper runs
+# The accuracy levers' ablation on the paper's 27 cases (docs/results.md): BO-VAE ei-post1 as the paper runs
 # it against each lever alone — the GP fit refitted from 20 starts after every observation, a noise
 # floor, the refinement stage past the decoder, the composite objective — and FS as the bar to clear. Same cases, noise and
 # inputs as synthetic27.yaml (tools/study_inputs.sh); run it again with `seed: 2019` and another
-# `cases.generate.seed` before a lever becomes the default (issue 19: two case seeds).
+# `cases.generate.seed` before a lever becomes the default (two case seeds).
 #   build/bin/cardiobo experiment configs/experiments/ablation27.yaml -o out/ablation27 --device cuda
 name: ablation27
 snr_db: 20

@@ -18,13 +18,13 @@ cases:
 methods:
   - {name: bo-ei, kind: bo-vae, acquisition: ei, budget: 105}
   - {name: bo-ei-post1, kind: bo-vae, acquisition: ei-post1, budget: 105}
-  # Issue 19's second stage: 50 more evaluations refining θ per segment from the decoded best.
+  # The second stage: 50 more evaluations refining θ per segment from the decoded best.
   - {name: bo-ei-refine, kind: bo-vae, acquisition: ei, budget: 105, refine: 50}
   - {name: bo-ei-post1-refine, kind: bo-vae, acquisition: ei-post1, budget: 105, refine: 50}
-  # Issue 19's GP fit: 20-start refits after every observation; a noise floor of 1e-3.
+  # The GP fit: 20-start refits after every observation; a noise floor of 1e-3.
   - {name: bo-ei-post1-gpfull, kind: bo-vae, acquisition: ei-post1, budget: 105, gp_refit_every: 1, gp_random_starts: 20}
   - {name: bo-ei-post1-gpnoise, kind: bo-vae, acquisition: ei-post1, budget: 105, gp_noise_min: 1e-3}
-  # Issue 19's composite objective: a GP per principal component of the ECGs (plain EI).
+  # The composite objective: a GP per principal component of the ECGs (plain EI).
   - {name: bo-composite, kind: bo-vae, model: composite, budget: 105}
   - {name: fs, kind: fs, budget: 1000}
   - {name: fh, kind: fh, budget: 1000, initial_partitions: 8, per_partition: 15, max_active: 8}
