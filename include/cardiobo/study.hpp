@@ -49,6 +49,12 @@ struct CaseGenerator {
 };
 
 enum class StudyMethodKind { BoVae, Segments, Hierarchy };
+/// @brief The kind's name in study files, run files and results: "bo-vae", "fs", "fh".
+std::string to_string(StudyMethodKind kind);
+/// @brief The kind named @p text; std::nullopt for any other text.
+std::optional<StudyMethodKind> parse_study_method_kind(const std::string& text);
+/// @brief Every kind's name, in the enum's order.
+std::vector<std::string> study_method_kind_names();
 
 /// @brief One method of a study and its options.
 struct StudyMethod {
@@ -90,7 +96,7 @@ struct StudyConfig {
 
 /// @brief One case × method of a study: what ran, what it found, how it scored.
 struct StudyRun {
-  std::string case_id, heart, method, kind;  ///< kind: "bo-vae", "fs", "fh"
+  std::string case_id, heart, method, kind;  ///< kind: to_string(StudyMethodKind)
   std::vector<int> segments;                 ///< the case's infarct
   std::string options;                       ///< the method's options as text (study_method_options)
   std::string inputs;                        ///< checksums of its measured ECG and VAE ("" in older files)

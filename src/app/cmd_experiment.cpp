@@ -49,15 +49,6 @@ struct ExperimentCommandOptions {
   bool summarize = false;
 };
 
-const char* kind_name(StudyMethodKind kind) {
-  switch (kind) {
-    case StudyMethodKind::BoVae: return "bo-vae";
-    case StudyMethodKind::Segments: return "fs";
-    case StudyMethodKind::Hierarchy: return "fh";
-  }
-  return "?";
-}
-
 /// One simulated heart: its geometry and ensemble simulator.
 struct SimulatedHeart {
   Geometry geometry;
@@ -360,7 +351,7 @@ StudyRun finished_run(const CaseContext& c, const StudyMethod& method, const Est
   run.case_id = c.spec.id;
   run.heart = c.spec.heart;
   run.method = method.name;
-  run.kind = kind_name(method.kind);
+  run.kind = to_string(method.kind);
   run.segments = c.spec.segments;
   run.options = study_method_options(method);
   run.inputs = run_inputs(c, method);

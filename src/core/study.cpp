@@ -14,6 +14,26 @@
 
 namespace cardiobo {
 
+std::string to_string(StudyMethodKind kind) {
+  switch (kind) {
+    case StudyMethodKind::BoVae: return "bo-vae";
+    case StudyMethodKind::Segments: return "fs";
+    case StudyMethodKind::Hierarchy: return "fh";
+  }
+  return "?";
+}
+
+std::optional<StudyMethodKind> parse_study_method_kind(const std::string& text) {
+  for (StudyMethodKind kind : {StudyMethodKind::BoVae, StudyMethodKind::Segments, StudyMethodKind::Hierarchy}) {
+    if (text == to_string(kind)) return kind;
+  }
+  return std::nullopt;
+}
+
+std::vector<std::string> study_method_kind_names() {
+  return {to_string(StudyMethodKind::BoVae), to_string(StudyMethodKind::Segments), to_string(StudyMethodKind::Hierarchy)};
+}
+
 double segment_fraction(const Heart& heart, const std::vector<int>& segments) {
   if (heart.size() == 0) return 0.0;
   const std::set<int> chosen(segments.begin(), segments.end());

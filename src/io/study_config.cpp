@@ -47,10 +47,10 @@ StudyMethod read_method(ConfigNode& node) {
   method.name = node.text("name", "");
   if (method.name.empty()) node.fail("name", "missing");
   require_plain_name(node, "name", method.name);
-  const std::string kind = node.text("kind", "", {"bo-vae", "fs", "fh"});
+  const std::string kind = node.text("kind", "", study_method_kind_names());
   if (kind.empty()) node.fail("kind", "missing (bo-vae, fs or fh)");
-  if (kind == "bo-vae") {
-    method.kind = StudyMethodKind::BoVae;
+  method.kind = *parse_study_method_kind(kind);
+  if (method.kind == StudyMethodKind::BoVae) {
     method.acquisition = parse_acquisition_kind(node.text("acquisition", "ei-post1", {"ei", "ei-iso", "ei-post1", "ei-postK"}));
     method.budget = node.integer("budget", 105, 1, 1'000'000);
     method.initial_points = node.integer("initial", 0, 0, 1'000'000);
@@ -64,8 +64,7 @@ StudyMethod read_method(ConfigNode& node) {
     if (method.refine_budget > 0 && method.refine_budget < 37) {
       node.fail("refine", "is below the refinement's initial design of 37 evaluations (2 × 18 segments + 1)");
     }
-  } else if (kind == "fs") {
-    method.kind = StudyMethodKind::Segments;
+  } else if (method.kind == StudyMethodKind::Segments) {
     SegmentSearchOptions& fs = method.segments;
     fs.budget = node.integer("budget", fs.budget, 1, 10'000'000);
     fs.initial_step = node.number("initial_step", fs.initial_step, 1e-3, 0.175);
@@ -73,7 +72,6 @@ StudyMethod read_method(ConfigNode& node) {
     fs.f_tolerance = node.number("f_tolerance", fs.f_tolerance, 0.0, 0.1);
     method.budget = fs.budget;
   } else {
-    method.kind = StudyMethodKind::Hierarchy;
     HierarchySearchOptions& fh = method.hierarchy;
     fh.budget = node.integer("budget", fh.budget, 2, 10'000'000);
     fh.evaluations_per_partition = node.integer("per_partition", fh.evaluations_per_partition, 2, 10'000);

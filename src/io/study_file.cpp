@@ -373,7 +373,7 @@ void write_study_summary(const std::string& path, const StudyConfig& study, cons
       for (const auto& [id, row] : table) {
         const auto found = row.find(method);
         if (found == row.end()) continue;
-        if (found->second->kind == "bo-vae" && std::isfinite(found->second->vae_reconstruction_dice)) {
+        if (found->second->kind == to_string(StudyMethodKind::BoVae) && std::isfinite(found->second->vae_reconstruction_dice)) {
           ceiling.push_back(found->second->vae_reconstruction_dice);
         }
         dice.push_back(found->second->metrics->dice);

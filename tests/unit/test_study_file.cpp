@@ -126,3 +126,21 @@ TEST(StudyFiles, ARunKeepsItsProposalsBitForBitAndRefusesMoreThanItsEvaluations)
 
 }  // namespace
 }  // namespace cardiobo
+
+namespace cardiobo {
+namespace {
+
+TEST(StudyMethodKinds, EachNameParsesBackToItsKindAndNoOtherTextDoes) {
+  const std::vector<std::string> names = study_method_kind_names();
+  ASSERT_EQ(names, (std::vector<std::string>{"bo-vae", "fs", "fh"}));
+  for (const std::string& name : names) {
+    const std::optional<StudyMethodKind> kind = parse_study_method_kind(name);
+    ASSERT_TRUE(kind.has_value()) << name;
+    EXPECT_EQ(to_string(*kind), name);
+  }
+  EXPECT_FALSE(parse_study_method_kind("FS").has_value());
+  EXPECT_FALSE(parse_study_method_kind("").has_value());
+}
+
+}  // namespace
+}  // namespace cardiobo
