@@ -22,17 +22,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using test::expect_clean_failure;
+using test::file_bytes;
 using test::run_cardiobo;
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-void write_text(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
-
+using test::write_file;
 
 TEST(Cli, VersionAndHelpOfEverySubcommand) {
   auto version = run_cardiobo("--version");
@@ -105,7 +97,7 @@ TEST(Cli, StoredConfigReproducesTheGeometry) {
   ASSERT_EQ(shown.exit_code, 0);
   const std::string yaml = shown.output.substr(shown.output.find("config used:\n") + 13);
   EXPECT_NE(yaml.find("wall_mm: 11"), std::string::npos) << yaml;
-  write_text(dir + "/used.yaml", yaml);
+  write_file(dir + "/used.yaml", yaml);
   ASSERT_EQ(run_cardiobo("geometry -q --config " + dir + "/used.yaml -o " + dir + "/b.h5").exit_code, 0);
   const Geometry a = read_geometry(dir + "/a.h5"), b = read_geometry(dir + "/b.h5");
   ASSERT_EQ(a.heart.size(), b.heart.size());
@@ -173,7 +165,7 @@ TEST(Cli, DuplicatedMeshPointsAreCountedInAWarning) {
   lines[2] = lines[1];
   std::string text;
   for (const std::string& line : lines) text += line + "\n";
-  write_text(dir + "/heart.pts", text);
+  write_file(dir + "/heart.pts", text);
   const auto imported = run_cardiobo("geometry -q --set import.heart_mesh=" + dir + "/heart -o " + dir + "/i.h5");
   ASSERT_EQ(imported.exit_code, 0) << imported.output;
   EXPECT_NE(imported.output.find("heart.pts: 1 node(s) share their coordinates with another node"), std::string::npos)
@@ -185,7 +177,7 @@ class CliBadInput : public ::testing::Test {
   void SetUp() override { dir = test::scratch_dir(); }
   std::string config_with(const std::string& yaml) {
     const std::string path = dir + "/bad.yaml";
-    write_text(path, yaml);
+    write_file(path, yaml);
     return path;
   }
   std::string dir;
@@ -243,16 +235,16 @@ TEST_F(CliBadInput, ElectrodesAboveTheTorsoNameTheSiteTheKeyAndTheTorsosExtent) 
 
 TEST_F(CliBadInput, ExistingOutputSurvivesAFailedRun) {
   const std::string out = dir + "/keep.h5";
-  write_text(out, "previous result");
+  write_file(out, "previous result");
   expect_clean_failure("geometry --set heart.lv.wall_mm=abc -o " + out, {"heart.lv.wall_mm"});
-  EXPECT_EQ(read_text(out), "previous result");
+  EXPECT_EQ(file_bytes(out), "previous result");
   EXPECT_FALSE(test::temporary_left(out));
   expect_clean_failure("geometry -o " + dir + "/no/such/folder/x.h5", {"no/such/folder", "does not exist"});
 }
 
 TEST_F(CliBadInput, InfoOnMissingForeignAndCorruptFiles) {
   expect_clean_failure("info " + dir + "/missing.h5", {dir + "/missing.h5: no such file"});
-  write_text(dir + "/text.h5", "not hdf5 at all\n");
+  write_file(dir + "/text.h5", "not hdf5 at all\n");
   expect_clean_failure("info " + dir + "/text.h5", {dir + "/text.h5: not an HDF5 file"});
   {
     h5::File other = h5::File::create(dir + "/other.h5");
@@ -266,8 +258,8 @@ TEST_F(CliBadInput, InfoOnMissingForeignAndCorruptFiles) {
   expect_clean_failure("export " + dir + "/other.h5 --torso " + dir + "/t.obj",
                        {dir + "/other.h5: /meta/schema: is 'cardiobo.sim', expected 'cardiobo.heart'"}, dir + "/t.obj");
   ASSERT_EQ(run_cardiobo("geometry -q --nodes 500 -o " + dir + "/good.h5").exit_code, 0);
-  const std::string bytes = read_text(dir + "/good.h5");
-  write_text(dir + "/truncated.h5", bytes.substr(0, bytes.size() / 2));
+  const std::string bytes = file_bytes(dir + "/good.h5");
+  write_file(dir + "/truncated.h5", bytes.substr(0, bytes.size() / 2));
   expect_clean_failure("info " + dir + "/truncated.h5", {dir + "/truncated.h5"});
 }
 
@@ -290,22 +282,22 @@ TEST_F(CliBadInput, ImportedMeshDefectsNameFileAndField) {
   ASSERT_EQ(run_cardiobo("geometry -q --nodes 8000 -o " + dir + "/g.h5").exit_code, 0);
   ASSERT_EQ(run_cardiobo("export -q " + dir + "/g.h5 --opencarp " + dir + "/heart --torso " + dir + "/torso.obj --electrodes " +
                          dir + "/e.csv").exit_code, 0);
-  const std::string torso = read_text(dir + "/torso.obj");
+  const std::string torso = file_bytes(dir + "/torso.obj");
   std::string nan_torso = torso;
   nan_torso.replace(nan_torso.find("v ") + 2, 1, "nan 1");
-  write_text(dir + "/nan.obj", nan_torso);
+  write_file(dir + "/nan.obj", nan_torso);
   expect_clean_failure("geometry --set import.torso_surface=" + dir + "/nan.obj -o " + dir + "/o.h5", {dir + "/nan.obj", "vertex"},
                        dir + "/o.h5");
-  write_text(dir + "/degenerate.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n");
+  write_file(dir + "/degenerate.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n");
   expect_clean_failure("geometry --set import.torso_surface=" + dir + "/degenerate.obj -o " + dir + "/o.h5",
                        {dir + "/degenerate.obj", "triangle"}, dir + "/o.h5");
-  write_text(dir + "/far.csv", "name,x,y,z\nV1,0,0,0\n" + read_text(dir + "/e.csv").substr(12));
+  write_file(dir + "/far.csv", "name,x,y,z\nV1,0,0,0\n" + file_bytes(dir + "/e.csv").substr(12));
   expect_clean_failure("geometry --set import.electrodes_csv=" + dir + "/far.csv -o " + dir + "/o.h5",
                        {dir + "/far.csv: electrode V1:", "inside the torso"}, dir + "/o.h5");
-  std::string pts = read_text(dir + "/heart.pts");
+  std::string pts = file_bytes(dir + "/heart.pts");
   const auto second_line = pts.find('\n') + 1;
   pts.replace(second_line, pts.find(' ', second_line) - second_line, "nan");
-  write_text(dir + "/heart.pts", pts);
+  write_file(dir + "/heart.pts", pts);
   expect_clean_failure("geometry --set import.heart_mesh=" + dir + "/heart -o " + dir + "/o.h5", {dir + "/heart.pts:2"},
                        dir + "/o.h5");
 }

@@ -134,7 +134,7 @@ TEST_F(CliEstimate, WritesAResultWithTraceBestThetaMetricsAndXdmf) {
   const std::vector<double> p = file.read_vector<double>("/uncertainty/infarct_probability", n);
   EXPECT_TRUE(std::all_of(p.begin(), p.end(), [](double v) { return v >= 0.0 && v <= 1.0; }));
   EXPECT_GE(file.attribute_double("/uncertainty", "effective_samples"), 1.0);
-  EXPECT_NE(test::read_text(dir + "/est.xdmf").find("infarct_probability"), std::string::npos);
+  EXPECT_NE(file_bytes(dir + "/est.xdmf").find("infarct_probability"), std::string::npos);
   EXPECT_NE(run.output.find("uncertainty: P(infarct)"), std::string::npos) << run.output;
 }
 
@@ -143,7 +143,7 @@ TEST_F(CliEstimate, NoUncertaintyLeavesItOut) {
   const auto run = run_cardiobo(estimate(out, "--budget 6 --no-uncertainty"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_FALSE(h5::File::open_read(out).exists("/uncertainty"));
-  EXPECT_EQ(test::read_text(dir + "/plain.xdmf").find("infarct_probability"), std::string::npos);
+  EXPECT_EQ(file_bytes(dir + "/plain.xdmf").find("infarct_probability"), std::string::npos);
 }
 
 TEST_F(CliEstimate, ResumedRunReproducesTheUninterruptedTrace) {

@@ -20,7 +20,7 @@ namespace fs = std::filesystem;
 using test::expect_clean_failure;
 using test::run_cardiobo;
 using test::csv_without_seconds;
-using test::read_text;
+using test::file_bytes;
 using test::study_folder;
 
 constexpr long kCases = 2, kMethods = 6;
@@ -43,7 +43,7 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   for (const char* method : {"bo-ei,", "bo-ei-iso,", "bo-ei-post1,", "bo-ei-postK,", "fs,", "fh,"}) {
     EXPECT_NE(csv.find(method), std::string::npos) << method;
   }
-  const std::string summary = read_text(out + "/summary.md");
+  const std::string summary = file_bytes(out + "/summary.md");
   EXPECT_NE(summary.find("| fs | 2 |"), std::string::npos) << summary;
   EXPECT_NE(summary.find("Paired tests against bo-ei-post1"), std::string::npos) << summary;
   const h5::File results = h5::File::open_read(out + "/results.h5");
@@ -86,7 +86,7 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   ASSERT_EQ(standing.exit_code, 0) << standing.output;
   EXPECT_NE(standing.output.find("1 finished runs in 1 case folders (1 checkpointed, unfinished)"), std::string::npos)
       << standing.output;
-  const std::string partial = read_text(out + "/results.csv");
+  const std::string partial = file_bytes(out + "/results.csv");
   EXPECT_EQ(std::count(partial.begin(), partial.end(), '\n'), 2) << partial;
   EXPECT_NE(partial.find(",bo-ei,"), std::string::npos) << partial;
   const auto resumed = run_cardiobo("experiment " + folder + "/ci.yaml -o " + out);
@@ -99,7 +99,7 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
 
   // The study file with one text replaced, written beside it as @p name.
   const auto write_changed = [&](const std::string& from, const std::string& to, const std::string& name) {
-    std::string text = read_text(folder + "/ci.yaml");
+    std::string text = file_bytes(folder + "/ci.yaml");
     const size_t at = text.find(from);
     ASSERT_NE(at, std::string::npos) << from;
     text.replace(at, from.size(), to);
@@ -137,7 +137,7 @@ TEST_F(CliExperiment, EnsembleAcrossEstimationsGivesTheResultsOfOneFieldPerRun) 
 }
 
 TEST_F(CliExperiment, RefusesABadStudyWithOneLineBeforeAnySimulation) {
-  const std::string base = read_text(test::source_path("configs/experiments/ci.yaml"));
+  const std::string base = file_bytes(test::source_path("configs/experiments/ci.yaml"));
   const auto replaced = [&](const std::string& from, const std::string& to) {
     std::string text = base;
     const size_t at = text.find(from);

@@ -35,6 +35,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using test::run_cardiobo;
+using test::write_file;
 
 constexpr double kDurationMs = 60.0;
 constexpr double kSampleMs = 1.0;  // time.sample_interval_ms of the embedded simulation.yaml
@@ -45,7 +46,6 @@ constexpr const char* kNoCalibration = " --set conductivity.calibrate=false";
 /// True when @p path holds exactly @p bytes (a bool, so that a failure does not print megabytes).
 bool unchanged(const std::string& path, const std::string& bytes) { return test::file_bytes(path) == bytes; }
 
-void write_bytes(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
 
 /// Sets an environment variable for the commands a test runs, restoring it afterwards.
@@ -364,7 +364,7 @@ TEST_F(CliForward, ThetaOutOfRangeOrNotFiniteNamesFileFieldAndNode) {
 TEST_F(CliForward, ThetaFileMissingOrOfAnotherSchema) {
   const std::string out = dir + "/S.h5";
   test::expect_clean_failure(simulate("--theta " + dir + "/missing.h5 -o " + out), {dir + "/missing.h5: no such file"}, out);
-  write_bytes(dir + "/text.h5", "0.15 0.15 0.15\n");
+  write_file(dir + "/text.h5", "0.15 0.15 0.15\n");
   test::expect_clean_failure(simulate("--theta " + dir + "/text.h5 -o " + out), {dir + "/text.h5: not an HDF5 file"}, out);
   test::expect_clean_failure(simulate("--theta " + heart + " -o " + out),
                          {heart + ": /meta/schema: is 'cardiobo.heart'; θ is read from a cardiobo.theta"}, out);
@@ -436,7 +436,7 @@ TEST_F(CliForward, DamagedOperatorsAreNamed) {
 }
 
 TEST_F(CliForward, PrepareOnFilesThatAreNotHearts) {
-  write_bytes(dir + "/text.h5", "not hdf5\n");
+  write_file(dir + "/text.h5", "not hdf5\n");
   test::expect_clean_failure("prepare -q " + dir + "/text.h5" + kNoCalibration, {dir + "/text.h5: not an HDF5 file"});
   EXPECT_TRUE(unchanged(dir + "/text.h5", "not hdf5\n")) << dir + "/text.h5" << " was changed";
   EXPECT_FALSE(test::temporary_left(dir + "/text.h5"));
@@ -543,7 +543,7 @@ TEST_F(CliForward, FailedSimulateLeavesAnExistingOutputUnchanged) {
   EXPECT_TRUE(unchanged(dir + "/S.xdmf", xdmf)) << dir + "/S.xdmf" << " was changed";
   EXPECT_FALSE(test::temporary_left(out));
   // A non-HDF5 file in the output's place is also left alone.
-  write_bytes(dir + "/notes.h5", "previous result");
+  write_file(dir + "/notes.h5", "previous result");
   test::expect_clean_failure(simulate("--theta " + bad + " -o " + dir + "/notes.h5"), {"outside [0, 1]"});
   EXPECT_TRUE(unchanged(dir + "/notes.h5", "previous result")) << dir + "/notes.h5" << " was changed";
   EXPECT_FALSE(test::temporary_left(dir + "/notes.h5"));

@@ -114,13 +114,6 @@ inline std::string study_folder(const std::string& yaml_text = "") {
   return folder.string();
 }
 
-inline std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 /// results.csv without its seconds column (wall time differs between runs).
 inline std::string csv_without_seconds(const std::string& path) {
   std::ifstream in(path);

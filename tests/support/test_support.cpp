@@ -169,6 +169,13 @@ std::string file_bytes(const std::string& path) {
   return bytes.str();
 }
 
+void write_file(const std::string& path, const std::string& content) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << content;
+  out.close();
+  EXPECT_FALSE(out.fail()) << "could not write " << path;
+}
+
 namespace {
 
 /// Builds the shared heart in @p folder; false (with the commands' output in @p log) on failure.

@@ -1,7 +1,11 @@
 #pragma once
-// Helpers shared by the test binaries: scratch folders, running the cardiobo executable.
+// Helpers shared by the test binaries: scratch folders, reading and writing files, expected
+// exceptions, running the cardiobo executable.
+
+#include <gtest/gtest.h>
 
 #include <cstdint>
+#include <exception>
 #include <random>
 #include <string>
 #include <vector>
@@ -31,9 +35,30 @@ std::string source_path(const std::string& relative);
 /// the test binary's folder.
 const std::string& cardiobo_executable();
 
-/// The bytes of the file @p path ("" when it cannot be read), to check that a failed run left a
-/// file unchanged.
+/// The whole content of the file @p path, read as bytes ("" when it cannot be read).
 std::string file_bytes(const std::string& path);
+
+/// Writes @p content to @p path as bytes, replacing the file; a test failure naming it when that fails.
+void write_file(const std::string& path, const std::string& content);
+
+/// Checks that @p call throws an @p E whose what() holds every one of @p fragments (failures print what()).
+template <class E, class Callable>
+void expect_error(Callable&& call, const std::vector<std::string>& fragments) {
+  std::string expected;
+  for (const std::string& fragment : fragments) expected += (expected.empty() ? "'" : ", '") + fragment + "'";
+  try {
+    call();
+    ADD_FAILURE() << "no exception thrown; expected one mentioning " << expected;
+  } catch (const E& error) {
+    const std::string message = error.what();
+    for (const std::string& fragment : fragments) {
+      EXPECT_NE(message.find(fragment), std::string::npos) << "'" << fragment << "' not in: " << message;
+    }
+  } catch (const std::exception& error) {
+    ADD_FAILURE() << "an exception of another type than expected, mentioning " << expected << "; what(): "
+                  << error.what();
+  }
+}
 
 /// True when a temporary of @p output ("<output>.<pid>-<n>.tmp", or a plain "<output>.tmp") is
 /// left in its folder.

@@ -31,6 +31,7 @@
 #include "cardiobo/bem.hpp"
 #include "cardiobo/error.hpp"
 #include "cardiobo/surface.hpp"
+#include "test_support.hpp"
 
 namespace cardiobo {
 namespace {
@@ -611,27 +612,19 @@ TEST(BemSolver, DoublingTheSphereQuartersThePotential) {
 
 TEST(BemSolver, RejectsOpenInwardAndMismatchedInput) {
   const TriangleMesh sphere = icosphere(1, radius_mm);
-  auto expect_input_error = [](auto&& call, const std::string& fragment) {
-    try {
-      call();
-      ADD_FAILURE() << "no InputError; expected one mentioning '" << fragment << "'";
-    } catch (const InputError& error) {
-      EXPECT_NE(std::string(error.what()).find(fragment), std::string::npos) << error.what();
-    }
-  };
   TriangleMesh open = sphere;
   open.triangles.conservativeResize(open.triangles.rows() - 1, 3);
-  expect_input_error([&] { BemSolver solver(open, "open_torso.obj"); }, "open_torso.obj");
-  expect_input_error([&] { BemSolver solver(open, "open_torso.obj"); }, "boundary edges");
+  test::expect_error<InputError>([&] { BemSolver solver(open, "open_torso.obj"); }, {"open_torso.obj"});
+  test::expect_error<InputError>([&] { BemSolver solver(open, "open_torso.obj"); }, {"boundary edges"});
 
   TriangleMesh flipped = sphere;
   flipped.triangles.col(1).swap(flipped.triangles.col(2));
-  expect_input_error([&] { BemSolver solver(flipped, "flipped_torso.ply"); }, "flipped_torso.ply");
-  expect_input_error([&] { BemSolver solver(flipped, "flipped_torso.ply"); }, "inward");
+  test::expect_error<InputError>([&] { BemSolver solver(flipped, "flipped_torso.ply"); }, {"flipped_torso.ply"});
+  test::expect_error<InputError>([&] { BemSolver solver(flipped, "flipped_torso.ply"); }, {"inward"});
 
   const BemSolver solver(sphere, "sphere");
   const Eigen::VectorXd too_long = Eigen::VectorXd::Ones(sphere.vertices.rows() + 1);
-  expect_input_error([&] { solver.solve(too_long); }, "sphere");
+  test::expect_error<InputError>([&] { solver.solve(too_long); }, {"sphere"});
 }
 
 }  // namespace

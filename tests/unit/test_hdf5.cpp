@@ -11,10 +11,8 @@
 #include <cstdint>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
-#include <iterator>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -134,31 +132,6 @@ std::vector<T> c_api_read(const std::string& file, const std::string& dataset) {
   H5Dclose(d);
   H5Fclose(f);
   return values;
-}
-
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << bytes;
-  ASSERT_TRUE(out.good()) << path;
-}
-
-/// Runs @p body, expecting a FileError whose message contains every one of @p parts.
-template <class Body>
-void expect_file_error(Body&& body, const std::vector<std::string>& parts) {
-  try {
-    body();
-    ADD_FAILURE() << "no FileError thrown; expected one mentioning '" << parts.front() << "'";
-  } catch (const FileError& e) {
-    const std::string message = e.what();
-    for (const auto& part : parts) EXPECT_NE(message.find(part), std::string::npos) << "'" << message << "' lacks '" << part << "'";
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "expected FileError, got another exception: " << e.what();
-  }
 }
 
 bool has_tmp_file(const std::string& folder) {
@@ -310,15 +283,15 @@ TEST(Hdf5Storage, AFlippedByteInTheDataIsAnErrorNamingTheDataset) {
     file.set_display_name(path);
     file.write("/values", values);
   }
-  std::string bytes = read_bytes(path);
+  std::string bytes = test::file_bytes(path);
   const std::string pattern(reinterpret_cast<const char*>(&values[100]), sizeof(double));
   const size_t at = bytes.find(pattern);
   ASSERT_NE(at, std::string::npos) << "the raw values are not in the file";
   ASSERT_EQ(bytes.find(pattern, at + 1), std::string::npos);
   bytes[at + 3] = static_cast<char>(bytes[at + 3] ^ 0x10);
-  write_bytes(path, bytes);
+  test::write_file(path, bytes);
   const auto file = h5::File::open_read(path);
-  expect_file_error([&] { file.read<double>("/values"); }, {path, "/values", "checksum"});
+  test::expect_error<FileError>([&] { file.read<double>("/values"); }, {path, "/values", "checksum"});
 }
 
 // Reference: the strings written, byte for byte (UTF-8 kept, empty strings kept, order kept).
@@ -346,11 +319,11 @@ TEST(Hdf5Strings, ReadingStringsAsNumbersOrNumbersAsStringsThrows) {
     file.write("/numbers", std::vector<double>{1.5, 2.5});
   }
   auto file = h5::File::open_read(path);
-  expect_file_error([&] { file.read<double>("/labels"); }, {path, "/labels", "string"});
-  expect_file_error([&] { file.read_vector<std::int32_t>("/labels", 3); }, {path, "/labels"});
-  expect_file_error([&] { file.read_matrix<double>("/labels", -1, 1); }, {path, "/labels"});
-  expect_file_error([&] { file.read_strings("/numbers"); }, {path, "/numbers"});
-  expect_file_error([&] { file.read<double>("/missing"); }, {path, "/missing"});
+  test::expect_error<FileError>([&] { file.read<double>("/labels"); }, {path, "/labels", "string"});
+  test::expect_error<FileError>([&] { file.read_vector<std::int32_t>("/labels", 3); }, {path, "/labels"});
+  test::expect_error<FileError>([&] { file.read_matrix<double>("/labels", -1, 1); }, {path, "/labels"});
+  test::expect_error<FileError>([&] { file.read_strings("/numbers"); }, {path, "/numbers"});
+  test::expect_error<FileError>([&] { file.read<double>("/missing"); }, {path, "/missing"});
 }
 
 /// Whether @p object's @p name (an attribute when @p attribute, else a dataset) is a
@@ -381,13 +354,13 @@ TEST(Hdf5Strings, AreStoredFixedLengthWithAChecksumSoAFlippedByteIsAnError) {
   EXPECT_FALSE(variable_length_string(path, "/names", nullptr));
   EXPECT_FALSE(variable_length_string(path, "/names", "units"));
   EXPECT_TRUE(storage_of(path, "/names").fletcher32);
-  std::string bytes = read_bytes(path);
+  std::string bytes = test::file_bytes(path);
   const size_t at = bytes.find(names[1]);
   ASSERT_NE(at, std::string::npos) << "the raw text is not in the file";
   bytes[at + 5] = static_cast<char>(bytes[at + 5] ^ 0x01);
-  write_bytes(path, bytes);
+  test::write_file(path, bytes);
   const auto file = h5::File::open_read(path);
-  expect_file_error([&] { file.read_strings("/names"); }, {path, "/names", "checksum"});
+  test::expect_error<FileError>([&] { file.read_strings("/names"); }, {path, "/names", "checksum"});
 }
 
 // Reference: the strings another writer (h5py, earlier cardiobo) stored through the C API as
@@ -480,10 +453,10 @@ TEST(Hdf5Attributes, EveryKindRoundTripsAndCanBeOverwritten) {
     EXPECT_FALSE(file.has_attribute("/data/x", "nothing"));
     EXPECT_FALSE(file.has_attribute("/no/such/object", "units"));
     EXPECT_EQ(file.attribute_names("/data/x"), (std::vector<std::string>{"count", "scale", "weights"}));
-    expect_file_error([&] { file.attribute_string("/data/x", "nothing"); }, {path, "/data/x", "nothing"});
-    expect_file_error([&] { file.attribute_int("/data/x", "scale"); }, {path, "/data/x", "scale"});
-    expect_file_error([&] { file.attribute_string("/data/x", "scale"); }, {path, "/data/x", "scale"});
-    expect_file_error([&] { file.attribute_double("/data/x", "weights"); }, {path, "weights"});
+    test::expect_error<FileError>([&] { file.attribute_string("/data/x", "nothing"); }, {path, "/data/x", "nothing"});
+    test::expect_error<FileError>([&] { file.attribute_int("/data/x", "scale"); }, {path, "/data/x", "scale"});
+    test::expect_error<FileError>([&] { file.attribute_string("/data/x", "scale"); }, {path, "/data/x", "scale"});
+    test::expect_error<FileError>([&] { file.attribute_double("/data/x", "weights"); }, {path, "weights"});
   }
   {
     auto file = h5::File::open_write(path);
@@ -554,7 +527,7 @@ TEST(Hdf5List, ReportsEveryGroupAndDatasetWithShapeAndType) {
   EXPECT_TRUE(file.exists("/heart/fibres/id"));
   EXPECT_FALSE(file.exists("/heart/fibres/nope"));
   EXPECT_FALSE(file.exists("/nope/deeper"));
-  expect_file_error([&] { file.list("/heart/nodes"); }, {path, "/heart/nodes"});
+  test::expect_error<FileError>([&] { file.list("/heart/nodes"); }, {path, "/heart/nodes"});
 }
 
 // ---- /meta ---------------------------------------------------------------------------------------
@@ -611,12 +584,12 @@ TEST(Hdf5Meta, RequireSchemaNamesWhatWasFound) {
   auto file = h5::File::open_read(path);
   EXPECT_NO_THROW(h5::require_schema(file, "cardiobo.model", 2));
   EXPECT_NO_THROW(h5::require_schema(file, "cardiobo.model", 5));
-  expect_file_error([&] { h5::require_schema(file, "cardiobo.heart", 2); },
-                    {path, "/meta/schema", "cardiobo.model", "cardiobo.heart"});
-  expect_file_error([&] { h5::require_schema(file, "cardiobo.model", 1); }, {path, "schema_version", "2", "1"});
+  test::expect_error<FileError>([&] { h5::require_schema(file, "cardiobo.heart", 2); },
+                                {path, "/meta/schema", "cardiobo.model", "cardiobo.heart"});
+  test::expect_error<FileError>([&] { h5::require_schema(file, "cardiobo.model", 1); }, {path, "schema_version", "2", "1"});
   auto bare_file = h5::File::open_read(bare);
-  expect_file_error([&] { h5::read_meta(bare_file); }, {bare, "/meta"});
-  expect_file_error([&] { h5::require_schema(bare_file, "cardiobo.model", 1); }, {bare});
+  test::expect_error<FileError>([&] { h5::read_meta(bare_file); }, {bare, "/meta"});
+  test::expect_error<FileError>([&] { h5::require_schema(bare_file, "cardiobo.model", 1); }, {bare});
 }
 
 // ---- shapes and bad files ------------------------------------------------------------------------
@@ -629,13 +602,13 @@ TEST(Hdf5Errors, WrongMatrixShapeNamesFileDatasetAndBothShapes) {
     file.write("/flat", std::vector<double>(6, 2.0));
   }
   auto file = h5::File::open_read(path);
-  expect_file_error([&] { file.read_matrix<double>("/heart/nodes", 10, 4); },
-                    {path, "/heart/nodes", "10×3", "10×4"});
-  expect_file_error([&] { file.read_matrix<double>("/heart/nodes", -1, 4); }, {path, "/heart/nodes", "10×3", "×4"});
-  expect_file_error([&] { file.read_matrix<double>("/heart/nodes", 11, 3); }, {path, "/heart/nodes", "10×3", "11×3"});
-  expect_file_error([&] { file.read_matrix<double>("/flat", -1, 6); }, {path, "/flat", "6"});
-  expect_file_error([&] { file.read_vector<double>("/heart/nodes", -1); }, {path, "/heart/nodes", "10×3"});
-  expect_file_error([&] { file.read_vector<double>("/flat", 7); }, {path, "/flat", "6", "7"});
+  test::expect_error<FileError>([&] { file.read_matrix<double>("/heart/nodes", 10, 4); },
+                                {path, "/heart/nodes", "10×3", "10×4"});
+  test::expect_error<FileError>([&] { file.read_matrix<double>("/heart/nodes", -1, 4); }, {path, "/heart/nodes", "10×3", "×4"});
+  test::expect_error<FileError>([&] { file.read_matrix<double>("/heart/nodes", 11, 3); }, {path, "/heart/nodes", "10×3", "11×3"});
+  test::expect_error<FileError>([&] { file.read_matrix<double>("/flat", -1, 6); }, {path, "/flat", "6"});
+  test::expect_error<FileError>([&] { file.read_vector<double>("/heart/nodes", -1); }, {path, "/heart/nodes", "10×3"});
+  test::expect_error<FileError>([&] { file.read_vector<double>("/flat", 7); }, {path, "/flat", "6", "7"});
 }
 
 TEST(Hdf5Errors, OpenReadRejectsMissingTextAndTruncatedFiles) {
@@ -645,7 +618,7 @@ TEST(Hdf5Errors, OpenReadRejectsMissingTextAndTruncatedFiles) {
   const std::string text = dir + "/notes.h5";
   const std::string valid = dir + "/valid.h5";
   const std::string truncated = dir + "/truncated.h5";
-  write_bytes(text, "name: patient1\nthis is a text file, not HDF5\n");
+  test::write_file(text, "name: patient1\nthis is a text file, not HDF5\n");
   {
     auto file = h5::File::create(valid);
     file.write("/values", random_values<double>(20000, rng));
@@ -653,17 +626,17 @@ TEST(Hdf5Errors, OpenReadRejectsMissingTextAndTruncatedFiles) {
     h5::write_meta(file, "cardiobo.heart", 1, "seed: 1\n", 1);
   }
   ASSERT_NO_THROW(h5::File::open_read(valid));
-  const std::string bytes = read_bytes(valid);
+  const std::string bytes = test::file_bytes(valid);
   ASSERT_GT(bytes.size(), 1000u);
-  write_bytes(truncated, bytes.substr(0, bytes.size() / 2));
+  test::write_file(truncated, bytes.substr(0, bytes.size() / 2));
 
-  expect_file_error([&] { h5::File::open_read(missing); }, {missing});
-  expect_file_error([&] { h5::File::open_read(text); }, {text, "not an HDF5 file"});
-  expect_file_error([&] { h5::File::open_read(truncated); }, {truncated});
-  expect_file_error([&] { h5::File::open_read(dir); }, {dir});
-  expect_file_error([&] { h5::File::open_write(missing); }, {missing});
-  expect_file_error([&] { h5::File::open_write(text); }, {text});
-  expect_file_error([&] { h5::File::create(dir + "/no/such/folder/x.h5"); }, {dir + "/no/such/folder/x.h5"});
+  test::expect_error<FileError>([&] { h5::File::open_read(missing); }, {missing});
+  test::expect_error<FileError>([&] { h5::File::open_read(text); }, {text, "not an HDF5 file"});
+  test::expect_error<FileError>([&] { h5::File::open_read(truncated); }, {truncated});
+  test::expect_error<FileError>([&] { h5::File::open_read(dir); }, {dir});
+  test::expect_error<FileError>([&] { h5::File::open_write(missing); }, {missing});
+  test::expect_error<FileError>([&] { h5::File::open_write(text); }, {text});
+  test::expect_error<FileError>([&] { h5::File::create(dir + "/no/such/folder/x.h5"); }, {dir + "/no/such/folder/x.h5"});
 }
 
 TEST(Hdf5File, RewritingAndRemovingDatasets) {
@@ -699,7 +672,7 @@ TEST(AtomicOutput, WithoutCommitTheTemporaryGoesAndTheOldFileStays) {
     auto old = h5::File::create(final_path);
     old.write("/values", random_values<double>(300, rng));
   }
-  const std::string old_bytes = read_bytes(final_path);
+  const std::string old_bytes = test::file_bytes(final_path);
   std::string temporary;
   try {
     AtomicOutput output(final_path);
@@ -714,7 +687,7 @@ TEST(AtomicOutput, WithoutCommitTheTemporaryGoesAndTheOldFileStays) {
     file.write("/values", random_values<double>(5000, rng));
     ASSERT_TRUE(fs::exists(temporary));
     // A failed read on the temporary reports the final name, which is what the user asked for.
-    expect_file_error([&] { file.read<double>("/absent"); }, {final_path + ": /absent"});
+    test::expect_error<FileError>([&] { file.read<double>("/absent"); }, {final_path + ": /absent"});
     try {
       file.read<double>("/absent");
     } catch (const FileError& e) {
@@ -725,7 +698,7 @@ TEST(AtomicOutput, WithoutCommitTheTemporaryGoesAndTheOldFileStays) {
     EXPECT_STREQ(e.what(), "simulated failure half-way through the stage");
   }
   EXPECT_FALSE(fs::exists(temporary)) << temporary << " left behind";
-  EXPECT_EQ(read_bytes(final_path), old_bytes);
+  EXPECT_EQ(test::file_bytes(final_path), old_bytes);
   EXPECT_FALSE(has_tmp_file(dir));
 }
 
@@ -769,10 +742,10 @@ TEST(AtomicOutput, CommitReplacesTheFileAndLeavesNoTemporary) {
 TEST(AtomicOutput, MissingFolderOrFolderAsFileNameThrows) {
   const std::string dir = test::scratch_dir();
   const std::string folder = dir + "/no_such_folder";
-  expect_file_error([&] { AtomicOutput output(folder + "/out.h5"); }, {folder, "does not exist"});
-  expect_file_error([&] { write_text_file_atomically(folder + "/out.xdmf", "x"); }, {folder});
+  test::expect_error<FileError>([&] { AtomicOutput output(folder + "/out.h5"); }, {folder, "does not exist"});
+  test::expect_error<FileError>([&] { write_text_file_atomically(folder + "/out.xdmf", "x"); }, {folder});
   fs::create_directory(dir + "/a_folder");
-  expect_file_error([&] { AtomicOutput output(dir + "/a_folder"); }, {dir + "/a_folder"});
+  test::expect_error<FileError>([&] { AtomicOutput output(dir + "/a_folder"); }, {dir + "/a_folder"});
   EXPECT_FALSE(fs::exists(folder));
 }
 
@@ -781,16 +754,16 @@ TEST(AtomicOutput, WriteTextFileAtomically) {
   auto rng = seeded_rng(2718);
   const std::string dir = test::scratch_dir();
   const std::string path = dir + "/table.csv";
-  write_bytes(path, "old contents that are longer than the new ones, so a missing truncation shows\n");
+  test::write_file(path, "old contents that are longer than the new ones, so a missing truncation shows\n");
   std::string text = "name,x,y,z\nV1,1.5,-2,3\r\nµm ✓\n";
   std::uniform_int_distribution<int> byte(0, 255);
   for (int i = 0; i < 64; ++i) text.push_back(static_cast<char>(byte(rng)));
   write_text_file_atomically(path, text);
-  EXPECT_EQ(read_bytes(path), text);
+  EXPECT_EQ(test::file_bytes(path), text);
   EXPECT_FALSE(has_tmp_file(dir));
   write_text_file_atomically(path, "");
   EXPECT_TRUE(fs::exists(path));
-  EXPECT_EQ(read_bytes(path), "");
+  EXPECT_EQ(test::file_bytes(path), "");
   EXPECT_FALSE(has_tmp_file(dir));
 }
 

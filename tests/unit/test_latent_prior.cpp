@@ -10,7 +10,6 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
-#include <functional>
 #include <limits>
 #include <random>
 #include <string>
@@ -18,9 +17,12 @@
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/latent_prior.hpp"
+#include "test_support.hpp"
 
 namespace cardiobo {
 namespace {
+
+using test::expect_error;
 
 constexpr double kEpsilon = std::numeric_limits<double>::epsilon();
 constexpr double kPi = 3.14159265358979323846;
@@ -112,15 +114,6 @@ Eigen::MatrixXd diagonal_covariance(const Encodings& e, long i) {
   return covariance;
 }
 
-void expect_input_error(const std::function<void()>& call, const std::string& fragment) {
-  try {
-    call();
-    ADD_FAILURE() << "expected InputError containing \"" << fragment << "\"";
-  } catch (const InputError& error) {
-    EXPECT_NE(std::string(error.what()).find(fragment), std::string::npos) << "message: " << error.what();
-  }
-}
-
 std::vector<Eigen::VectorXd> three_centres() {
   return {Eigen::Vector2d(-5.0, 0.0), Eigen::Vector2d(5.0, 0.0), Eigen::Vector2d(0.0, 7.0)};
 }
@@ -173,10 +166,10 @@ TEST(KlDivergence, MatchesMonteCarloEstimate) {
 TEST(KlDivergence, RefusesBadCovariances) {
   Eigen::Matrix2d indefinite;
   indefinite << 1.0, 2.0, 2.0, 1.0;
-  expect_input_error([&] { kl_divergence(Eigen::Vector2d::Zero(), indefinite, Eigen::Vector2d::Zero(), Eigen::Matrix2d::Identity()); },
-                     "Σ_p is not positive-definite");
-  expect_input_error([&] { kl_divergence(Eigen::Vector2d::Zero(), Eigen::Matrix3d::Identity(), Eigen::Vector2d::Zero(), Eigen::Matrix2d::Identity()); },
-                     "sizes disagree");
+  expect_error<InputError>([&] { kl_divergence(Eigen::Vector2d::Zero(), indefinite, Eigen::Vector2d::Zero(), Eigen::Matrix2d::Identity()); },
+                           {"Σ_p is not positive-definite"});
+  expect_error<InputError>([&] { kl_divergence(Eigen::Vector2d::Zero(), Eigen::Matrix3d::Identity(), Eigen::Vector2d::Zero(), Eigen::Matrix2d::Identity()); },
+                           {"sizes disagree"});
 }
 
 // ---- Post-1 -------------------------------------------------------------------------------------
@@ -458,14 +451,14 @@ TEST(GaussianMixtureDensity, RefusesInvalidMixtures) {
   asymmetric << 2.0, 0.5, -0.5, 2.0;
   const Eigen::Vector2d zero = Eigen::Vector2d::Zero();
   const Eigen::Matrix2d identity = Eigen::Matrix2d::Identity();
-  expect_input_error([&] { GaussianMixtureDensity(GaussianMixture{{1.0}, {zero}, {indefinite}}); }, "component 0: covariance is not positive-definite");
-  expect_input_error([&] { GaussianMixtureDensity(GaussianMixture{{1.0}, {zero}, {asymmetric}}); }, "not symmetric");
-  expect_input_error([&] { GaussianMixtureDensity(GaussianMixture{{0.5, 0.6}, {zero, zero}, {identity, identity}}); }, "weights sum to");
-  expect_input_error([&] { GaussianMixtureDensity(GaussianMixture{{1.5, -0.5}, {zero, zero}, {identity, identity}}); }, "weight -0.5");
-  expect_input_error([&] { GaussianMixtureDensity(GaussianMixture{{1.0}, {zero}, {Eigen::Matrix3d::Identity()}}); }, "expected 2×2");
-  expect_input_error([&] { GaussianMixtureDensity(GaussianMixture{{}, {}, {}}); }, "no components");
+  expect_error<InputError>([&] { GaussianMixtureDensity(GaussianMixture{{1.0}, {zero}, {indefinite}}); }, {"component 0: covariance is not positive-definite"});
+  expect_error<InputError>([&] { GaussianMixtureDensity(GaussianMixture{{1.0}, {zero}, {asymmetric}}); }, {"not symmetric"});
+  expect_error<InputError>([&] { GaussianMixtureDensity(GaussianMixture{{0.5, 0.6}, {zero, zero}, {identity, identity}}); }, {"weights sum to"});
+  expect_error<InputError>([&] { GaussianMixtureDensity(GaussianMixture{{1.5, -0.5}, {zero, zero}, {identity, identity}}); }, {"weight -0.5"});
+  expect_error<InputError>([&] { GaussianMixtureDensity(GaussianMixture{{1.0}, {zero}, {Eigen::Matrix3d::Identity()}}); }, {"expected 2×2"});
+  expect_error<InputError>([&] { GaussianMixtureDensity(GaussianMixture{{}, {}, {}}); }, {"no components"});
   const GaussianMixtureDensity density(isotropic_prior(2));
-  expect_input_error([&] { density.prior_penalty(Eigen::Vector3d::Zero()); }, "point has 3 coordinates");
+  expect_error<InputError>([&] { density.prior_penalty(Eigen::Vector3d::Zero()); }, {"point has 3 coordinates"});
 }
 
 // ---- flat arrays ----------------------------------------------------------------------------------
@@ -494,10 +487,10 @@ TEST(GaussianMixtureArrays, RoundTripsAndUsesCOrder) {
   }
   GaussianMixtureArrays short_covariances = arrays;
   short_covariances.covariances.pop_back();
-  expect_input_error([&] { unflatten_mixture(short_covariances); }, "K·d·d = 12");
+  expect_error<InputError>([&] { unflatten_mixture(short_covariances); }, {"K·d·d = 12"});
   GaussianMixture ragged = mixture;
   ragged.means[1] = Eigen::Vector3d::Zero();
-  expect_input_error([&] { flatten_mixture(ragged); }, "component 1");
+  expect_error<InputError>([&] { flatten_mixture(ragged); }, {"component 1"});
 }
 
 // ---- bad input ------------------------------------------------------------------------------------
@@ -506,26 +499,26 @@ TEST(LatentPriorInput, RefusesBadEncoderOutputs) {
   MatrixRM means = MatrixRM::Constant(10, 2, 0.5);
   MatrixRM log_variances = MatrixRM::Constant(10, 2, -1.0);
   means(3, 0) = 1.0;
-  expect_input_error([&] { post1_prior(MatrixRM(0, 2), MatrixRM(0, 2)); }, "no encoder outputs (n = 0)");
-  expect_input_error([&] { postk_prior(MatrixRM(0, 2), MatrixRM(0, 2)); }, "no encoder outputs (n = 0)");
-  expect_input_error([&] { post1_prior(means, MatrixRM::Constant(10, 3, -1.0)); }, "means are 10×2 but log-variances are 10×3");
-  expect_input_error([&] { postk_prior(means, MatrixRM::Constant(9, 2, -1.0)); }, "means are 10×2 but log-variances are 9×2");
+  expect_error<InputError>([&] { post1_prior(MatrixRM(0, 2), MatrixRM(0, 2)); }, {"no encoder outputs (n = 0)"});
+  expect_error<InputError>([&] { postk_prior(MatrixRM(0, 2), MatrixRM(0, 2)); }, {"no encoder outputs (n = 0)"});
+  expect_error<InputError>([&] { post1_prior(means, MatrixRM::Constant(10, 3, -1.0)); }, {"means are 10×2 but log-variances are 10×3"});
+  expect_error<InputError>([&] { postk_prior(means, MatrixRM::Constant(9, 2, -1.0)); }, {"means are 10×2 but log-variances are 9×2"});
   MatrixRM nan_means = means;
   nan_means(4, 1) = std::numeric_limits<double>::quiet_NaN();
-  expect_input_error([&] { post1_prior(nan_means, log_variances); }, "mean of encoder output 4, latent dimension 1 is not finite");
+  expect_error<InputError>([&] { post1_prior(nan_means, log_variances); }, {"mean of encoder output 4, latent dimension 1 is not finite"});
   MatrixRM nan_log_variances = log_variances;
   nan_log_variances(7, 0) = std::numeric_limits<double>::quiet_NaN();
-  expect_input_error([&] { postk_prior(means, nan_log_variances); }, "log-variance of encoder output 7, latent dimension 0 is not finite");
+  expect_error<InputError>([&] { postk_prior(means, nan_log_variances); }, {"log-variance of encoder output 7, latent dimension 0 is not finite"});
   MatrixRM huge = log_variances;
   huge(2, 1) = 1000.0;
-  expect_input_error([&] { post1_prior(means, huge); }, "overflows exp()");
-  expect_input_error([&] { postk_prior(means, log_variances, 0); }, "K = 0 components requested, expected K ≥ 1");
-  expect_input_error([&] { postk_prior(means, log_variances, -3); }, "K = -3");
-  expect_input_error([&] { postk_prior(means, log_variances, 3, 1, 0); }, "max_iterations = 0");
-  expect_input_error([&] { isotropic_prior(0); }, "latent dimension 0");
+  expect_error<InputError>([&] { post1_prior(means, huge); }, {"overflows exp()"});
+  expect_error<InputError>([&] { postk_prior(means, log_variances, 0); }, {"K = 0 components requested, expected K ≥ 1"});
+  expect_error<InputError>([&] { postk_prior(means, log_variances, -3); }, {"K = -3"});
+  expect_error<InputError>([&] { postk_prior(means, log_variances, 3, 1, 0); }, {"max_iterations = 0"});
+  expect_error<InputError>([&] { isotropic_prior(0); }, {"latent dimension 0"});
   // All outputs one point mass (same mean, σ² underflowing to 0): no Gaussian can describe them.
-  expect_input_error([&] { post1_prior(MatrixRM::Constant(4, 2, 1.0), MatrixRM::Constant(4, 2, -800.0)); },
-                     "no Gaussian prior can be formed");
+  expect_error<InputError>([&] { post1_prior(MatrixRM::Constant(4, 2, 1.0), MatrixRM::Constant(4, 2, -800.0)); },
+                           {"no Gaussian prior can be formed"});
 }
 
 }  // namespace

@@ -17,6 +17,8 @@
 namespace cardiobo {
 namespace {
 
+using test::write_file;
+
 template <typename Matrix>
 ::testing::AssertionResult same_matrix(const Matrix& expected, const Matrix& actual) {
   if (expected.rows() != actual.rows() || expected.cols() != actual.cols()) {
@@ -32,12 +34,6 @@ template <typename Matrix>
     }
   }
   return ::testing::AssertionSuccess();
-}
-
-void write_file(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
-  ASSERT_TRUE(out.good()) << path;
 }
 
 Points random_unit_vectors(Eigen::Index rows, std::mt19937_64& rng) {

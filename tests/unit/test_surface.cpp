@@ -12,7 +12,6 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
-#include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -28,6 +27,9 @@
 
 namespace cardiobo {
 namespace {
+
+using test::expect_error;
+using test::write_file;
 
 constexpr double pi = 3.14159265358979323846;
 
@@ -133,29 +135,6 @@ std::mt19937_64 seeded_rng(std::uint64_t seed) {
 Eigen::Vector3d random_unit_vector(std::mt19937_64& rng) {
   std::normal_distribution<double> normal(0.0, 1.0);
   return Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
-}
-
-void write_file(const std::string& path, const std::string& content) {
-  std::ofstream out(path, std::ios::binary);
-  out << content;
-  ASSERT_TRUE(out.good()) << path;
-}
-
-/// Runs @p action and checks that it throws exactly @p Expected with every one of @p parts in
-/// its message.
-template <class Expected>
-void expect_error(const std::function<void()>& action, const std::vector<std::string>& parts) {
-  try {
-    action();
-    ADD_FAILURE() << "no exception; expected one mentioning '" << parts.front() << "'";
-  } catch (const Expected& error) {
-    const std::string message = error.what();
-    for (const std::string& part : parts) {
-      EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << message;
-    }
-  } catch (const std::exception& error) {
-    ADD_FAILURE() << "wrong exception type, message: " << error.what();
-  }
 }
 
 // ---- topology -------------------------------------------------------------------------------
