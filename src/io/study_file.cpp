@@ -296,7 +296,8 @@ std::string p_value(double p) {
   if (!std::isfinite(p)) return "–";
   std::ostringstream text;
   text.precision(2);
-  text << (p < 1e-4 ? std::scientific : std::fixed) << p;
+  // Two decimals hold p ≥ 0.01; a smaller p keeps two significant digits (not "0.00").
+  text << (p < 0.01 ? std::scientific : std::fixed) << p;
   return text.str();
 }
 
