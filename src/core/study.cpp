@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "cardiobo/counter_rng.hpp"
 #include "cardiobo/error.hpp"
@@ -14,24 +15,32 @@
 
 namespace cardiobo {
 
+namespace {
+
+/// Each kind with its name, in the enum's order.
+constexpr std::pair<StudyMethodKind, const char*> kMethodKinds[] = {
+    {StudyMethodKind::BoVae, "bo-vae"}, {StudyMethodKind::Segments, "fs"}, {StudyMethodKind::Hierarchy, "fh"}};
+
+}  // namespace
+
 std::string to_string(StudyMethodKind kind) {
-  switch (kind) {
-    case StudyMethodKind::BoVae: return "bo-vae";
-    case StudyMethodKind::Segments: return "fs";
-    case StudyMethodKind::Hierarchy: return "fh";
+  for (const auto& [known, name] : kMethodKinds) {
+    if (known == kind) return name;
   }
   return "?";
 }
 
 std::optional<StudyMethodKind> parse_study_method_kind(const std::string& text) {
-  for (StudyMethodKind kind : {StudyMethodKind::BoVae, StudyMethodKind::Segments, StudyMethodKind::Hierarchy}) {
-    if (text == to_string(kind)) return kind;
+  for (const auto& [kind, name] : kMethodKinds) {
+    if (text == name) return kind;
   }
   return std::nullopt;
 }
 
 std::vector<std::string> study_method_kind_names() {
-  return {to_string(StudyMethodKind::BoVae), to_string(StudyMethodKind::Segments), to_string(StudyMethodKind::Hierarchy)};
+  std::vector<std::string> names;
+  for (const auto& [kind, name] : kMethodKinds) names.emplace_back(name);
+  return names;
 }
 
 double segment_fraction(const Heart& heart, const std::vector<int>& segments) {

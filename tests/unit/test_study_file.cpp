@@ -12,6 +12,7 @@
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/study_file.hpp"
+#include "test_support.hpp"
 
 namespace cardiobo {
 namespace {
@@ -116,12 +117,7 @@ TEST(StudyFiles, ARunKeepsItsProposalsBitForBitAndRefusesMoreThanItsEvaluations)
 
   run.report.proposal_iteration = {0, 1, 2};
   write_study_run(path, run);
-  try {
-    read_study_run(path);
-    FAIL() << "three proposals for two evaluations were read";
-  } catch (const FileError& e) {
-    EXPECT_NE(std::string(e.what()).find("/proposal_iteration"), std::string::npos) << e.what();
-  }
+  test::expect_error<FileError>([&] { read_study_run(path); }, {"/proposal_iteration", "3 entries for 2 evaluations"});
 }
 
 }  // namespace
