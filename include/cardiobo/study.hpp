@@ -2,8 +2,8 @@
 /// @file study.hpp
 /// @brief A study (`cardiobo experiment`, docs/study.md): hearts, cases of infarcts made of AHA
 ///        segments (listed, or drawn by a seeded generator over a size range), methods with their
-///        options, the noise and the seeds. Read from YAML by io/study_config.hpp; run by the app
-///        through the estimators of estimator.hpp.
+///        options, the noise and the seeds. Read from YAML by io/study_config.hpp; run by
+///        study_runner.hpp through the estimators of estimator.hpp.
 
 #include <cmath>
 #include <cstdint>
@@ -116,6 +116,10 @@ struct StudyRun {
 
 /// @brief "kind=fs budget=1000 initial_step=0.1 ..." — every option that shapes the run.
 std::string study_method_options(const StudyMethod& method);
+
+/// @brief InputError "<where>: @options: ..." unless @p run ran @p method as it stands now (a run
+///        kept from an earlier start belongs to the study only then).
+void require_same_method(const std::string& where, const StudyRun& run, const StudyMethod& method);
 
 /// @brief The fraction of @p heart's nodes in @p segments.
 double segment_fraction(const Heart& heart, const std::vector<int>& segments);

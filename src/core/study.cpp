@@ -43,6 +43,14 @@ std::vector<std::string> study_method_kind_names() {
   return names;
 }
 
+void require_same_method(const std::string& where, const StudyRun& run, const StudyMethod& method) {
+  const std::string now = study_method_options(method);
+  if (run.options != now) {
+    throw InputError(where + ": @options: ran as \"" + run.options + "\", the study now says \"" + now +
+                     "\"; delete the run (or name the method anew) to run it again");
+  }
+}
+
 double segment_fraction(const Heart& heart, const std::vector<int>& segments) {
   if (heart.size() == 0) return 0.0;
   const std::set<int> chosen(segments.begin(), segments.end());

@@ -4,11 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "cardiobo/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
@@ -279,6 +281,38 @@ void write_study_csv(const std::string& path, const std::vector<StudyRun>& runs)
     if (!csv) throw FileError(path + ": cannot write");
   }
   output.commit();
+}
+
+StudyRunFolder::StudyRunFolder(std::string folder) : folder_(std::move(folder)) {}
+
+std::string StudyRunFolder::where(const std::string& case_id, const std::string& method, bool checkpoint) const {
+  return (std::filesystem::path(folder_) / "runs" / case_id / (method + (checkpoint ? ".checkpoint.h5" : ".h5")))
+      .string();
+}
+
+std::optional<StudyRun> StudyRunFolder::finished(const std::string& case_id, const std::string& method) {
+  const std::string path = where(case_id, method, false);
+  if (!std::filesystem::exists(path)) return std::nullopt;
+  return read_study_run(path);
+}
+
+std::optional<StudyRun> StudyRunFolder::checkpoint(const std::string& case_id, const std::string& method) {
+  const std::string path = where(case_id, method, true);
+  if (!std::filesystem::exists(path)) return std::nullopt;
+  return read_study_run(path);
+}
+
+void StudyRunFolder::save_checkpoint(const StudyRun& run) {
+  const std::string path = where(run.case_id, run.method, true);
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  write_study_run(path, run);
+}
+
+void StudyRunFolder::save_finished(const StudyRun& run) {
+  const std::string path = where(run.case_id, run.method, false);
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  write_study_run(path, run);
+  std::filesystem::remove(where(run.case_id, run.method, true));
 }
 
 namespace {

@@ -17,6 +17,36 @@ namespace cardiobo::test {
 
 namespace fs = std::filesystem;
 
+VaeArchitecture small_vae_architecture(VaeActivation activation, VaeLikelihood likelihood) {
+  VaeArchitecture a;
+  a.inputs = 7;
+  a.hidden = 5;
+  a.latent = 2;
+  a.activation = activation;
+  a.likelihood = likelihood;
+  return a;
+}
+
+FloatMatrixRM random_vae_inputs(long samples, long inputs, std::uint64_t seed) {
+  return random_uniform<FloatMatrixRM>(samples, inputs, 0.0f, 1.0f, seed);
+}
+
+MaskMatrix random_vae_masks(long samples, long nodes, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  MaskMatrix masks(samples, nodes);
+  for (long k = 0; k < masks.size(); ++k) masks.data()[k] = static_cast<std::uint8_t>(rng() % 2);
+  return masks;
+}
+
+std::vector<double> perturbed_vae_parameters(const VaeArchitecture& architecture, std::uint64_t seed) {
+  const std::vector<float> initial = initial_vae_parameters(architecture, seed);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 0.3);
+  std::vector<double> p(initial.begin(), initial.end());
+  for (double& v : p) v += normal(rng);
+  return p;
+}
+
 std::string scratch_dir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
   std::string name = info ? std::string(info->test_suite_name()) + "." + info->name() : "cardiobo";

@@ -1,6 +1,6 @@
 #pragma once
-// Helpers shared by the test binaries: scratch folders, reading and writing files, expected
-// exceptions, running the cardiobo executable.
+// Helpers shared by the test binaries: random matrices, the VAE tests' small network and data,
+// scratch folders, reading and writing files, expected exceptions, running the cardiobo executable.
 
 #include <gtest/gtest.h>
 
@@ -9,6 +9,8 @@
 #include <random>
 #include <string>
 #include <vector>
+
+#include "cardiobo/vae.hpp"
 
 namespace cardiobo::test {
 
@@ -23,6 +25,19 @@ Matrix random_uniform(long rows, long cols, typename Matrix::Scalar low, typenam
   for (long k = 0; k < m.size(); ++k) m.data()[k] = uniform(rng);
   return m;
 }
+
+/// A VAE of 7 inputs, 5 hidden units and 2 latent dimensions: small enough that a test can take a
+/// finite difference for every one of its parameters.
+VaeArchitecture small_vae_architecture(VaeActivation activation, VaeLikelihood likelihood);
+
+/// Soft targets in [0, 1] (not only 0/1, so that every term of the Bernoulli loss is exercised).
+FloatMatrixRM random_vae_inputs(long samples, long inputs, std::uint64_t seed);
+
+/// Infarct masks of independent fair 0/1 draws from @p seed, in storage order.
+MaskMatrix random_vae_masks(long samples, long nodes, std::uint64_t seed);
+
+/// Glorot weights plus N(0, 0.3²) on every parameter, so no bias is zero and no weight special.
+std::vector<double> perturbed_vae_parameters(const VaeArchitecture& architecture, std::uint64_t seed);
 
 /// A fresh empty folder under the system temporary directory, unique to the calling test.
 std::string scratch_dir();

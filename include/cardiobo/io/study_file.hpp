@@ -10,6 +10,7 @@
 
 #include "cardiobo/geometry.hpp"
 #include "cardiobo/study.hpp"
+#include "cardiobo/study_runner.hpp"
 
 namespace cardiobo {
 
@@ -20,6 +21,22 @@ constexpr const char* kExperimentSchema = "cardiobo.experiment";
 void write_study_run(const std::string& path, const StudyRun& run);
 /// @brief FileError "<path>: <field>: problem" for another schema or inconsistent sizes.
 StudyRun read_study_run(const std::string& path);
+
+/// @brief The runs of a study kept as files in its folder: DIR/runs/<case>/<method>.h5 once
+///        finished, DIR/runs/<case>/<method>.checkpoint.h5 until then.
+class StudyRunFolder : public StudyRunStore {
+ public:
+  explicit StudyRunFolder(std::string folder);
+  std::optional<StudyRun> finished(const std::string& case_id, const std::string& method) override;
+  std::optional<StudyRun> checkpoint(const std::string& case_id, const std::string& method) override;
+  void save_checkpoint(const StudyRun& run) override;
+  void save_finished(const StudyRun& run) override;
+  std::string where(const std::string& case_id, const std::string& method, bool checkpoint) const override;
+  const std::string& folder() const { return folder_; }
+
+ private:
+  std::string folder_;
+};
 
 /// @brief One heart of the results: its name and geometry (nodes and segments, for the figures).
 struct StudyHeartGeometry {
