@@ -21,10 +21,6 @@ namespace cardiobo {
 
 /// @brief Draws the initial design: @p count points (rows) in the box from @p seed.
 using InitialDesignSampler = std::function<MatrixRM(long count, std::uint64_t seed)>;
-/// @brief Evaluates f at the rows of a q × d matrix and returns the q values (so that the caller
-///        may run a batch on the ensemble simulator or across MPI ranks).
-using BatchObjective = std::function<Eigen::VectorXd(const MatrixRM& points)>;
-
 /// @brief The settings of one BO run.
 struct BayesOptOptions {
   SearchBox box = SearchBox::cube(2, -4.0, 4.0);
@@ -41,10 +37,6 @@ struct BayesOptOptions {
   /// Lower bound of the GP's noise variance σ_n², in standardised-output units: the objective is
   /// deterministic, so the default lets the GP interpolate; a larger floor smooths it.
   double noise_variance_min = 1e-6;
-  /// Stop when the best value has not improved by more than stall_tolerance·max(1, |f⁺|) for this
-  /// many iterations (0: never stop early).
-  long stall_iterations = 0;
-  double stall_tolerance = 1e-6;
 };
 
 /// @brief Throws InputError on a bad box, n0 < 1, budget < n0, q < 1, or inconsistent
@@ -87,23 +79,6 @@ BayesOptProposal propose(const BayesOptState& state, const BayesOptOptions& opti
 /// @brief Appends @p proposal's points with their @p values and θ and advances the iteration.
 ///        Throws InputError on a size mismatch or a non-finite value (naming the point).
 void observe(BayesOptState& state, const BayesOptProposal& proposal, const Eigen::VectorXd& values);
-
-/// @brief The final state and its best point.
-struct BayesOptResult {
-  BayesOptState state;
-  Eigen::VectorXd best_point;
-  double best_value = 0.0;
-  bool stopped_early = false;  ///< by stall_iterations
-};
-
-/// @brief Called after each observe (e.g. to checkpoint the state to HDF5).
-using BayesOptObserver = std::function<void(const BayesOptState& state)>;
-
-/// @brief Runs propose → @p objective → observe until the budget is spent (or the run stalls),
-///        starting from @p start (empty for a new run; a checkpointed state resumes it and reaches
-///        the same result as an uninterrupted run). Logs a progress line.
-BayesOptResult run_bayes_opt(const BatchObjective& objective, const BayesOptOptions& options,
-                             BayesOptState start = {}, const BayesOptObserver& observer = {});
 
 /// @brief An InitialDesignSampler drawing from the mixture @p prior (component by weight, then a
 ///        Gaussian draw), redrawing points outside @p box up to 100 times and clamping after that.

@@ -13,7 +13,6 @@
 
 #include "cardiobo/counter_rng.hpp"
 #include "cardiobo/error.hpp"
-#include "cardiobo/progress.hpp"
 
 namespace cardiobo {
 
@@ -42,15 +41,6 @@ void check_state(const BayesOptState& state, long d, const char* context) {
                      shape(state.hyperparameters.rows(), state.hyperparameters.cols()) + " hyperparameters for " +
                      std::to_string(state.iterations) + " iterations (expected iterations × " + std::to_string(d + 2) + ")");
   }
-}
-
-/// The best value among the points proposed up to and including @p iteration.
-double best_up_to(const BayesOptState& state, long iteration) {
-  double best = -std::numeric_limits<double>::infinity();
-  for (long i = 0; i < state.evaluations(); ++i) {
-    if (state.point_iteration[static_cast<size_t>(i)] <= iteration) best = std::max(best, state.values(i));
-  }
-  return best;
 }
 
 MatrixRM initial_design(const BayesOptOptions& options) {
@@ -85,8 +75,8 @@ void check_bayes_opt_options(const BayesOptOptions& options, const char* context
   if (options.full_refit_every < 1) {
     throw InputError(where + ": full_refit_every = " + std::to_string(options.full_refit_every) + " (expected ≥ 1)");
   }
-  if (options.hyperparameter_random_starts < 0 || options.stall_iterations < 0) {
-    throw InputError(where + ": hyperparameter_random_starts and stall_iterations must be ≥ 0");
+  if (options.hyperparameter_random_starts < 0) {
+    throw InputError(where + ": hyperparameter_random_starts must be ≥ 0");
   }
   const AcquisitionKind kind = options.acquisition.kind;
   if ((kind == AcquisitionKind::EiPost1 || kind == AcquisitionKind::EiPostK)) {
@@ -222,42 +212,6 @@ void observe(BayesOptState& state, const BayesOptProposal& proposal, const Eigen
   state.hyperparameters.conservativeResize(state.iterations + 1, d + 2);
   state.hyperparameters.row(state.iterations) = proposal.hyperparameters.transpose();
   ++state.iterations;
-}
-
-BayesOptResult run_bayes_opt(const BatchObjective& objective, const BayesOptOptions& options, BayesOptState start,
-                             const BayesOptObserver& observer) {
-  check_bayes_opt_options(options, "bayes-opt");
-  check_state(start, options.box.dimension(), "bayes-opt");
-  BayesOptResult result;
-  result.state = std::move(start);
-  BayesOptState& state = result.state;
-  Progress progress("bayes-opt", options.budget, "evaluations");
-  progress.advance(std::min(state.evaluations(), options.budget));
-  while (state.evaluations() < options.budget) {
-    const BayesOptProposal proposal = propose(state, options);
-    const Eigen::VectorXd values = objective(proposal.points);
-    observe(state, proposal, values);
-    if (observer) observer(state);
-    progress.advance(proposal.points.rows());
-    const long last = state.iterations - 1;
-    const long earlier = last - options.stall_iterations;
-    if (options.stall_iterations > 0 && earlier >= 1) {
-      const double now = best_up_to(state, last);
-      if (now - best_up_to(state, earlier) <= options.stall_tolerance * std::max(1.0, std::abs(now))) {
-        spdlog::info("bayes-opt: no improvement in {} iterations; stopping after {} evaluations",
-                     options.stall_iterations, state.evaluations());
-        result.stopped_early = true;
-        break;
-      }
-    }
-  }
-  progress.finish();
-  const long best = state.best_index();
-  if (best >= 0) {
-    result.best_point = state.points.row(best).transpose();
-    result.best_value = state.values(best);
-  }
-  return result;
 }
 
 InitialDesignSampler prior_sampler(const GaussianMixture& prior, const SearchBox& box) {

@@ -6,6 +6,9 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <functional>
+
+#include "cardiobo/bayes_opt.hpp"
 
 namespace cardiobo::test {
 
@@ -40,5 +43,22 @@ inline double hartmann6(const Eigen::VectorXd& x) {
   return -sum;
 }
 constexpr double kHartmann6Minimum = -3.32237;
+
+/// The BO loop of bayes_opt.hpp on a plain function of a batch of points: propose → @p objective →
+/// observe until the budget is spent, from @p start, @p after_each called after every observe. The
+/// product runs the same propose/observe through its estimation drivers; the tests of the BO
+/// itself need no simulator.
+inline BayesOptState bayes_opt_loop(const std::function<Eigen::VectorXd(const MatrixRM&)>& objective,
+                                    const BayesOptOptions& options, BayesOptState start = {},
+                                    const std::function<void(const BayesOptState&)>& after_each = {}) {
+  check_bayes_opt_options(options, "bayes-opt");
+  BayesOptState state = std::move(start);
+  while (state.evaluations() < options.budget) {
+    const BayesOptProposal proposal = propose(state, options);
+    observe(state, proposal, objective(proposal.points));
+    if (after_each) after_each(state);
+  }
+  return state;
+}
 
 }  // namespace cardiobo::test

@@ -1,8 +1,8 @@
 // Tests of the loop mechanics of include/cardiobo/bayes_opt.hpp (the optimisation quality is in
 // tests/regression/test_bayes_opt.cpp): the order initial design → GP rounds, batch sizes at the
 // end of the budget, determinism per seed, resuming from a saved state (bit-identical trace, as
-// docs/bayes-opt.md requires), the prior sampler (moments against the mixture), early stopping,
-// and refusal of bad input with messages that name the problem.
+// docs/bayes-opt.md requires), the prior sampler (moments against the mixture), and refusal of bad
+// input with messages that name the problem. The loop is tests/support's bayes_opt_loop.
 
 #include <gtest/gtest.h>
 
@@ -73,34 +73,22 @@ TEST(BayesOptLoop, ProposesTheDesignThenBatchesThatFitTheBudget) {
 TEST(BayesOptLoop, IsDeterministicAndResumesBitForBit) {
   const BayesOptOptions options = branin_options(21, 2, 7);
   BayesOptState checkpoint;
-  const BayesOptResult full = run_bayes_opt(negative_branin, options, {}, [&](const BayesOptState& s) {
+  const BayesOptState full = test::bayes_opt_loop(negative_branin, options, {}, [&](const BayesOptState& s) {
     if (s.iterations == 4) checkpoint = s;
   });
-  EXPECT_TRUE(same_trace(full.state, run_bayes_opt(negative_branin, options).state));
+  EXPECT_TRUE(same_trace(full, test::bayes_opt_loop(negative_branin, options)));
   ASSERT_EQ(checkpoint.iterations, 4);
-  const BayesOptResult resumed = run_bayes_opt(negative_branin, options, checkpoint);
-  EXPECT_TRUE(same_trace(full.state, resumed.state));
-  EXPECT_EQ(full.best_value, resumed.best_value);
-  EXPECT_EQ(full.best_value, full.state.values.maxCoeff());
+  EXPECT_TRUE(same_trace(full, test::bayes_opt_loop(negative_branin, options, checkpoint)));
   // Another seed gives another trace.
-  EXPECT_FALSE(same_trace(full.state, run_bayes_opt(negative_branin, branin_options(21, 2, 8)).state));
-}
-
-TEST(BayesOptLoop, StopsEarlyWhenTheBestValueStalls) {
-  BayesOptOptions options = branin_options(60, 1, 3);
-  options.stall_iterations = 3;
-  options.stall_tolerance = 1e-3;
-  const BayesOptResult result = run_bayes_opt(negative_branin, options);
-  EXPECT_TRUE(result.stopped_early);
-  EXPECT_LT(result.state.evaluations(), 60);
+  EXPECT_FALSE(same_trace(full, test::bayes_opt_loop(negative_branin, branin_options(21, 2, 8))));
 }
 
 TEST(BayesOptLoop, GpFitSettingsReachTheFit) {
   // A noise floor of 1e-2 (standardised units) holds in every fit; with the default floor of 1e-6
   // the deterministic Branin drives σ_n² below 1e-2 at least once.
   const auto noise_of = [](const BayesOptOptions& options) {
-    const BayesOptResult result = run_bayes_opt(negative_branin, options);
-    return Eigen::VectorXd(result.state.hyperparameters.col(result.state.hyperparameters.cols() - 1).array().exp());
+    const BayesOptState state = test::bayes_opt_loop(negative_branin, options);
+    return Eigen::VectorXd(state.hyperparameters.col(state.hyperparameters.cols() - 1).array().exp());
   };
   BayesOptOptions floored = branin_options(20, 1, 5);
   floored.noise_variance_min = 1e-2;
@@ -111,8 +99,8 @@ TEST(BayesOptLoop, GpFitSettingsReachTheFit) {
   const Eigen::VectorXd without = noise_of(branin_options(20, 1, 5)).tail(15);
   EXPECT_LT(without.minCoeff(), 1e-2);
   // Settings change the fits, hence the trace.
-  EXPECT_FALSE(same_trace(run_bayes_opt(negative_branin, floored).state,
-                          run_bayes_opt(negative_branin, branin_options(20, 1, 5)).state));
+  EXPECT_FALSE(same_trace(test::bayes_opt_loop(negative_branin, floored),
+                          test::bayes_opt_loop(negative_branin, branin_options(20, 1, 5))));
 }
 
 TEST(BayesOptLoop, PriorSamplerMatchesTheMixtureMomentsAndStaysInTheBox) {
@@ -140,22 +128,22 @@ TEST(BayesOptLoop, PriorSamplerMatchesTheMixtureMomentsAndStaysInTheBox) {
 
 TEST(BayesOptInput, RefusesBadInputWithClearMessages) {
   BayesOptOptions options = branin_options(4, 1, 0);
-  EXPECT_NE(error_of([&] { run_bayes_opt(negative_branin, options); }).find("smaller than the initial design"), std::string::npos);
+  EXPECT_NE(error_of([&] { test::bayes_opt_loop(negative_branin, options); }).find("smaller than the initial design"), std::string::npos);
   options.budget = 10;
   // NaN from the objective.
   const std::string nan = error_of([&] {
-    run_bayes_opt([](const MatrixRM& p) { return Eigen::VectorXd::Constant(p.rows(), std::nan("")); }, options);
+    test::bayes_opt_loop([](const MatrixRM& p) { return Eigen::VectorXd::Constant(p.rows(), std::nan("")); }, options);
   });
   EXPECT_NE(nan.find("not finite"), std::string::npos) << nan;
   // Wrong number of values.
   const std::string count = error_of([&] {
-    run_bayes_opt([](const MatrixRM& p) { return Eigen::VectorXd::Zero(p.rows() + 1).eval(); }, options);
+    test::bayes_opt_loop([](const MatrixRM& p) { return Eigen::VectorXd::Zero(p.rows() + 1).eval(); }, options);
   });
   EXPECT_NE(count.find("values for"), std::string::npos) << count;
   // A sampler of the wrong dimension.
   BayesOptOptions sampler_options = options;
   sampler_options.initial_sampler = [](long count, std::uint64_t) { return MatrixRM::Zero(count, 3).eval(); };
-  EXPECT_NE(error_of([&] { run_bayes_opt(negative_branin, sampler_options); }).find("initial-design sampler"), std::string::npos);
+  EXPECT_NE(error_of([&] { test::bayes_opt_loop(negative_branin, sampler_options); }).find("initial-design sampler"), std::string::npos);
   // A state of another dimension.
   BayesOptState state;
   state.points = MatrixRM::Zero(6, 3);
@@ -167,11 +155,11 @@ TEST(BayesOptInput, RefusesBadInputWithClearMessages) {
   // A prior-informed acquisition without its prior, or with a prior of another dimension.
   BayesOptOptions post1 = options;
   post1.acquisition.kind = AcquisitionKind::EiPost1;
-  EXPECT_NE(error_of([&] { run_bayes_opt(negative_branin, post1); }).find("needs a latent prior"), std::string::npos);
+  EXPECT_NE(error_of([&] { test::bayes_opt_loop(negative_branin, post1); }).find("needs a latent prior"), std::string::npos);
   post1.acquisition.prior = std::make_shared<const GaussianMixtureDensity>(isotropic_prior(3));
-  EXPECT_NE(error_of([&] { run_bayes_opt(negative_branin, post1); }).find("dimension"), std::string::npos);
+  EXPECT_NE(error_of([&] { test::bayes_opt_loop(negative_branin, post1); }).find("dimension"), std::string::npos);
   options.batch_size = 0;
-  EXPECT_THROW(run_bayes_opt(negative_branin, options), InputError);
+  EXPECT_THROW(test::bayes_opt_loop(negative_branin, options), InputError);
 }
 
 TEST(BayesOptLoop, RunsEveryPriorInformedVariant) {
@@ -189,10 +177,11 @@ TEST(BayesOptLoop, RunsEveryPriorInformedVariant) {
     options.acquisition.kind = parse_acquisition_kind(kind);
     options.acquisition.prior = std::make_shared<const GaussianMixtureDensity>(isotropic_prior(2));
     options.initial_sampler = prior_sampler(isotropic_prior(2), options.box);
-    const BayesOptResult result = run_bayes_opt(misfit, options);
-    std::printf("[ %-8s ] best misfit %.5f after %ld evaluations\n", kind, -result.best_value, result.state.evaluations());
+    const BayesOptState state = test::bayes_opt_loop(misfit, options);
+    const double best = state.values.maxCoeff();
+    std::printf("[ %-8s ] best misfit %.5f after %ld evaluations\n", kind, -best, state.evaluations());
     // The bowl's minimum 0.1 is found to within 0.05 in 20 evaluations by every variant.
-    EXPECT_LT(-result.best_value, 0.15) << kind;
+    EXPECT_LT(-best, 0.15) << kind;
   }
 }
 
