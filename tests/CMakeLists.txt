@@ -36,6 +36,7 @@ set_tests_properties(support.test_binaries_travel PROPERTIES LABELS unit)
 # Backend tests are written once and instantiated per backend (tests/backend): the CPU instances
 # run with the unit tests, the CUDA ones carry the cuda label and skip without a device.
 add_executable(cardiobo_backend_tests ${CMAKE_CURRENT_SOURCE_DIR}/backend/test_ensemble_backends.cpp
+                                      ${CMAKE_CURRENT_SOURCE_DIR}/backend/test_vae_backends.cpp
                                       ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
 target_include_directories(cardiobo_backend_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(cardiobo_backend_tests PRIVATE cardiobo_lib GTest::gtest_main HDF5::HDF5 OpenMP::OpenMP_CXX)

@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <ostream>
 #include <random>
 #include <string>
 
@@ -19,37 +18,22 @@
 #include "cardiobo/device.hpp"
 #include "cardiobo/error.hpp"
 #include "chain_problem.hpp"
+#include "backend_target.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
 namespace {
 
+using test::BackendTarget;
 using test::chain_problem;
+using test::target_name;
 
-struct Target {
-  DeviceKind kind;
-  Precision precision;
-};
-
-std::string name_of(const Target& target) {
-  return to_string(target.kind) + (target.precision == Precision::Float64 ? "_float64" : "_float32");
-}
-
-std::string target_name(const ::testing::TestParamInfo<Target>& info) { return name_of(info.param); }
-
-void PrintTo(const Target& target, std::ostream* out) { *out << name_of(target); }
-
-class EnsembleBackend : public ::testing::TestWithParam<Target> {
+class EnsembleBackend : public test::BackendTest {
  protected:
-  void SetUp() override {
-    if (GetParam().kind == DeviceKind::Cuda && cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
-    device = GetParam().kind == DeviceKind::Cuda ? resolve_device("cuda") : cpu_device();
-  }
   std::unique_ptr<EnsembleSimulator> simulator(const SimulationProblem& problem) const {
     return make_ensemble_simulator(device, problem, GetParam().precision);
   }
   bool float64() const { return GetParam().precision == Precision::Float64; }
-  Device device;
 };
 
 TEST_P(EnsembleBackend, FieldsSimulatedTogetherEqualSingleRuns) {
@@ -218,9 +202,9 @@ TEST_P(EnsembleBackend, ReactionSubStepsTrackAFineReferenceAtAStepNearTheStabili
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, EnsembleBackend,
-                         ::testing::Values(Target{DeviceKind::Cpu, Precision::Float32},
-                                           Target{DeviceKind::Cpu, Precision::Float64},
-                                           Target{DeviceKind::Cuda, Precision::Float32}),
+                         ::testing::Values(BackendTarget{DeviceKind::Cpu, Precision::Float32},
+                                           BackendTarget{DeviceKind::Cpu, Precision::Float64},
+                                           BackendTarget{DeviceKind::Cuda, Precision::Float32}),
                          target_name);
 
 }  // namespace

@@ -1,5 +1,7 @@
 // CPU/CUDA parity of the VAE engine (ctest label cuda; skipped without a device). Reference: the
-// CPU engine (src/cpu/vae_cpu.cpp) in float32 on the same parameters, data and noise keys.
+// CPU engine (src/cpu/vae_cpu.cpp) in float32 on the same parameters, data and noise keys. What
+// each engine must do on its own, bit-identical resumption included, is
+// tests/backend/test_vae_backends.cpp.
 //
 // Tolerance for losses and gradients: both engines compute in float32 and differ only in the order
 // of their sums (Eigen's and cuBLAS's GEMM blockings, the row reductions). A sum of k terms
@@ -45,17 +47,6 @@ std::vector<double> random_parameters(const VaeArchitecture& a, std::uint64_t se
   return p;
 }
 
-FloatMatrixRM random_x(long rows, long cols, std::uint64_t seed) {
-  return test::random_uniform<FloatMatrixRM>(rows, cols, 0.0f, 1.0f, seed);
-}
-
-MaskMatrix random_masks(long rows, long cols, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  MaskMatrix masks(rows, cols);
-  for (long k = 0; k < masks.size(); ++k) masks.data()[k] = static_cast<std::uint8_t>(rng() % 2);
-  return masks;
-}
-
 std::vector<long> random_rows(long count, long samples, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<long> pick(0, samples - 1);
@@ -99,7 +90,7 @@ TEST_P(VaeCudaParity, LossAndGradientMatchTheCpuEngine) {
   const std::uint64_t seed = 4100 + static_cast<std::uint64_t>(c.batch);  // printed seed
   SCOPED_TRACE(to_string(c.activation) + ", " + to_string(c.likelihood) + ", batch " + std::to_string(c.batch) +
                ", seed " + std::to_string(seed));
-  const FloatMatrixRM x = random_x(200, a.inputs, seed);
+  const FloatMatrixRM x = test::random_vae_inputs(200, a.inputs, seed);
   auto cpu = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   auto gpu = gpu_engine(a);
   EXPECT_NE(gpu->description().find("cuda"), std::string::npos);
@@ -169,7 +160,7 @@ TEST(VaeCuda, TrainStepsAndEpochsMatchTheCpuEngine) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
   const VaeArchitecture a = parity_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   const std::uint64_t seed = 5150;  // printed seed
-  const MaskMatrix masks = random_masks(500, a.inputs, seed);
+  const MaskMatrix masks = test::random_vae_masks(500, a.inputs, seed);
   auto cpu = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   auto gpu = gpu_engine(a);
   cpu->load_data(masks);
@@ -220,7 +211,7 @@ TEST(VaeCuda, EvaluateEncodeAndDecodeMatchTheCpuEngine) {
   if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
   const VaeArchitecture a = parity_architecture(VaeActivation::Elu, VaeLikelihood::Bernoulli);
   const std::uint64_t seed = 6060;  // printed seed
-  const FloatMatrixRM x = random_x(1500, a.inputs, seed);  // two chunks of evaluate/encode
+  const FloatMatrixRM x = test::random_vae_inputs(1500, a.inputs, seed);  // two chunks of evaluate/encode
   auto cpu = make_vae_engine(cpu_device(), a, Precision::Float32, {});
   auto gpu = gpu_engine(a);
   const std::vector<double> p = random_parameters(a, seed);
@@ -250,51 +241,6 @@ TEST(VaeCuda, EvaluateEncodeAndDecodeMatchTheCpuEngine) {
   EXPECT_LT(relative_error(gd, cd), kTolerance);
   EXPECT_GT(gd.minCoeff(), 0.0f);
   EXPECT_LT(gd.maxCoeff(), 1.0f);
-}
-
-TEST(VaeCuda, ResumingFromACheckpointReproducesAnUninterruptedRun) {
-  // As tests/unit/test_vae.cpp for the CPU: 4 epochs straight against 2 + 2 through a copied
-  // state in a fresh GPU engine; parameters, Adam moments and curve bit-identical.
-  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA device visible";
-  VaeArchitecture a;
-  a.inputs = 20;
-  a.hidden = 16;
-  a.latent = 2;
-  const MaskMatrix masks = random_masks(300, a.inputs, 2718);  // printed seed
-  TrainOptions options;
-  options.epochs = 4;
-  options.batch = 32;
-  options.seed = 99;
-
-  auto straight = gpu_engine(a);
-  straight->load_data(masks);
-  VaeState uninterrupted = initial_vae_state(a, options);
-  train_vae(*straight, uninterrupted);
-
-  VaeState checkpoint;
-  {
-    auto first = gpu_engine(a);
-    first->load_data(masks);
-    VaeState state = initial_vae_state(a, options);
-    state.options.epochs = 2;
-    train_vae(*first, state);
-    checkpoint = state;
-  }
-  checkpoint.options.epochs = 4;
-  auto second = gpu_engine(a);
-  second->load_data(masks);
-  train_vae(*second, checkpoint);
-
-  EXPECT_EQ(checkpoint.parameters, uninterrupted.parameters);
-  EXPECT_EQ(checkpoint.adam.step, uninterrupted.adam.step);
-  EXPECT_EQ(checkpoint.adam.first_moment, uninterrupted.adam.first_moment);
-  EXPECT_EQ(checkpoint.adam.second_moment, uninterrupted.adam.second_moment);
-  ASSERT_EQ(checkpoint.curve.size(), 4u);
-  for (size_t e = 0; e < 4; ++e) {
-    EXPECT_EQ(checkpoint.curve[e].train.total(), uninterrupted.curve[e].train.total());
-    EXPECT_EQ(checkpoint.curve[e].validation.total(), uninterrupted.curve[e].validation.total());
-  }
-  EXPECT_EQ(uninterrupted.adam.step, 4 * ((270 + 31) / 32));
 }
 
 }  // namespace

@@ -1,13 +1,13 @@
 // The VAE's maths and its CPU engine (docs/vae.md): the counter-based noise against the
 // Random123 known answers and the normal law's moments, the loss terms against their closed and
 // naive forms, every parameter's gradient against finite differences, Adam against a hand
-// computation, and checkpoint/resume reproducibility.
+// computation, the factory's device policy and the training split. What every engine must do
+// (training steps, evaluate and encode, bad input, resuming) is tests/backend/test_vae_backends.cpp.
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
-#include <random>
 
 #include "cardiobo/counter_rng.hpp"
 #include "cardiobo/error.hpp"
@@ -164,33 +164,8 @@ TEST(VaeAdam, TwoStepsMatchAHandComputation) {
 
 // ---- the engine -----------------------------------------------------------------------------------
 
-VaeArchitecture small_architecture(VaeActivation activation, VaeLikelihood likelihood) {
-  VaeArchitecture a;
-  a.inputs = 7;
-  a.hidden = 5;
-  a.latent = 2;
-  a.activation = activation;
-  a.likelihood = likelihood;
-  return a;
-}
-
-/// Soft targets in [0, 1] (not only 0/1, so that every term of the Bernoulli loss is exercised).
-FloatMatrixRM random_x(long samples, long inputs, std::uint64_t seed) {
-  return test::random_uniform<FloatMatrixRM>(samples, inputs, 0.0f, 1.0f, seed);
-}
-
-/// Glorot weights plus N(0, 0.3²) on every parameter, so no bias is zero and no weight special.
-std::vector<double> random_parameters(const VaeArchitecture& a, std::uint64_t seed) {
-  const std::vector<float> initial = initial_vae_parameters(a, seed);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, 0.3);
-  std::vector<double> p(initial.begin(), initial.end());
-  for (double& v : p) v += normal(rng);
-  return p;
-}
-
 TEST(VaeLayout, LayersAreContiguousAndCountEveryParameter) {
-  VaeArchitecture a = small_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  VaeArchitecture a = test::small_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   const std::vector<VaeLayer> layers = vae_layers(a);
   ASSERT_EQ(layers.size(), 6u);
   const long expected[6][2] = {{7, 5}, {5, 5}, {5, 4}, {2, 5}, {5, 5}, {5, 7}};
@@ -227,13 +202,13 @@ TEST(VaeCpu, GradientMatchesFiniteDifferencesForEveryParameter) {
   const std::uint64_t seed = 777;  // printed seed
   for (VaeActivation activation : {VaeActivation::Sigmoid, VaeActivation::Elu, VaeActivation::Softplus}) {
     for (VaeLikelihood likelihood : {VaeLikelihood::Bernoulli, VaeLikelihood::Gaussian}) {
-      const VaeArchitecture a = small_architecture(activation, likelihood);
+      const VaeArchitecture a = test::small_vae_architecture(activation, likelihood);
       SCOPED_TRACE(to_string(activation) + ", " + to_string(likelihood));
       auto engine = make_vae_engine(cpu_device(), a, Precision::Float64, {});
-      engine->load_data(random_x(9, a.inputs, seed));
+      engine->load_data(test::random_vae_inputs(9, a.inputs, seed));
       const std::vector<long> batch = {4, 0, 7, 2};
       const NoiseKey noise{seed, 12};
-      std::vector<double> p = random_parameters(a, seed), gradient, scratch;
+      std::vector<double> p = test::perturbed_vae_parameters(a, seed), gradient, scratch;
       const BatchLoss loss = engine->loss_and_gradient(batch, noise, p, gradient);
       ASSERT_EQ(static_cast<long>(gradient.size()), a.parameter_count());
       EXPECT_GT(loss.kl, 0.0);
@@ -261,105 +236,16 @@ TEST(VaeCpu, GradientMatchesFiniteDifferencesForEveryParameter) {
   }
 }
 
-TEST(VaeCpu, NoiseIsKeyedBySampleNotByBatchPosition) {
-  // The loss of a batch is the mean of its samples' losses, each with its own ε(sample index):
-  // the same in any batch composition and order (double: agreement to rounding, 1e-12).
-  const VaeArchitecture a = small_architecture(VaeActivation::Elu, VaeLikelihood::Bernoulli);
-  auto engine = make_vae_engine(cpu_device(), a, Precision::Float64, {});
-  engine->load_data(random_x(6, a.inputs, 31));
-  const NoiseKey noise{5, 9};
-  const std::vector<double> p = random_parameters(a, 31);
-  std::vector<double> g;
-  const double together = engine->loss_and_gradient({5, 1, 3}, noise, p, g).total();
-  double apart = 0.0;
-  for (long i : {3L, 5L, 1L}) apart += engine->loss_and_gradient({i}, noise, p, g).total() / 3.0;
-  EXPECT_NEAR(together, apart, 1e-12 * together);
-  // Another stream draws other noise: the loss changes.
-  EXPECT_NE(engine->loss_and_gradient({5, 1, 3}, NoiseKey{5, 10}, p, g).total(), together);
-}
-
-TEST(VaeCpu, TrainStepIsOneAdamStepOnTheGradient) {
-  // Reference: loss_and_gradient at the engine's parameters, then adam_update per entry in double;
-  // the engine (float64) does the same arithmetic, so the float32 export agrees exactly.
-  const VaeArchitecture a = small_architecture(VaeActivation::Softplus, VaeLikelihood::Gaussian);
-  auto engine = make_vae_engine(cpu_device(), a, Precision::Float64, {});
-  engine->load_data(random_x(8, a.inputs, 44));
-  const std::vector<double> start = random_parameters(a, 44);
-  engine->set_parameters(std::vector<float>(start.begin(), start.end()));
-  const std::vector<float> start_f = engine->parameters();
-  std::vector<double> p(start_f.begin(), start_f.end()), m(p.size(), 0.0), v(p.size(), 0.0), g;
-  const std::vector<long> batch = {1, 6, 3};
-  for (long step = 1; step <= 2; ++step) {
-    const NoiseKey noise{44, static_cast<std::uint64_t>(step)};
-    const BatchLoss expected = engine->loss_and_gradient(batch, noise, p, g);
-    const BatchLoss loss = engine->train_step(batch, noise);
-    EXPECT_EQ(loss.total(), expected.total());
-    const vae_math::AdamCoefficients c = adam_coefficients(AdamOptions{}, step);
-    for (size_t k = 0; k < p.size(); ++k) vae_math::adam_update(p[k], m[k], v[k], g[k], c);
-  }
-  EXPECT_EQ(engine->optimizer_step(), 2);
-  EXPECT_EQ(engine->parameters(), std::vector<float>(p.begin(), p.end()));
-  const AdamState state = engine->optimizer_state();
-  EXPECT_EQ(state.first_moment, std::vector<float>(m.begin(), m.end()));
-  EXPECT_EQ(state.second_moment, std::vector<float>(v.begin(), v.end()));
-}
-
-TEST(VaeCpu, EvaluateReportsTheClosedFormKlOfTheEncoding) {
-  // The KL part of evaluate is the mean of ½Σ(μ² + σ² − 1 − log σ²) over encode's outputs
-  // (float32: sums of ~100 terms of size ~1, so 1e-5 relative).
-  VaeArchitecture a = small_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
-  a.latent = 3;
-  auto engine = make_vae_engine(cpu_device(), a, Precision::Float32, {});
-  const std::vector<double> p = random_parameters(a, 8);
-  engine->set_parameters(std::vector<float>(p.begin(), p.end()));
-  const FloatMatrixRM x = random_x(40, a.inputs, 8);
-  engine->load_data(x);
-  std::vector<long> all(40);
-  for (long i = 0; i < 40; ++i) all[static_cast<size_t>(i)] = i;
-  const BatchLoss loss = engine->evaluate(all, NoiseKey{1, 2});
-  const VaeEncoding encoding = engine->encode(x);
-  const VaeEncoding loaded = engine->encode_loaded(all);
-  EXPECT_EQ(encoding.mean, loaded.mean);
-  EXPECT_EQ(encoding.log_variance, loaded.log_variance);
-  double kl = 0.0;
-  for (long i = 0; i < 40; ++i)
-    for (long j = 0; j < a.latent; ++j) {
-      const double mu = encoding.mean(i, j), lv = encoding.log_variance(i, j);
-      kl += 0.5 * (mu * mu + std::exp(lv) - 1 - lv) / 40.0;
-    }
-  EXPECT_NEAR(loss.kl, kl, 1e-5 * kl);
-  EXPECT_EQ(loss.samples, 40);
-  // The decoder mean of a Bernoulli model is a probability.
-  const FloatMatrixRM mean = engine->decode(encoding.mean);
-  ASSERT_EQ(mean.rows(), 40);
-  ASSERT_EQ(mean.cols(), a.inputs);
-  EXPECT_GT(mean.minCoeff(), 0.0f);
-  EXPECT_LT(mean.maxCoeff(), 1.0f);
-}
-
-TEST(VaeCpu, BadInputIsRefusedWithItsLocation) {
-  const VaeArchitecture a = small_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
-  auto engine = make_vae_engine(cpu_device(), a, Precision::Float32, {});
-  MaskMatrix masks = MaskMatrix::Zero(3, a.inputs);
-  masks(2, 4) = 2;
-  try {
-    engine->load_data(masks);
-    FAIL() << "a mask value of 2 was accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("sample 2 at node 4"), std::string::npos) << e.what();
-  }
-  EXPECT_THROW(engine->load_data(MaskMatrix(MaskMatrix::Zero(3, a.inputs + 1))), InputError);
-  FloatMatrixRM x = random_x(3, a.inputs, 1);
-  x(1, 1) = 1.5f;
-  EXPECT_THROW(engine->load_data(x), InputError);
-  engine->load_data(MaskMatrix(MaskMatrix::Ones(3, a.inputs)));
-  EXPECT_THROW(engine->train_step({0, 3}, NoiseKey{}), InputError);
-  EXPECT_THROW(engine->set_parameters(std::vector<float>(5, 0.0f)), InputError);
+TEST(VaeFactory, ACudaDeviceThatCannotServeIsAnErrorUnlessChosenByAuto) {
+  const VaeArchitecture a = test::small_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   Device cuda;
   cuda.kind = DeviceKind::Cuda;
   EXPECT_THROW(make_vae_engine(cuda, a), DeviceError);
   cuda.automatic = true;
   EXPECT_NE(make_vae_engine(cuda, a)->description().find("cpu"), std::string::npos);
+}
+
+TEST(VaeNames, AnUnknownActivationIsAConfigErrorAndLikelihoodsParse) {
   EXPECT_THROW(parse_vae_activation("relu", "vae.activation"), ConfigError);
   EXPECT_EQ(parse_vae_likelihood("gaussian", "vae.likelihood"), VaeLikelihood::Gaussian);
 }
@@ -381,61 +267,6 @@ TEST(VaeTraining, SplitIsDeterministicDisjointAndComplete) {
   EXPECT_NE(split_data(1000, options).validation, split.validation);
   options.validation_fraction = 1.0;
   EXPECT_THROW(split_data(1000, options), InputError);
-}
-
-TEST(VaeTraining, ResumingFromACheckpointReproducesAnUninterruptedRun) {
-  // 4 epochs straight against 2 epochs, the state copied into a fresh engine, 2 more: the
-  // parameters, Adam moments and curve must be bit-identical (float32, same thread count).
-  VaeArchitecture a;
-  a.inputs = 20;
-  a.hidden = 16;
-  a.latent = 2;
-  MaskMatrix masks(300, a.inputs);
-  std::mt19937_64 rng(2718);  // printed seed
-  for (long k = 0; k < masks.size(); ++k) masks.data()[k] = static_cast<std::uint8_t>(rng() % 2);
-  TrainOptions options;
-  options.epochs = 4;
-  options.batch = 32;
-  options.seed = 99;
-
-  auto straight = make_vae_engine(cpu_device(), a, Precision::Float32, {});
-  straight->load_data(masks);
-  VaeState uninterrupted = initial_vae_state(a, options);
-  long callbacks = 0;
-  train_vae(*straight, uninterrupted, [&](const VaeState& s) { EXPECT_EQ(s.epoch, ++callbacks); });
-  EXPECT_EQ(callbacks, 4);
-  ASSERT_EQ(uninterrupted.curve.size(), 4u);
-
-  VaeState checkpoint;
-  {
-    auto first = make_vae_engine(cpu_device(), a, Precision::Float32, {});
-    first->load_data(masks);
-    VaeState state = initial_vae_state(a, options);
-    state.options.epochs = 2;
-    train_vae(*first, state);
-    checkpoint = state;  // what a file would hold
-  }
-  checkpoint.options.epochs = 4;
-  auto second = make_vae_engine(cpu_device(), a, Precision::Float32, {});
-  second->load_data(masks);
-  train_vae(*second, checkpoint);
-
-  EXPECT_EQ(checkpoint.epoch, 4);
-  EXPECT_EQ(checkpoint.parameters, uninterrupted.parameters);
-  EXPECT_EQ(checkpoint.adam.step, uninterrupted.adam.step);
-  EXPECT_EQ(checkpoint.adam.first_moment, uninterrupted.adam.first_moment);
-  EXPECT_EQ(checkpoint.adam.second_moment, uninterrupted.adam.second_moment);
-  ASSERT_EQ(checkpoint.curve.size(), 4u);
-  for (size_t e = 0; e < 4; ++e) {
-    EXPECT_EQ(checkpoint.curve[e].train.total(), uninterrupted.curve[e].train.total());
-    EXPECT_EQ(checkpoint.curve[e].validation.total(), uninterrupted.curve[e].validation.total());
-  }
-  EXPECT_EQ(uninterrupted.adam.step, 4 * ((270 + 31) / 32));
-  // A checkpoint refuses data of another size.
-  auto other = make_vae_engine(cpu_device(), a, Precision::Float32, {});
-  other->load_data(MaskMatrix(masks.topRows(200)));
-  checkpoint.options.epochs = 5;
-  EXPECT_THROW(train_vae(*other, checkpoint), InputError);
 }
 
 // ---- reconstruction metrics ---------------------------------------------------------------------
