@@ -97,7 +97,9 @@ add_custom_target(cardiobo_commit_stamp
   COMMENT "Stamping the source commit")
 
 # ---- the library ------------------------------------------------------------------------------
-file(GLOB CARDIOBO_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/io/*.cpp src/cpu/*.cpp)
+file(GLOB_RECURSE CARDIOBO_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
+file(GLOB CARDIOBO_IO_AND_CPU_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/cpu/*.cpp)
+list(APPEND CARDIOBO_CORE_SOURCES ${CARDIOBO_IO_AND_CPU_SOURCES})
 add_library(cardiobo_lib ${CARDIOBO_CORE_SOURCES} ${CMAKE_BINARY_DIR}/generated/build_info.cpp ${CARDIOBO_COMMIT_SOURCE})
 add_dependencies(cardiobo_lib cardiobo_commit_stamp)
 set_target_properties(cardiobo_lib PROPERTIES OUTPUT_NAME cardiobo POSITION_INDEPENDENT_CODE ON EXPORT_NAME cardiobo)
@@ -137,7 +139,7 @@ if(CARDIOBO_HAVE_MPI)
   target_link_libraries(cardiobo_lib PUBLIC MPI::MPI_CXX)
   target_compile_definitions(cardiobo_lib PUBLIC CARDIOBO_HAVE_MPI=1)
 endif()
-# The backend seam (include/cardiobo/backend_seam.hpp): the CUDA entry points come from the kernels
+# The backend seam (include/cardiobo/backend/seam.hpp): the CUDA entry points come from the kernels
 # when CUDA is built, else from one stub unit that throws the "built without CUDA" DeviceError.
 if(CARDIOBO_HAVE_CUDA)
   file(GLOB CARDIOBO_CUDA_SOURCES CONFIGURE_DEPENDS src/cuda/*.cu)

@@ -6,7 +6,7 @@ execute_process(COMMAND git -C "${SOURCE_DIR}" describe --always --dirty --abbre
 if(failed OR commit STREQUAL "")
   set(commit "unknown")
 endif()
-set(text "// Generated at build time by cmake/commit_stamp.cmake.\n#include \"cardiobo/version.hpp\"\n\nconst char* cardiobo::source_commit() { return \"${commit}\"; }\n")
+set(text "// Generated at build time by cmake/commit_stamp.cmake.\n#include \"cardiobo/support/version.hpp\"\n\nconst char* cardiobo::source_commit() { return \"${commit}\"; }\n")
 if(EXISTS "${OUTPUT}")
   file(READ "${OUTPUT}" old)
 endif()

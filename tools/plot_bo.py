@@ -19,7 +19,7 @@ stored points and the last iteration's hyperparameters (/trace/hyperparameters: 
 log l_1..l_d, log sigma_n^2 of the standardised objective), computed here in NumPy with the
 Matérn-5/2 kernel of docs/bayes-opt.md (k = s^2 (1 + sqrt5 r + 5r^2/3) exp(-sqrt5 r),
 r^2 = sum (z_d - z'_d)^2 / l_d^2), the objective standardised by its mean and sample standard
-deviation as src/core/gp.cpp does. --vae and --search read one estimate file: a study-run file
+deviation as src/core/inference/gp.cpp does. --vae and --search read one estimate file: a study-run file
 holds no GP trace (nor, for FS and FH, any latent z), so they are refused for it.
 
 Usage:
@@ -137,7 +137,7 @@ def matern52(a, b, length_scales):
 
 
 def gp_mean(points, values, hyper, grid):
-    """Posterior mean of f at grid rows: zero-mean GP on standardised y (src/core/gp.cpp)."""
+    """Posterior mean of f at grid rows: zero-mean GP on standardised y (src/core/inference/gp.cpp)."""
     d = points.shape[1]
     signal = np.exp(hyper[0])
     length_scales = np.exp(hyper[1:1 + d])

@@ -46,7 +46,7 @@ PROG = "plot_latent.py"
 CODES_SCHEMA = "cardiobo.codes"
 VAE_SCHEMA = "cardiobo.vae"
 HEART_SCHEMA = "cardiobo.heart"
-# The order of vae_layers() in include/cardiobo/vae.hpp; the first three are the encoder.
+# The order of vae_layers() in include/cardiobo/learning/vae.hpp; the first three are the encoder.
 LAYER_NAMES = ("encoder_1", "encoder_2", "encoder_head", "decoder_1", "decoder_2", "decoder_output")
 SEGMENTS = 18
 

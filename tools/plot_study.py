@@ -62,7 +62,7 @@ CSV_COLUMNS = ("case", "heart", "segments", "method", "kind", "evaluations", "bu
 CSV_NUMBERS = ("evaluations", "budget", "dice", "rmse", "truth_infarct_fraction",
                "estimate_infarct_fraction", "vae_reconstruction_dice", "best_value", "seconds")
 THETA_RANGE = (0.15, 0.5)  # the paper's healthy and infarct levels: every theta panel's colour scale
-TRUTH_THRESHOLD = 0.18     # the truth's infarct (include/cardiobo/metrics.hpp)
+TRUTH_THRESHOLD = 0.18     # the truth's infarct (include/cardiobo/inference/metrics.hpp)
 KIND_COLOURS = {"bo-vae": "C0", "fs": "C1", "fh": "C2"}
 NAN_GREY = "0.75"
 DEFAULT_CASES = 2

@@ -6,10 +6,10 @@
 #include <exception>
 #include <map>
 
-#include "cardiobo/heart_identity.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/geometry_file.hpp"
-#include "cardiobo/version.hpp"
+#include "cardiobo/support/version.hpp"
 
 int main(int argc, char** argv) {
   if (argc != 3) {

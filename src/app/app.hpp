@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/device.hpp"
+#include "cardiobo/support/device.hpp"
 #include "cardiobo/io/config_reader.hpp"
 
 namespace cardiobo::app {

@@ -9,14 +9,14 @@
 #include <random>
 
 #include "app/app.hpp"
-#include "cardiobo/backend.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/simulation_file.hpp"
-#include "cardiobo/progress.hpp"
+#include "cardiobo/support/progress.hpp"
 
 namespace cardiobo::app {
 

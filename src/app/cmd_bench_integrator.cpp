@@ -16,11 +16,11 @@
 #include <cstdio>
 
 #include "app/app.hpp"
-#include "cardiobo/backend.hpp"
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"

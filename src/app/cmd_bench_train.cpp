@@ -12,10 +12,10 @@
 #include <random>
 
 #include "app/app.hpp"
-#include "cardiobo/counter_rng.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/vae.hpp"
-#include "cardiobo/progress.hpp"
+#include "cardiobo/support/counter_rng.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/learning/vae.hpp"
+#include "cardiobo/support/progress.hpp"
 
 namespace cardiobo::app {
 

@@ -9,9 +9,9 @@
 #include <unistd.h>
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/dataset.hpp"
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/learning/dataset.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/dataset_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"

@@ -9,10 +9,10 @@
 #include <filesystem>
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/ecg_import.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/forward/ecg_import.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/forward_model.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/ecg_table.hpp"
 #include "cardiobo/io/forward_config.hpp"

@@ -12,12 +12,12 @@
 #include <optional>
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/counter_rng.hpp"
-#include "cardiobo/ecg_import.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/estimate.hpp"
-#include "cardiobo/forward_model.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/support/counter_rng.hpp"
+#include "cardiobo/forward/ecg_import.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/inference/estimate.hpp"
+#include "cardiobo/forward/forward_model.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/estimate_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
@@ -26,7 +26,7 @@
 #include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
-#include "cardiobo/progress.hpp"
+#include "cardiobo/support/progress.hpp"
 
 namespace cardiobo::app {
 

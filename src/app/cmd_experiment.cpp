@@ -12,16 +12,16 @@
 #include <memory>
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/forward_model.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/io/study_config.hpp"
 #include "cardiobo/io/study_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
-#include "cardiobo/study_runner.hpp"
+#include "cardiobo/study/study_runner.hpp"
 
 namespace cardiobo::app {
 

@@ -3,12 +3,12 @@
 #include <spdlog/spdlog.h>
 
 #include "app/app.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/opencarp.hpp"
 #include "cardiobo/io/surface_io.hpp"
-#include "cardiobo/surface.hpp"
+#include "cardiobo/geometry/surface.hpp"
 
 namespace cardiobo::app {
 

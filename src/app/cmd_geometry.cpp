@@ -7,10 +7,10 @@
 #include <optional>
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/geometry_config.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"

@@ -4,7 +4,7 @@
 #include <iostream>
 
 #include "app/app.hpp"
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
 

@@ -5,8 +5,8 @@
 #include <chrono>
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/forward_model.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/forward/forward_model.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"

@@ -9,11 +9,11 @@
 #include <optional>
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/heart_identity.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"

@@ -6,17 +6,17 @@
 #include <filesystem>
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
-#include "cardiobo/measurement.hpp"
+#include "cardiobo/forward/measurement.hpp"
 
 namespace cardiobo::app {
 

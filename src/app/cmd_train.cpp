@@ -8,16 +8,16 @@
 #include <optional>
 
 #include "app/app.hpp"
-#include "cardiobo/counter_rng.hpp"
-#include "cardiobo/dataset.hpp"
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/support/counter_rng.hpp"
+#include "cardiobo/learning/dataset.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/dataset_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
-#include "cardiobo/metrics.hpp"
+#include "cardiobo/inference/metrics.hpp"
 
 namespace cardiobo::app {
 

@@ -11,11 +11,11 @@
 #endif
 
 #include "app/app.hpp"
-#include "cardiobo/comm.hpp"
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/log.hpp"
-#include "cardiobo/version.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/support/log.hpp"
+#include "cardiobo/support/version.hpp"
 
 namespace cardiobo::app {
 

@@ -1,4 +1,4 @@
-// The CPU backend's device entry points (backend_seam.hpp): one device, every precision, one way
+// The CPU backend's device entry points (backend/seam.hpp): one device, every precision, one way
 // to step, and the machine's peaks measured as the CUDA backend measures a card's: a large copy
 // (bytes read + written) and a float32 FMA loop free of dependent chains, on every OpenMP thread.
 
@@ -9,8 +9,8 @@
 #include <cmath>
 #include <vector>
 
-#include "cardiobo/backend_seam.hpp"
-#include "cardiobo/error.hpp"
+#include "cardiobo/backend/seam.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo::cpu {
 

@@ -11,9 +11,9 @@
 #include <cmath>
 #include <limits>
 
-#include "cardiobo/backend_seam.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/progress.hpp"
+#include "cardiobo/backend/seam.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/support/progress.hpp"
 
 namespace cardiobo::cpu {
 

@@ -7,9 +7,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/backend_seam.hpp"
-#include "cardiobo/vae.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/backend/seam.hpp"
+#include "cardiobo/learning/vae.hpp"
 
 namespace cardiobo::cpu {
 

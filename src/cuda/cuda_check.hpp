@@ -8,7 +8,7 @@
 
 #include <string>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo::cuda {
 

@@ -1,7 +1,7 @@
 // The measured peaks of a device, for the roofline ratios of `cardiobo bench` (DevicePeaks,
-// cardiobo/backend.hpp): device-to-device copy bandwidth and the float32 FMA rate.
+// cardiobo/forward/backend.hpp): device-to-device copy bandwidth and the float32 FMA rate.
 
-#include "cardiobo/backend_seam.hpp"
+#include "cardiobo/backend/seam.hpp"
 #include "cuda/cuda_check.hpp"
 #include "cuda/device_buffer.hpp"
 

@@ -1,4 +1,4 @@
-#include "cardiobo/backend_seam.hpp"
+#include "cardiobo/backend/seam.hpp"
 #include "cuda/cuda_check.hpp"
 #include "cuda/device_query.hpp"
 

@@ -1,5 +1,5 @@
 #pragma once
-// CUDA device facts the kernels' plans need beyond the seam's entry points (backend_seam.hpp).
+// CUDA device facts the kernels' plans need beyond the seam's entry points (backend/seam.hpp).
 
 namespace cardiobo::cuda {
 

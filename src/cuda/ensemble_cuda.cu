@@ -35,15 +35,15 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/backend.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/log.hpp"
-#include "cardiobo/progress.hpp"
-#include "cardiobo/sliced_operator.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/support/log.hpp"
+#include "cardiobo/support/progress.hpp"
+#include "cardiobo/forward/sliced_operator.hpp"
 #include "cuda/cuda_check.hpp"
 #include "cuda/device_buffer.hpp"
 #include "cuda/device_query.hpp"
-#include "cardiobo/backend_seam.hpp"
+#include "cardiobo/backend/seam.hpp"
 #include "cuda/ensemble_run_kernels.cuh"
 #include "cuda/ensemble_views.cuh"
 #include "cuda/step_dense_tiles.cuh"

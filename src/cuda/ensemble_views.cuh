@@ -11,8 +11,8 @@
 #include <cstdint>
 #include <utility>
 
-#include "cardiobo/aliev_panfilov_math.hpp"
-#include "cardiobo/sliced_operator.hpp"
+#include "cardiobo/forward/aliev_panfilov_math.hpp"
+#include "cardiobo/forward/sliced_operator.hpp"
 #include "cuda/device_buffer.hpp"
 
 namespace cardiobo::cuda::detail {

@@ -2,8 +2,8 @@
 // when CARDIOBO_CUDA is off): no device is visible, and asking for one is the single DeviceError
 // of a missing backend, so backend-neutral code needs no preprocessor branch.
 
-#include "cardiobo/backend_seam.hpp"
-#include "cardiobo/device.hpp"
+#include "cardiobo/backend/seam.hpp"
+#include "cardiobo/support/device.hpp"
 
 namespace cardiobo::cuda {
 

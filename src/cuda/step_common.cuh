@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-#include "cardiobo/aliev_panfilov_math.hpp"
+#include "cardiobo/forward/aliev_panfilov_math.hpp"
 #include "cuda/ensemble_views.cuh"
 
 namespace cardiobo::cuda::detail {

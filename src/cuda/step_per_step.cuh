@@ -8,7 +8,7 @@
 #include <string>
 #include <type_traits>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cuda/ensemble_views.cuh"
 #include "cuda/step_rules.hpp"
 

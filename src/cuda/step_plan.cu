@@ -6,8 +6,8 @@
 #include <limits>
 #include <string>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/sliced_operator.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/sliced_operator.hpp"
 #include "cuda/device_query.hpp"
 #include "cuda/step_dense_tiles.cuh"
 #include "cuda/step_per_step.cuh"

@@ -9,7 +9,7 @@
 #include <string>
 #include <utility>
 
-#include "cardiobo/backend.hpp"
+#include "cardiobo/forward/backend.hpp"
 #include "cuda/ensemble_views.cuh"
 #include "cuda/step_resident.cuh"
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <type_traits>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cuda/cuda_check.hpp"
 #include "cuda/step_common.cuh"
 #include "cuda/step_resident.cuh"

@@ -32,10 +32,10 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/backend_seam.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/vae.hpp"
-#include "cardiobo/vae_math.hpp"
+#include "cardiobo/backend/seam.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/learning/vae.hpp"
+#include "cardiobo/learning/vae_math.hpp"
 #include "cuda/cuda_check.hpp"
 #include "cuda/device_buffer.hpp"
 #include "cuda/vae_kernels.cuh"

@@ -5,8 +5,8 @@
 
 #include <cstdint>
 
-#include "cardiobo/vae.hpp"
-#include "cardiobo/vae_math.hpp"
+#include "cardiobo/learning/vae.hpp"
+#include "cardiobo/learning/vae_math.hpp"
 #include "cuda/cuda_check.hpp"
 
 namespace cardiobo::cuda::vae_detail {

@@ -8,7 +8,7 @@
 #include <system_error>
 #include <unistd.h>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo {
 

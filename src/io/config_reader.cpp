@@ -8,7 +8,7 @@
 #include <set>
 #include <sstream>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo {
 

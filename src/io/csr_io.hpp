@@ -5,7 +5,7 @@
 #include <string>
 
 #include "cardiobo/io/hdf5.hpp"
-#include "cardiobo/meshfree.hpp"
+#include "cardiobo/forward/meshfree.hpp"
 
 namespace cardiobo {
 

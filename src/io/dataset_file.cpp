@@ -5,8 +5,8 @@
 #include <cmath>
 #include <string>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/dataset_file.hpp"
 #include "cardiobo/io/hdf5.hpp"

@@ -11,7 +11,7 @@
 #include <limits>
 #include <string_view>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "io/text_fields.hpp"

@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/surface_io.hpp"
 #include "io/surface_formats.hpp"

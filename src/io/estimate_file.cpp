@@ -11,8 +11,8 @@
 #include <filesystem>
 #include <limits>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/hash.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/support/hash.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"

@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo {
 

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"

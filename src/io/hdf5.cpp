@@ -11,8 +11,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/version.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/support/version.hpp"
 
 namespace cardiobo::h5 {
 

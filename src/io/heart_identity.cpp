@@ -4,8 +4,8 @@
 
 #include <string>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/hash.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/support/hash.hpp"
 #include "cardiobo/io/hdf5.hpp"
 
 namespace cardiobo {

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/heart_identity.hpp"

@@ -11,7 +11,7 @@
 #include <string_view>
 #include <system_error>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 
 namespace cardiobo {

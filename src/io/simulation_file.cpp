@@ -2,7 +2,7 @@
 
 #include <filesystem>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/estimate_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"

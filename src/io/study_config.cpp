@@ -9,7 +9,7 @@
 #include <functional>
 #include <set>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/config_reader.hpp"
 
 namespace cardiobo {

@@ -12,10 +12,10 @@
 #include <sstream>
 #include <utility>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
-#include "cardiobo/stats.hpp"
+#include "cardiobo/study/stats.hpp"
 
 namespace cardiobo {
 

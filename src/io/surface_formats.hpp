@@ -11,8 +11,8 @@
 #include <string_view>
 #include <vector>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/surface.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/surface.hpp"
 
 namespace cardiobo::surface_formats {
 

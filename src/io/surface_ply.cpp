@@ -10,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "io/surface_formats.hpp"
 #include "io/text_fields.hpp"
 

@@ -11,7 +11,7 @@
 #include <system_error>
 #include <vector>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo::text {
 

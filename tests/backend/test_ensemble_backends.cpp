@@ -14,10 +14,10 @@
 #include <random>
 #include <string>
 
-#include "cardiobo/aliev_panfilov.hpp"
-#include "cardiobo/backend.hpp"
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
+#include "cardiobo/forward/aliev_panfilov.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
 #include "chain_problem.hpp"
 #include "test_support.hpp"
 

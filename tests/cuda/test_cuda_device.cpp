@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/version.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/support/version.hpp"
 
 namespace cardiobo {
 namespace {

@@ -10,10 +10,10 @@
 #include <tuple>
 #include <random>
 
-#include "cardiobo/backend.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_config.hpp"

@@ -12,8 +12,8 @@
 #include <cmath>
 #include <random>
 
-#include "cardiobo/device.hpp"
-#include "cardiobo/vae.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/learning/vae.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

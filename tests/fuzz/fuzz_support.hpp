@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo::fuzz {
 

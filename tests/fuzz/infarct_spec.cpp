@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string>
 
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "fuzz_support.hpp"
 
 using namespace cardiobo;

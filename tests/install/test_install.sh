@@ -18,7 +18,7 @@ grep -q "(commit [0-9a-f]" "$scratch/version.txt" || { echo "test_install: --ver
 for installed in share/cardiobo/configs/simulation.yaml share/cardiobo/configs/hearts/patient1.yaml \
                  share/cardiobo/tools/plot_ecg.py share/cardiobo/jobs/estimate.slurm \
                  share/doc/cardiobo/README.md share/doc/cardiobo/LICENSE share/doc/cardiobo/CITATION.cff \
-                 share/doc/cardiobo/ecg-import.md include/cardiobo/estimator.hpp \
+                 share/doc/cardiobo/ecg-import.md include/cardiobo/inference/estimator.hpp \
                  lib/cmake/cardiobo/cardioboConfig.cmake; do
   [ -e "$prefix/$installed" ] || { echo "test_install: $installed not installed"; exit 1; }
 done

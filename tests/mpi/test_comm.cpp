@@ -8,11 +8,11 @@
 #include <cstdint>
 #include <vector>
 
-#include "cardiobo/comm.hpp"
-#include "cardiobo/dataset.hpp"
+#include "cardiobo/support/comm.hpp"
+#include "cardiobo/learning/dataset.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/geometry_config.hpp"
-#include "cardiobo/version.hpp"
+#include "cardiobo/support/version.hpp"
 
 namespace cardiobo {
 namespace {

@@ -1,4 +1,4 @@
-// Optimisation quality of the Bayesian-optimisation loop (include/cardiobo/bayes_opt.hpp) on the
+// Optimisation quality of the Bayesian-optimisation loop (include/cardiobo/inference/bayes_opt.hpp) on the
 // standard test functions (docs/bayes-opt.md): Branin–Hoo (minimum 0.397887) and Hartmann-6
 // (minimum −3.32237), medians over 10 seeds, q = 1 and q = 4 (Kriging believer). The figures
 // these tests print are recorded in docs/bayes-opt.md ("Measured quality").
@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "bayes_opt_functions.hpp"
-#include "cardiobo/bayes_opt.hpp"
-#include "cardiobo/stats.hpp"
+#include "cardiobo/inference/bayes_opt.hpp"
+#include "cardiobo/study/stats.hpp"
 
 namespace cardiobo {
 namespace {

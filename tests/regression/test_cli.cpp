@@ -10,11 +10,11 @@
 #include <vector>
 #include <sstream>
 
-#include "cardiobo/device.hpp"
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
-#include "cardiobo/version.hpp"
+#include "cardiobo/support/version.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

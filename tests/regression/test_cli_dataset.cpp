@@ -10,9 +10,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "cardiobo/dataset.hpp"
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/heart_identity.hpp"
+#include "cardiobo/learning/dataset.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
 #include "cardiobo/io/dataset_file.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"

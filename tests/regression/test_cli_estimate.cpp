@@ -18,13 +18,13 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "cardiobo/backend.hpp"
-#include "cardiobo/bayes_opt.hpp"
-#include "cardiobo/ecg_import.hpp"
-#include "cardiobo/forward_config.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/heart_identity.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/inference/bayes_opt.hpp"
+#include "cardiobo/forward/ecg_import.hpp"
+#include "cardiobo/forward/forward_config.hpp"
+#include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/estimate_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
@@ -33,7 +33,7 @@
 #include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
-#include "cardiobo/measurement.hpp"
+#include "cardiobo/forward/measurement.hpp"
 #include "estimate_fixture.hpp"
 #include "test_support.hpp"
 

@@ -19,15 +19,15 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/heart_identity.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/simulation_file.hpp"
-#include "cardiobo/version.hpp"
+#include "cardiobo/support/version.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

@@ -6,13 +6,13 @@
 #include <cmath>
 #include <filesystem>
 
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
-#include "cardiobo/measurement.hpp"
+#include "cardiobo/forward/measurement.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

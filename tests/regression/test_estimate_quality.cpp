@@ -21,11 +21,11 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/estimate.hpp"
+#include "cardiobo/inference/estimate.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
-#include "cardiobo/measurement.hpp"
+#include "cardiobo/forward/measurement.hpp"
 #include "estimate_fixture.hpp"
 #include "test_support.hpp"
 

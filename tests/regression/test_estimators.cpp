@@ -11,18 +11,18 @@
 #include <map>
 #include <set>
 
-#include "cardiobo/backend.hpp"
-#include "cardiobo/cluster_tree.hpp"
-#include "cardiobo/device.hpp"
-#include "cardiobo/estimator.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/geometry/cluster_tree.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/inference/estimator.hpp"
+#include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
-#include "cardiobo/metrics.hpp"
-#include "cardiobo/study.hpp"
+#include "cardiobo/inference/metrics.hpp"
+#include "cardiobo/study/study.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

@@ -8,9 +8,9 @@
 #include <cmath>
 #include <cstdio>
 
-#include "cardiobo/calibration.hpp"
-#include "cardiobo/forward_model.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/forward/calibration.hpp"
+#include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_config.hpp"

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "estimate_fixture.hpp"
 #include "test_support.hpp"

@@ -7,14 +7,14 @@
 #include <cstring>
 #include <map>
 
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/forward_model.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/forward_model.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
-#include "cardiobo/study_runner.hpp"
+#include "cardiobo/study/study_runner.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

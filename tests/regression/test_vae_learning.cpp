@@ -9,8 +9,8 @@
 
 #include <random>
 
-#include "cardiobo/metrics.hpp"
-#include "cardiobo/vae.hpp"
+#include "cardiobo/inference/metrics.hpp"
+#include "cardiobo/learning/vae.hpp"
 
 namespace cardiobo {
 namespace {

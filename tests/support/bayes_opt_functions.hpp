@@ -8,7 +8,7 @@
 #include <cmath>
 #include <functional>
 
-#include "cardiobo/bayes_opt.hpp"
+#include "cardiobo/inference/bayes_opt.hpp"
 
 namespace cardiobo::test {
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "cardiobo/backend.hpp"
+#include "cardiobo/forward/backend.hpp"
 
 namespace cardiobo::test {
 

@@ -11,7 +11,7 @@
 #include <string>
 #include <unistd.h>
 
-#include "cardiobo/bayes_opt.hpp"
+#include "cardiobo/inference/bayes_opt.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "test_support.hpp"
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/vae.hpp"
+#include "cardiobo/learning/vae.hpp"
 
 namespace cardiobo::test {
 

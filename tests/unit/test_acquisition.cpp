@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/acquisition.hpp: EI against its closed form (hand value) and Monte
+// Tests of include/cardiobo/inference/acquisition.hpp: EI against its closed form (hand value) and Monte
 // Carlo; log-EI against log(EI) where EI is representable, finite and monotone in the mean where
 // EI underflows; log h' against finite differences; the target τ(z) = f⁺ + ε(z) of every variant
 // against the direct formula of the paper (§3.2); ∇ log EI against finite differences; the
@@ -13,10 +13,10 @@
 #include <memory>
 #include <random>
 
-#include "cardiobo/acquisition.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/gp.hpp"
-#include "cardiobo/latent_prior.hpp"
+#include "cardiobo/inference/acquisition.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/inference/gp.hpp"
+#include "cardiobo/learning/latent_prior.hpp"
 
 namespace cardiobo {
 namespace {

@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <vector>
 
-#include "cardiobo/aliev_panfilov.hpp"
-#include "cardiobo/forward_config.hpp"
+#include "cardiobo/forward/aliev_panfilov.hpp"
+#include "cardiobo/forward/forward_config.hpp"
 
 namespace cardiobo {
 namespace {

@@ -1,4 +1,4 @@
-// Tests of the loop mechanics of include/cardiobo/bayes_opt.hpp (the optimisation quality is in
+// Tests of the loop mechanics of include/cardiobo/inference/bayes_opt.hpp (the optimisation quality is in
 // tests/regression/test_bayes_opt.cpp): the order initial design → GP rounds, batch sizes at the
 // end of the budget, determinism per seed, resuming from a saved state (bit-identical trace, as
 // docs/bayes-opt.md requires), the prior sampler (moments against the mixture), and refusal of bad
@@ -12,8 +12,8 @@
 #include <string>
 
 #include "bayes_opt_functions.hpp"
-#include "cardiobo/bayes_opt.hpp"
-#include "cardiobo/error.hpp"
+#include "cardiobo/inference/bayes_opt.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo {
 namespace {

@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/bem.hpp: the de Munck linear solid-angle weights, the collocation
+// Tests of include/cardiobo/forward/bem.hpp: the de Munck linear solid-angle weights, the collocation
 // matrix's row sums, the deflated solve and the homogeneous-sphere reference.
 //
 // Independent references:
@@ -28,9 +28,9 @@
 #include <utility>
 #include <vector>
 
-#include "cardiobo/bem.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/surface.hpp"
+#include "cardiobo/forward/bem.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/surface.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

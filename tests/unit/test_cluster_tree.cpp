@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/cluster_tree.hpp: the average-linkage tree against a tree built by hand
+// Tests of include/cardiobo/geometry/cluster_tree.hpp: the average-linkage tree against a tree built by hand
 // and against a naive greedy clustering written here (average of all point-to-point distances,
 // recomputed from the points at every step, no Lance–Williams), plus the tree's invariants.
 
@@ -13,8 +13,8 @@
 #include <utility>
 #include <vector>
 
-#include "cardiobo/cluster_tree.hpp"
-#include "cardiobo/error.hpp"
+#include "cardiobo/geometry/cluster_tree.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo {
 namespace {

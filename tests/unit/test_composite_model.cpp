@@ -1,4 +1,4 @@
-// The composite objective's PCA-GP model (include/cardiobo/composite_model.hpp) on a hand-made
+// The composite objective's PCA-GP model (include/cardiobo/inference/composite_model.hpp) on a hand-made
 // problem whose output is linear in z, so every answer is known.
 
 #include <gtest/gtest.h>
@@ -6,8 +6,8 @@
 #include <cmath>
 #include <random>
 
-#include "cardiobo/composite_model.hpp"
-#include "cardiobo/error.hpp"
+#include "cardiobo/inference/composite_model.hpp"
+#include "cardiobo/support/error.hpp"
 
 namespace cardiobo {
 namespace {

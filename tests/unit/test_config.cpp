@@ -21,8 +21,8 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/geometry_config.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/geometry_config.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/geometry_config.hpp"
 #include "test_support.hpp"

@@ -20,11 +20,11 @@
 #include <random>
 #include <set>
 
-#include "cardiobo/dataset.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/heart_identity.hpp"
-#include "cardiobo/infarct.hpp"
+#include "cardiobo/learning/dataset.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/dataset_file.hpp"
 #include "cardiobo/io/geometry_config.hpp"

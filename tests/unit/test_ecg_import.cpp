@@ -9,9 +9,9 @@
 #include <limits>
 #include <random>
 
-#include "cardiobo/ecg_import.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/heart_identity.hpp"
+#include "cardiobo/forward/ecg_import.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
 
 namespace cardiobo {
 namespace {

@@ -5,8 +5,8 @@
 
 #include <cmath>
 
-#include "cardiobo/backend.hpp"
-#include "cardiobo/device.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/support/device.hpp"
 #include "chain_problem.hpp"
 #include "test_support.hpp"
 

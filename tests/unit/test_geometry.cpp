@@ -11,7 +11,7 @@
 #include <random>
 #include <set>
 
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/geometry_config.hpp"
 #include "test_support.hpp"

@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/gp.hpp: the Matérn 5/2 kernel (hand-computed values), the log marginal
+// Tests of include/cardiobo/inference/gp.hpp: the Matérn 5/2 kernel (hand-computed values), the log marginal
 // likelihood and its gradient (central finite differences), the posterior for one and two points
 // (closed form, Rasmussen & Williams 2006 eq. 2.25–2.26), the multi-start fit (brute-force grid
 // search of the hyperparameters, coarse then refined), the bordered-Cholesky update (a full
@@ -12,8 +12,8 @@
 #include <limits>
 #include <random>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/gp.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/inference/gp.hpp"
 
 namespace cardiobo {
 namespace {

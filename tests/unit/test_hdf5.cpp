@@ -20,11 +20,11 @@
 #include <type_traits>
 #include <vector>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
-#include "cardiobo/types.hpp"
-#include "cardiobo/version.hpp"
+#include "cardiobo/support/types.hpp"
+#include "cardiobo/support/version.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

@@ -9,8 +9,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/geometry_config.hpp"
 #include "cardiobo/io/opencarp.hpp"

@@ -1,5 +1,5 @@
 // The posterior sampler, the residual's effective sample count and P(infarct)
-// (include/cardiobo/latent_posterior.hpp) against analytic answers.
+// (include/cardiobo/inference/latent_posterior.hpp) against analytic answers.
 
 #include <gtest/gtest.h>
 
@@ -7,9 +7,9 @@
 #include <Eigen/LU>
 #include <random>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/latent_posterior.hpp"
-#include "cardiobo/metrics.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/inference/latent_posterior.hpp"
+#include "cardiobo/inference/metrics.hpp"
 
 namespace cardiobo {
 namespace {

@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/latent_prior.hpp: the KL divergence between Gaussians (hand-computed
+// Tests of include/cardiobo/learning/latent_prior.hpp: the KL divergence between Gaussians (hand-computed
 // values, Monte-Carlo), the Post-1 prior (the paper's closed-form moments, Monte-Carlo sampling of
 // the aggregate posterior), Bregman k-means for Post-K (monotone objective, determinism, recovery
 // of separated blobs, K = 1 and K ≥ n, empty clusters, underflowing variances), the mixture
@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/latent_prior.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/learning/latent_prior.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

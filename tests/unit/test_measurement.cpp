@@ -6,9 +6,9 @@
 #include <cmath>
 #include <limits>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/measurement_file.hpp"
-#include "cardiobo/measurement.hpp"
+#include "cardiobo/forward/measurement.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/meshfree.hpp: MLS shape functions (partition of unity, linear
+// Tests of include/cardiobo/forward/meshfree.hpp: MLS shape functions (partition of unity, linear
 // reproduction, gradients against finite differences), the background quadrature (exact cover of
 // a box, Gauss exactness), and the assembled EFG operators (symmetry, K·1 = 0, PSD, the energy of
 // linear fields, anisotropy, the gradient operator, the patch test, determinism across threads).
@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/meshfree.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/meshfree.hpp"
 
 namespace cardiobo {
 namespace {

@@ -4,8 +4,8 @@
 
 #include <random>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/metrics.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/inference/metrics.hpp"
 
 namespace cardiobo {
 namespace {

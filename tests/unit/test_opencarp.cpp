@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/opencarp.hpp"
 #include "test_support.hpp"
 

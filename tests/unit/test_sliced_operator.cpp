@@ -8,8 +8,8 @@
 #include <random>
 #include <utility>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/sliced_operator.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/forward/sliced_operator.hpp"
 
 namespace cardiobo {
 namespace {

@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/stats.hpp, each against a reference computed without the code under
+// Tests of include/cardiobo/study/stats.hpp, each against a reference computed without the code under
 // test: the Student-t CDF against Simpson integration of its density and the closed forms of
 // ν = 1 and ν = 2; I_x(a, b) against its elementary special cases; the paired t test against
 // hand arithmetic; the exact signed-rank p against enumeration of all 2^n sign assignments and
@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/stats.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/study/stats.hpp"
 
 namespace cardiobo {
 namespace {

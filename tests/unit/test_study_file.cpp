@@ -8,8 +8,8 @@
 #include <limits>
 #include <sstream>
 
-#include "cardiobo/error.hpp"
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/study_file.hpp"
 #include "test_support.hpp"

@@ -1,4 +1,4 @@
-// Tests of include/cardiobo/surface.hpp and io/surface_io.hpp: topology census, volume and area, winding number,
+// Tests of include/cardiobo/geometry/surface.hpp and io/surface_io.hpp: topology census, volume and area, winding number,
 // closest point, ray casting, the .obj/.ply/.vtk readers and writers and the electrode CSV.
 // Meshes are built here (a cube, a subdivided icosahedron projected to a sphere) so that every
 // expected value comes from an independent analytic or brute-force reference.
@@ -20,9 +20,9 @@
 #include <utility>
 #include <vector>
 
-#include "cardiobo/error.hpp"
+#include "cardiobo/support/error.hpp"
 #include "cardiobo/io/surface_io.hpp"
-#include "cardiobo/surface.hpp"
+#include "cardiobo/geometry/surface.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

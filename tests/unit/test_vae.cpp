@@ -9,10 +9,10 @@
 #include <cstdio>
 #include <random>
 
-#include "cardiobo/counter_rng.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/metrics.hpp"
-#include "cardiobo/vae.hpp"
+#include "cardiobo/support/counter_rng.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/inference/metrics.hpp"
+#include "cardiobo/learning/vae.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {

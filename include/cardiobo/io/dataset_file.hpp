@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "cardiobo/dataset.hpp"
+#include "cardiobo/learning/dataset.hpp"
 
 namespace cardiobo {
 

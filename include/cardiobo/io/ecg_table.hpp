@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/ecg_import.hpp"
+#include "cardiobo/forward/ecg_import.hpp"
 
 namespace cardiobo {
 

@@ -11,10 +11,10 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/bayes_opt.hpp"
-#include "cardiobo/estimate.hpp"
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/heart_identity.hpp"
+#include "cardiobo/inference/bayes_opt.hpp"
+#include "cardiobo/inference/estimate.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
 
 namespace cardiobo {
 

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "cardiobo/forward_config.hpp"
+#include "cardiobo/forward/forward_config.hpp"
 #include "cardiobo/io/config_reader.hpp"
 
 namespace cardiobo {

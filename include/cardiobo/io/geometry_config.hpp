@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "cardiobo/geometry_config.hpp"
+#include "cardiobo/geometry/geometry_config.hpp"
 #include "cardiobo/io/config_reader.hpp"
 
 namespace cardiobo {

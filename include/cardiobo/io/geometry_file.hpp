@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 
 namespace cardiobo {
 

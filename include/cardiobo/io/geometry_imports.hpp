@@ -3,7 +3,7 @@
 /// @brief The files a geometry config's import section names, read for build_geometry
 ///        (geometry.hpp).
 
-#include "cardiobo/geometry.hpp"
+#include "cardiobo/geometry/geometry.hpp"
 
 namespace cardiobo {
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/types.hpp"
+#include "cardiobo/support/types.hpp"
 
 namespace cardiobo::h5 {
 

@@ -3,7 +3,7 @@
 /// @brief A HeartIdentity (heart_identity.hpp) in a file's /meta group, and the wrong-heart check
 ///        on reading.
 
-#include "cardiobo/heart_identity.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
 
 namespace cardiobo {
 

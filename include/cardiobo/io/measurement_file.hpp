@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "cardiobo/measurement.hpp"
+#include "cardiobo/forward/measurement.hpp"
 
 namespace cardiobo {
 

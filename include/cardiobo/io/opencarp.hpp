@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/tet_mesh.hpp"
+#include "cardiobo/geometry/tet_mesh.hpp"
 
 namespace cardiobo {
 

@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "cardiobo/forward_model.hpp"
+#include "cardiobo/forward/forward_model.hpp"
 
 namespace cardiobo {
 

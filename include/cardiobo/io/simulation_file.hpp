@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/backend.hpp"
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/heart_identity.hpp"
+#include "cardiobo/forward/backend.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
 
 namespace cardiobo {
 

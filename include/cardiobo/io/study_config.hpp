@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "cardiobo/study.hpp"
+#include "cardiobo/study/study.hpp"
 
 namespace cardiobo {
 

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/geometry.hpp"
-#include "cardiobo/study.hpp"
-#include "cardiobo/study_runner.hpp"
+#include "cardiobo/geometry/geometry.hpp"
+#include "cardiobo/study/study.hpp"
+#include "cardiobo/study/study_runner.hpp"
 
 namespace cardiobo {
 

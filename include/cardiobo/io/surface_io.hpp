@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "cardiobo/surface.hpp"
+#include "cardiobo/geometry/surface.hpp"
 
 namespace cardiobo {
 

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/heart_identity.hpp"
-#include "cardiobo/latent_prior.hpp"
-#include "cardiobo/vae.hpp"
+#include "cardiobo/geometry/heart_identity.hpp"
+#include "cardiobo/learning/latent_prior.hpp"
+#include "cardiobo/learning/vae.hpp"
 
 namespace cardiobo {
 
