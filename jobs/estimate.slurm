@@ -1,6 +1,6 @@
 #!/bin/bash
 # Stage 5: BO-VAE estimates of θ (`cardiobo estimate`), one per measured ECG, each on
-# CARDIOBO_RANKS MPI ranks with a GPU each: rank 0 runs the optimiser and every rank simulates its
+# CARDIOBO_RANKS MPI ranks with a GPU each: every rank runs the same optimiser and simulates its
 # share of each batch of --batch points, so the batch is the number of ranks unless CARDIOBO_BATCH
 # says otherwise (a batch smaller than the ranks leaves ranks idle). The estimate of
 # <folder>/measured.h5 is <folder>/<CARDIOBO_ESTIMATE_NAME>.h5 (+ .xdmf).

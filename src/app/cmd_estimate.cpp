@@ -1,7 +1,8 @@
-// cardiobo estimate: reads the heart, VAE, ECG and options, builds the objective on every rank, hands
-// rank 0 to the library's estimation driver (run_estimation, estimate.hpp) with a checkpoint file as
-// its sink, and writes the result (trace, best θ, metrics against a known θ) as an estimate file +
-// XDMF. docs/estimate.md describes the command.
+// cardiobo estimate: reads the heart, VAE, ECG and options on every rank, runs the library's
+// estimation (run_estimation, estimate.hpp: one task of the estimation driver every study uses) on
+// every rank with the ranks sharing each batch's simulations, rank 0 writing the checkpoint file,
+// and writes the result (trace, best θ, metrics against a known θ) as an estimate file + XDMF.
+// docs/estimate.md describes the command.
 
 #include <spdlog/spdlog.h>
 
@@ -17,6 +18,8 @@
 #include "cardiobo/forward/ecg_import.hpp"
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/inference/estimate.hpp"
+#include "cardiobo/inference/estimator.hpp"
+#include "cardiobo/forward/rank_shared_simulator.hpp"
 #include "cardiobo/forward/forward_model.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/estimate_file.hpp"
@@ -36,15 +39,9 @@ struct EstimateCommandOptions {
   CommonOptions common;
   std::string heart_file, vae_file, ecg_file, truth_file, output;
   std::string acquisition = "ei-post1";
-  long budget = 105;
-  long initial = 0;
-  long batch = 1;
-  std::uint64_t seed = 1;
+  EstimateOptions estimate;  ///< the flags' values; the acquisition parsed and n0 resolved at set-up
   bool resume = false;
   bool uncertainty = true;
-  long gp_refit_every = EstimateOptions{}.gp_refit_every;
-  long gp_random_starts = EstimateOptions{}.gp_random_starts;
-  double gp_noise_min = EstimateOptions{}.gp_noise_min;
 };
 
 std::string checkpoint_path(const std::string& output) { return output + ".checkpoint.h5"; }
@@ -56,10 +53,11 @@ constexpr std::uint64_t kUncertaintySeedPurpose = 0x554e43;
 struct Setup {
   EstimationPlan plan;
   Geometry geometry;
+  VaeNormalisation normalisation;
+  MatrixRM measured;  ///< T × L, mV
   std::unique_ptr<VaeEngine> decoder;
-  std::unique_ptr<EnsembleSimulator> simulator;
-  std::unique_ptr<LatentObjective> objective;
-  std::optional<EstimateCheckpoint> checkpoint;  ///< rank 0, --resume
+  std::unique_ptr<EnsembleSimulator> simulator;  ///< this rank's own
+  std::optional<EstimateCheckpoint> checkpoint;  ///< --resume: rank 0's read, the others' sent (share_checkpoint)
 };
 
 std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Communicator& comm, const Device& device) {
@@ -67,16 +65,13 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
   const ForwardConfig config =
       read_forward_config(load_config(command.common, overrides_of(command.common), DefaultConfig::Simulation));
   EstimateOptions& options = setup->plan.options;
+  options = command.estimate;
   options.acquisition = parse_acquisition_kind(command.acquisition);
-  options.budget = command.budget;
-  options.batch_size = command.batch;
-  options.seed = command.seed;
-  options.gp_refit_every = command.gp_refit_every;
-  options.gp_random_starts = command.gp_random_starts;
-  options.gp_noise_min = command.gp_noise_min;
-  if (command.budget < 1) throw InputError("--budget " + std::to_string(command.budget) + ": must be at least 1");
-  if (command.batch < 1) throw InputError("--batch " + std::to_string(command.batch) + ": must be at least 1");
-  if (command.initial < 0) throw InputError("--initial " + std::to_string(command.initial) + ": must be at least 1");
+  if (options.budget < 1) throw InputError("--budget " + std::to_string(options.budget) + ": must be at least 1");
+  if (options.batch_size < 1) throw InputError("--batch " + std::to_string(options.batch_size) + ": must be at least 1");
+  if (options.initial_points < 0) {
+    throw InputError("--initial " + std::to_string(options.initial_points) + ": must be at least 1");
+  }
 
   if (comm.is_root()) {
     refuse_outputs_over_inputs({command.output, checkpoint_path(command.output), xdmf_beside(command.output)},
@@ -102,7 +97,7 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
     throw InputError(command.vae_file + ": /priors: missing (a training checkpoint); finish `cardiobo train` first");
   }
   const long d = vae.state.architecture.latent;
-  options.initial_points = command.initial > 0 ? command.initial : default_initial_points(d);
+  if (options.initial_points == 0) options.initial_points = default_initial_points(d);
   if (options.budget < options.initial_points) {
     throw InputError("--budget " + std::to_string(options.budget) + ": smaller than the initial design of " +
                      std::to_string(options.initial_points) + " points (--initial)");
@@ -166,8 +161,8 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
   setup->decoder = make_vae_engine(device, vae.state.architecture, Precision::Float32, vae.adam);
   setup->decoder->set_parameters(vae.state.parameters);
   setup->simulator = make_ensemble_simulator(device, problem, Precision::Float32);
-  setup->objective = std::make_unique<LatentObjective>(*setup->decoder, vae.state.normalisation, *setup->simulator,
-                                                      measurement.ecg);
+  setup->normalisation = vae.state.normalisation;
+  setup->measured = measurement.ecg;
   return setup;
 }
 
@@ -201,54 +196,83 @@ std::unique_ptr<Setup> set_up_everywhere(const EstimateCommandOptions& command, 
   return setup;
 }
 
+/// Rank 0's checkpoint to every rank: each runs the same estimator, so each replays the same
+/// evaluations from the BO state and carries the same θ summaries (the times stay on rank 0).
+void share_checkpoint(const Communicator& comm, std::optional<EstimateCheckpoint>& checkpoint, long dimension) {
+  if (comm.size() == 1) return;
+  std::vector<double> header = {0.0, 0.0, 0.0};
+  if (comm.is_root() && checkpoint) {
+    header = {1.0, static_cast<double>(checkpoint->state.evaluations()), static_cast<double>(checkpoint->state.iterations)};
+  }
+  comm.broadcast(header);
+  if (header[0] == 0.0) return;
+  const long n = static_cast<long>(header[1]), iterations = static_cast<long>(header[2]), width = dimension + 2;
+  std::vector<double> payload(static_cast<size_t>(n * (dimension + 5) + iterations * width));
+  if (comm.is_root()) {
+    const BayesOptState& s = checkpoint->state;
+    payload.assign(s.points.data(), s.points.data() + n * dimension);
+    payload.insert(payload.end(), s.values.data(), s.values.data() + n);
+    for (long i : s.point_iteration) payload.push_back(static_cast<double>(i));
+    payload.insert(payload.end(), s.hyperparameters.data(), s.hyperparameters.data() + iterations * width);
+    for (const ThetaSummary& summary : checkpoint->summaries) {
+      payload.insert(payload.end(), {summary.infarct_fraction, summary.mean_theta, summary.threshold});
+    }
+  }
+  comm.broadcast(payload);
+  if (comm.is_root()) return;
+  checkpoint.emplace();
+  BayesOptState& s = checkpoint->state;
+  const double* at = payload.data();
+  s.points = Eigen::Map<const MatrixRM>(at, n, dimension);
+  at += n * dimension;
+  s.values = Eigen::Map<const Eigen::VectorXd>(at, n);
+  at += n;
+  for (long i = 0; i < n; ++i) s.point_iteration.push_back(static_cast<long>(*at++));
+  s.hyperparameters = Eigen::Map<const MatrixRM>(at, iterations, width);
+  at += iterations * width;
+  s.iterations = iterations;
+  for (long i = 0; i < n; ++i, at += 3) checkpoint->summaries.push_back({at[0], at[1], at[2]});
+}
+
 int run_estimate(const EstimateCommandOptions& command, const Device& device) {
   const auto start = std::chrono::steady_clock::now();
   const Communicator comm = Communicator::world();
   std::unique_ptr<Setup> setup = set_up_everywhere(command, comm, device);
   if (!setup) return 1;
-  LatentObjective& objective = *setup->objective;
-  DistributedObjective distributed(comm, [&objective](const MatrixRM& points, long first, long count) {
-    return objective.evaluate(points, first, count);
-  });
-  if (!comm.is_root()) {
-    distributed.serve();
-    return 0;
-  }
-
   const EstimationPlan& plan = setup->plan;
   const EstimateOptions& options = plan.options;
+  const long d = plan.bo.box.dimension();
+  share_checkpoint(comm, setup->checkpoint, d);
+  // Every rank runs the same estimator; each simulates its share of every batch.
+  const std::unique_ptr<EnsembleSimulator> simulator = make_rank_shared_simulator(comm, *setup->simulator);
   if (setup->checkpoint) {
     spdlog::info("resuming from {}: {} evaluations in {} iterations done", checkpoint_path(command.output),
                  setup->checkpoint->state.evaluations(), setup->checkpoint->state.iterations);
   }
   spdlog::info("estimating θ on {} nodes from {} ({} samples × {} leads): d = {}, {}, budget {}, n0 {}, q {}, {} rank(s); "
                "simulator {}, decoder {}",
-               setup->geometry.heart.size(), command.ecg_file, objective.samples(), objective.leads(),
-               plan.bo.box.dimension(), acquisition_kind_name(options.acquisition), options.budget,
-               plan.bo.initial_points, options.batch_size, comm.size(), setup->simulator->description(),
-               setup->decoder->description());
+               setup->geometry.heart.size(), command.ecg_file, setup->measured.rows(), setup->measured.cols(), d,
+               acquisition_kind_name(options.acquisition), options.budget, plan.bo.initial_points, options.batch_size,
+               comm.size(), setup->simulator->description(), setup->decoder->description());
 
-  EstimateResult result;
-  try {
-    const std::string checkpoint_file = checkpoint_path(command.output);
-    result = run_estimation(plan, distributed_evaluator(distributed, objective), setup->checkpoint,
-                            [&checkpoint_file](const EstimateCheckpoint& checkpoint) {
-                              write_estimate_checkpoint(checkpoint_file, checkpoint);
-                            });
-    distributed.stop();
-  } catch (...) {
-    distributed.stop();
-    throw;
-  }
+  const std::string checkpoint_file = checkpoint_path(command.output);
+  EstimateResult result = run_estimation(plan, *setup->decoder, setup->normalisation, *simulator, setup->measured,
+                                         setup->checkpoint, [&](const EstimateCheckpoint& checkpoint) {
+                                           if (comm.is_root()) write_estimate_checkpoint(checkpoint_file, checkpoint);
+                                         });
+  if (!comm.is_root()) return 0;
   if (command.uncertainty && result.state.evaluations() >= 2) {
     // The residual of the best fit sets the likelihood's scale and its effective sample count.
     const auto began = std::chrono::steady_clock::now();
+    // Rank 0's own simulator: the other ranks have finished.
     const SimulationResult best = setup->simulator->run(MatrixRM(result.best_theta));
     LatentUncertaintyOptions uncertainty;
     uncertainty.chain.seed = derive_seed(options.seed, kUncertaintySeedPurpose);
-    result.uncertainty = latent_uncertainty(result.state.points, result.state.values,
-                                            objective.measured() - best.ecg_of(0),
-                                            [&objective](const MatrixRM& z) { return objective.decode(z); }, uncertainty);
+    VaeEngine& decoder = *setup->decoder;
+    const VaeNormalisation& normalisation = setup->normalisation;
+    result.uncertainty = latent_uncertainty(
+        result.state.points, result.state.values, setup->measured - best.ecg_of(0),
+        [&decoder, &normalisation](const MatrixRM& z) { return decode_theta(decoder, normalisation, z); }, uncertainty);
     spdlog::info("uncertainty: P(infarct) from {} posterior samples (n_eff {:.0f}, acceptance {:.2f}) in {:.1f} s",
                  result.uncertainty->samples, result.uncertainty->effective_samples, result.uncertainty->acceptance,
                  seconds_since(began));
@@ -263,7 +287,6 @@ int run_estimate(const EstimateCommandOptions& command, const Device& device) {
   result.times.io_s += seconds_since(mark);
   result.times.total_s = earlier_total_s + seconds_since(start);
 
-  const long d = plan.bo.box.dimension();
   spdlog::info("best f = {:.6g} after {} evaluations at z = [{:.4f}]; estimated infarct {:.1f}% of nodes",
                result.best_value, result.state.evaluations(),
                fmt::join(result.best_z.data(), result.best_z.data() + d, ", "),
@@ -296,23 +319,23 @@ Runner register_estimate(CLI::App& app) {
   command->add_option("--acquisition", options->acquisition, "ei, ei-iso, ei-post1 or ei-postK")
       ->check(CLI::IsMember({"ei", "ei-iso", "ei-post1", "ei-postK"}))
       ->capture_default_str();
-  command->add_option("--budget", options->budget, "Model evaluations in all, the initial design included")
+  command->add_option("--budget", options->estimate.budget, "Model evaluations in all, the initial design included")
       ->capture_default_str();
-  command->add_option("--initial", options->initial,
+  command->add_option("--initial", options->estimate.initial_points,
                       "Initial design points drawn from the Post-1 prior (default 5 for d <= 2, 10 otherwise)");
-  command->add_option("--batch", options->batch, "Proposals per iteration (Kriging believer), simulated together")
+  command->add_option("--batch", options->estimate.batch_size, "Proposals per iteration (Kriging believer), simulated together")
       ->capture_default_str();
-  command->add_option("--seed", options->seed, "Seed of the initial design and the optimiser")->capture_default_str()->check(seed_range());
-  command->add_option("--gp-refit-every", options->gp_refit_every,
+  command->add_option("--seed", options->estimate.seed, "Seed of the initial design and the optimiser")->capture_default_str()->check(seed_range());
+  command->add_option("--gp-refit-every", options->estimate.gp_refit_every,
                       "Fit the GP's hyperparameters from several starts every N iterations (1: after every "
                       "observation); in between, a local re-fit from the last optimum")
       ->check(CLI::Range(1L, 1'000'000L))
       ->capture_default_str();
-  command->add_option("--gp-random-starts", options->gp_random_starts,
+  command->add_option("--gp-random-starts", options->estimate.gp_random_starts,
                       "Quasi-random starts of each multi-start fit, besides the default and the last fit")
       ->check(CLI::Range(0L, 1000L))
       ->capture_default_str();
-  command->add_option("--gp-noise-min", options->gp_noise_min,
+  command->add_option("--gp-noise-min", options->estimate.gp_noise_min,
                       "Lower bound of the GP's noise variance σ_n² (the misfit standardised)")
       ->check(CLI::Range(1e-12, 0.05))
       ->capture_default_str();

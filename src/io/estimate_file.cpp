@@ -18,6 +18,7 @@
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/heart_identity.hpp"
 #include "cardiobo/io/xdmf.hpp"
+#include "io/uncertainty_group.hpp"
 
 namespace cardiobo {
 
@@ -314,16 +315,7 @@ void write_estimate(const std::string& path, const Geometry& geometry, const Est
     }
 
     if (result.uncertainty) {
-      const LatentUncertainty& u = *result.uncertainty;
-      file.create_group("/uncertainty");
-      file.write("/uncertainty/infarct_probability",
-                 std::vector<double>(u.infarct_probability.data(), u.infarct_probability.data() + n));
-      file.set_attribute("/uncertainty/infarct_probability", "definition",
-                         std::string("P(theta >= its Otsu threshold) over posterior samples of z, per node"));
-      file.set_attribute("/uncertainty", "effective_samples", u.effective_samples);
-      file.set_attribute("/uncertainty", "best_misfit", u.best_misfit);
-      file.set_attribute("/uncertainty", "acceptance", u.acceptance);
-      file.set_attribute("/uncertainty", "samples", static_cast<std::int64_t>(u.samples));
+      write_uncertainty_group(file, "/uncertainty", *result.uncertainty);
       xdmf.add_attribute("heart", "infarct_probability", "/uncertainty/infarct_probability", XdmfNumber::Float64);
     }
 

@@ -16,6 +16,7 @@
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/study/stats.hpp"
+#include "io/uncertainty_group.hpp"
 
 namespace cardiobo {
 
@@ -87,18 +88,7 @@ void write_run_body(h5::File& file, const std::string& group, const StudyRun& ru
     file.set_attribute(group + "/theta", "best_value", r.best_value);
   }
   if (!r.hierarchy.empty()) write_hierarchy(file, group + "/hierarchy", r.hierarchy);
-  if (run.uncertainty) {
-    const LatentUncertainty& u = *run.uncertainty;
-    const std::string at = group + "/uncertainty";
-    file.create_group(at);
-    file.write(at + "/infarct_probability", as_vector(u.infarct_probability));
-    file.set_attribute(at + "/infarct_probability", "definition",
-                       std::string("P(theta >= its Otsu threshold) over posterior samples of z, per node"));
-    file.set_attribute(at, "effective_samples", u.effective_samples);
-    file.set_attribute(at, "best_misfit", u.best_misfit);
-    file.set_attribute(at, "acceptance", u.acceptance);
-    file.set_attribute(at, "samples", static_cast<std::int64_t>(u.samples));
-  }
+  if (run.uncertainty) write_uncertainty_group(file, group + "/uncertainty", *run.uncertainty);
   if (run.metrics) {
     const EstimateMetrics& m = *run.metrics;
     file.set_attribute(group, "dice", m.dice);
@@ -195,16 +185,7 @@ StudyRun read_study_run(const std::string& path) {
                              theta[i], split[i] != 0});
     }
   }
-  if (file.exists("/uncertainty")) {
-    LatentUncertainty u;
-    const std::vector<double> p = file.read_vector<double>("/uncertainty/infarct_probability", run.truth.size());
-    u.infarct_probability = Eigen::Map<const Eigen::VectorXd>(p.data(), static_cast<long>(p.size()));
-    u.effective_samples = file.attribute_double("/uncertainty", "effective_samples");
-    u.best_misfit = file.attribute_double("/uncertainty", "best_misfit");
-    u.acceptance = file.attribute_double("/uncertainty", "acceptance");
-    u.samples = file.attribute_int("/uncertainty", "samples");
-    run.uncertainty = u;
-  }
+  if (file.exists("/uncertainty")) run.uncertainty = read_uncertainty_group(file, "/uncertainty", run.truth.size());
   if (file.has_attribute("/", "dice")) {
     EstimateMetrics m;
     m.dice = file.attribute_double("/", "dice");

@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
-#include "cardiobo/device.hpp"
-#include "cardiobo/error.hpp"
-#include "cardiobo/vae.hpp"
+#include "cardiobo/support/device.hpp"
+#include "cardiobo/support/error.hpp"
+#include "cardiobo/learning/vae.hpp"
 #include "backend_target.hpp"
 #include "test_support.hpp"
 

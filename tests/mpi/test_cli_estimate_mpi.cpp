@@ -1,5 +1,5 @@
-// `mpirun` against serial runs: `cardiobo estimate` (rank 0 optimises, the batch's points are split
-// over the ranks) and `cardiobo experiment` (the cases are split over the ranks). The CPU
+// `mpirun` against serial runs: `cardiobo estimate` (every rank runs the estimator, the batch's fields are split
+// over the ranks' simulators) and `cardiobo experiment` (the cases are split over the ranks). The CPU
 // simulator's result for a field does not depend on the other fields of its run, however many
 // (docs/estimate.md), so the traces are bit-identical for any number of ranks. And a rank that
 // fails alone ends the whole job with its one message. Run as a plain program that launches

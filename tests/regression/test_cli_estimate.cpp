@@ -52,7 +52,7 @@ using test::read_trace;
 
 /// −‖Y − ECG(θ)‖² with θ simulated as field @p column of a batch of @p batch copies — the CPU
 /// simulator's arithmetic for a field depends on its place in the batch, not on the others'
-/// values — summed in the order of LatentObjective::misfit.
+/// values — summed in the order of ecg_misfit (estimator.hpp), which the driver uses.
 double misfit_in_batch(const SimulationProblem& problem, const std::vector<double>& theta, long batch, long column,
                        const MatrixRM& measured) {
   MatrixRM fields(static_cast<long>(theta.size()), batch);

@@ -8,8 +8,7 @@
 #include <ostream>
 #include <string>
 
-#include "cardiobo/backend.hpp"  // Precision
-#include "cardiobo/device.hpp"
+#include "cardiobo/support/device.hpp"
 
 namespace cardiobo::test {
 

@@ -13,6 +13,7 @@
 
 #include "bayes_opt_functions.hpp"
 #include "cardiobo/inference/bayes_opt.hpp"
+#include "cardiobo/inference/estimate.hpp"
 #include "cardiobo/support/error.hpp"
 
 namespace cardiobo {
@@ -81,6 +82,19 @@ TEST(BayesOptLoop, IsDeterministicAndResumesBitForBit) {
   EXPECT_TRUE(same_trace(full, test::bayes_opt_loop(negative_branin, options, checkpoint)));
   // Another seed gives another trace.
   EXPECT_FALSE(same_trace(full, test::bayes_opt_loop(negative_branin, branin_options(21, 2, 8))));
+}
+
+TEST(BayesOptLoop, ARunsStateAndItsReportHoldTheSameRun) {
+  // estimate's checkpoint holds the BO state, its replay the estimator's report: each rebuilt from
+  // the other is the same run, bit for bit (initial design and GP rounds, a short last batch).
+  const BayesOptState state = test::bayes_opt_loop(negative_branin, branin_options(12, 3, 21));
+  const EstimatorReport report = bayes_opt_report_of(state, 12);
+  ASSERT_EQ(report.evaluations(), 12);
+  EXPECT_EQ(report.stage, state.point_iteration);
+  EXPECT_TRUE(same_trace(bayes_opt_state_of(report, 2), state));
+  EstimatorReport short_record = report;
+  short_record.proposal_hyperparameters.pop_back();
+  EXPECT_THROW(bayes_opt_state_of(short_record, 2), InputError);
 }
 
 TEST(BayesOptLoop, GpFitSettingsReachTheFit) {

@@ -1,10 +1,10 @@
 #pragma once
 /// @file inference/estimate.hpp
-/// @brief BO-VAE estimation (docs/estimate.md; the paper's §3): the objective
-///        f(z) = −‖Y_meas − Y(θ(z))‖²_F with θ(z) the VAE decoder mean mapped back to θ, evaluated
-///        for a batch of latent points as one ensemble run; the BO settings built from the VAE's
-///        priors; the batch spread over MPI ranks; and the metrics against a known θ
-///        (RMSE and Dice, the paper's §4). docs/estimate.md describes the command that uses it.
+/// @brief BO-VAE estimation (docs/estimate.md; the paper's §3) of `cardiobo estimate`: the objective
+///        f(z) = −‖Y_meas − Y(θ(z))‖²_F with θ(z) the VAE decoder mean mapped back to θ; the BO
+///        settings built from the VAE's priors; the run as one task of the estimation driver
+///        (estimator.hpp), its batch spread over MPI ranks by a rank-shared simulator; its
+///        checkpoint and result; and the metrics against a known θ (RMSE and Dice, the paper's §4).
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -16,7 +16,7 @@
 #include "cardiobo/inference/acquisition.hpp"
 #include "cardiobo/forward/backend.hpp"
 #include "cardiobo/inference/bayes_opt.hpp"
-#include "cardiobo/support/comm.hpp"
+#include "cardiobo/inference/estimator.hpp"
 #include "cardiobo/inference/latent_posterior.hpp"
 #include "cardiobo/support/hash.hpp"
 #include "cardiobo/geometry/heart_identity.hpp"
@@ -61,86 +61,6 @@ BayesOptOptions make_estimate_bayes_opt_options(const EstimateOptions& options, 
 ///        @p sample_times_ms are the simulation's instants in ms.
 void check_measurement_sampling(const Measurement& measurement, const std::string& path, long leads,
                                 const std::vector<double>& sample_times_ms);
-
-
-/// @brief What one evaluation gives: f and the summary of θ(z).
-struct LatentEvaluation {
-  double value = 0.0;
-  ThetaSummary theta;
-};
-
-/// @brief Seconds spent inside the objective, by stage.
-struct ObjectiveTimes {
-  double decode_s = 0.0;
-  double simulation_s = 0.0;  ///< the ensemble run plus the misfit
-};
-
-/// @brief f(z) = −‖Y_meas − Y(θ(z))‖²_F (docs/estimate.md) on one process: decodes the rows of z with
-///        the VAE engine, maps x̂ to θ by the VAE's normalisation (θ clamped into [0, 1], the range
-///        the simulator accepts), simulates all of them as one ensemble run and returns one value
-///        per row. Keeps references to the engine and simulator, which must outlive it.
-class LatentObjective {
- public:
-  /// @brief @p measured_ecg is T × L in mV, the simulator's sampling (check_measurement_sampling).
-  LatentObjective(VaeEngine& decoder, VaeNormalisation normalisation, EnsembleSimulator& simulator,
-                  MatrixRM measured_ecg);
-
-  /// @brief θ(z) of the rows of @p z: N × rows.
-  MatrixRM decode(const MatrixRM& z);
-  /// @brief f and the θ summary of rows [first, first + count) of the batch @p z (count 0: no
-  ///        run). The whole batch is decoded — cheap next to a simulation — because the decoder's
-  ///        float32 GEMMs round differently for another number of rows, and θ(z) must not depend on
-  ///        how the batch was split over ranks.
-  std::vector<LatentEvaluation> evaluate(const MatrixRM& z, long first, long count);
-  /// @brief θ of every row of the last batch evaluate() was given (N × rows; every rank decodes
-  ///        the whole batch), as simulated.
-  const MatrixRM& last_batch_theta() const { return last_batch_theta_; }
-  /// @brief −‖Y_meas − Y‖²_F of field @p field of @p result, accumulated in double.
-  double misfit(const SimulationResult& result, long field) const;
-
-  const ObjectiveTimes& times() const { return times_; }
-  const MatrixRM& measured() const { return measured_; }  ///< T × L
-  long samples() const { return measured_.rows(); }  ///< T
-  long leads() const { return measured_.cols(); }    ///< L
-
- private:
-  VaeEngine& decoder_;
-  VaeNormalisation normalisation_;
-  EnsembleSimulator& simulator_;
-  MatrixRM measured_;
-  ObjectiveTimes times_;
-  MatrixRM last_batch_theta_;
-};
-
-/// @brief Rows [first, first + count) of a batch of @p rows that rank @p rank of @p ranks evaluates:
-///        a balanced contiguous split in rank order, so that the gather returns point order.
-struct BatchShare {
-  long first = 0, count = 0;
-};
-BatchShare batch_share(long rows, int ranks, int rank);
-
-/// @brief Evaluates a batch across the ranks of @p comm (docs/estimate.md, "MPI": evaluated in parallel by
-///        the ensemble simulator and by MPI ranks). Rank 0 calls evaluate(), which broadcasts the
-///        points, evaluates its own share with @p local and gathers the others'; every other rank
-///        calls serve(), which answers batches until rank 0 calls stop(). In one process evaluate()
-///        calls @p local on the whole batch. A rank whose share throws prints its error and the
-///        batch fails on rank 0 with an Error naming the rank.
-class DistributedObjective {
- public:
-  /// @brief Evaluates rows [first, first + count) of the batch.
-  using Local = std::function<std::vector<LatentEvaluation>(const MatrixRM& points, long first, long count)>;
-  DistributedObjective(Communicator comm, Local local);
-
-  std::vector<LatentEvaluation> evaluate(const MatrixRM& points);  ///< rank 0
-  void serve();                                                    ///< ranks ≥ 1
-  void stop();                                                     ///< rank 0; idempotent
-
- private:
-  std::vector<double> evaluate_share(const MatrixRM& points, int rank);
-  Communicator comm_;
-  Local local_;
-  bool stopped_ = false;
-};
 
 
 /// @brief What an estimation ran on: a resumed run must see the same inputs.
@@ -194,23 +114,6 @@ struct EstimateResult {
 
 // ---- the estimation driver ----------------------------------------------------------------------
 
-/// @brief One batch as the driver sees it: f and the θ summary per row, and the θ fields that were
-///        simulated (N × rows), so that the best point's θ is kept rather than decoded again (the
-///        decoder's float32 GEMMs round differently for another number of rows).
-struct EvaluatedBatch {
-  std::vector<LatentEvaluation> evaluations;
-  MatrixRM theta;
-  double decode_s = 0.0;  ///< of the batch's wall time, the part spent decoding
-};
-
-/// @brief Evaluates the rows of a batch of latent points (rank 0's side of a DistributedObjective,
-///        or one process).
-using BatchEvaluator = std::function<EvaluatedBatch(const MatrixRM& points)>;
-
-/// @brief The BatchEvaluator of @p distributed, with θ and the decode time from @p local (the
-///        objective of this rank, which decodes every batch whole); both must outlive it.
-BatchEvaluator distributed_evaluator(DistributedObjective& distributed, LatentObjective& local);
-
 /// @brief Receives the state after every iteration (the CLI writes it to <output>.checkpoint.h5).
 using CheckpointSink = std::function<void(const EstimateCheckpoint&)>;
 
@@ -223,13 +126,29 @@ struct EstimationPlan {
   std::optional<Eigen::VectorXd> truth;
 };
 
-/// @brief BO-VAE to the budget (the paper's §3): propose a batch, evaluate it, observe, checkpoint,
-///        until plan.options.budget evaluations; a progress line with rate and ETA. Starts from
-///        @p resume when given (its state, summaries, best θ and times). Returns the result with
-///        the θ simulated for the best point and, when plan.truth is set, the metrics;
-///        result.ranks, simulator and decoder are the caller's to fill. Times: simulation,
-///        decoding, proposal and the checkpoints' I/O, total_s including the resumed runs'.
-EstimateResult run_estimation(const EstimationPlan& plan, const BatchEvaluator& evaluate,
+/// @brief BO-VAE to the budget (the paper's §3) as the one task of the estimation driver
+///        (run_estimations, estimator.hpp): make_latent_bo_estimator with plan.bo over @p decoder,
+///        its fields simulated by @p simulator against @p measured (T × L) — under MPI a rank-shared
+///        simulator (forward/rank_shared_simulator.hpp), every rank running this with the same
+///        inputs — until plan.options.budget evaluations, with a progress line. A run continued from
+///        @p resume replays its evaluations (the recorded points must come again bit for bit, their
+///        values are told without simulating, the GPs are not fitted again) and so ends with the
+///        bits of an uninterrupted run. @p checkpoint gets the state after every simulated batch.
+///        Returns the result with the θ simulated for the best point and, when plan.truth is set,
+///        the metrics; result.ranks, simulator and decoder are the caller's to fill. Times:
+///        simulation, decoding, proposal and the checkpoints' I/O, total_s including the resumed
+///        runs'.
+EstimateResult run_estimation(const EstimationPlan& plan, VaeEngine& decoder, const VaeNormalisation& normalisation,
+                              EnsembleSimulator& simulator, const MatrixRM& measured,
                               const std::optional<EstimateCheckpoint>& resume, const CheckpointSink& checkpoint);
+
+/// @brief The BO state of a BO-VAE run in d = @p dimension from its report: the points, values,
+///        the iteration that proposed each and the GP hyperparameters of every iteration (NaN for
+///        the initial design). InputError when the report is not of a d-dimensional BO run.
+BayesOptState bayes_opt_state_of(const EstimatorReport& report, long dimension);
+
+/// @brief The inverse: a BO-VAE run's report as a replay needs it (values, points, stages,
+///        proposals) from a checkpoint's BO state.
+EstimatorReport bayes_opt_report_of(const BayesOptState& state, long budget);
 
 }  // namespace cardiobo

@@ -178,10 +178,15 @@ struct EstimationTask {
   /// Wall seconds spent for this task, accumulated by the driver: its asks and tells, and its
   /// share (by fields) of the ensemble runs it took part in.
   double seconds = 0.0;
+  /// The same seconds by stage: its share of the proposals prepared side by side (prepare_ask),
+  /// its asks (for BO-VAE: decoding θ(z)), its share of the ensemble runs and the misfits, its tells.
+  double propose_s = 0.0, ask_s = 0.0, simulation_s = 0.0, tell_s = 0.0;
 };
 
-/// @brief Called after each tell with the task's index (the experiment checkpoints it).
-using TaskObserver = std::function<void(long task)>;
+/// @brief Called after each tell of simulated values with the task's index and the request they
+///        answered (a study checkpoints the task; `estimate` also summarises the θ it simulated).
+///        Not called for the values a replay tells.
+using TaskObserver = std::function<void(long task, const EstimatorRequest& request)>;
 
 /// @brief How run_estimations groups fields.
 struct EstimationRunOptions {

@@ -1,24 +1,17 @@
+// The settings of `cardiobo estimate` (estimate.hpp): n0 by dimension, the BO settings from the
+// VAE's priors, and the check of a measurement against the simulation's sampling.
+
 #include "cardiobo/inference/estimate.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <memory>
 #include <string>
 #include <utility>
 
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/inference/estimator.hpp"
-#include "cardiobo/support/progress.hpp"
 
 namespace cardiobo {
-
-namespace {
-
-/// Values per evaluation on the wire: f, infarct fraction, mean θ, Otsu threshold.
-constexpr long kWireValues = 4;
-
-}  // namespace
 
 long default_initial_points(long dimension) { return dimension <= 2 ? 5 : 10; }
 
@@ -76,113 +69,6 @@ void check_measurement_sampling(const Measurement& measurement, const std::strin
                        " ms; the measurement's sampling must equal the simulation's");
     }
   }
-}
-
-LatentObjective::LatentObjective(VaeEngine& decoder, VaeNormalisation normalisation, EnsembleSimulator& simulator,
-                                 MatrixRM measured_ecg)
-    : decoder_(decoder), normalisation_(normalisation), simulator_(simulator), measured_(std::move(measured_ecg)) {}
-
-MatrixRM LatentObjective::decode(const MatrixRM& z) {
-  const auto start = std::chrono::steady_clock::now();
-  MatrixRM theta = decode_theta(decoder_, normalisation_, z);
-  times_.decode_s += seconds_since(start);
-  return theta;
-}
-
-double LatentObjective::misfit(const SimulationResult& result, long field) const {
-  return ecg_misfit(measured_, result, field);
-}
-
-std::vector<LatentEvaluation> LatentObjective::evaluate(const MatrixRM& z, long first, long count) {
-  std::vector<LatentEvaluation> out(static_cast<size_t>(count));
-  if (count == 0) return out;
-  last_batch_theta_ = decode(z);
-  const MatrixRM theta = last_batch_theta_.middleCols(first, count);
-  const auto start = std::chrono::steady_clock::now();
-  const SimulationResult result = simulator_.run(theta);  // this share's fields as one ensemble run
-  for (long b = 0; b < count; ++b) {
-    out[static_cast<size_t>(b)].value = misfit(result, b);
-    out[static_cast<size_t>(b)].theta = summarise_theta(theta.col(b));
-  }
-  times_.simulation_s += seconds_since(start);
-  return out;
-}
-
-BatchShare batch_share(long rows, int ranks, int rank) {
-  const long base = rows / ranks, extra = rows % ranks;
-  BatchShare share;
-  share.count = base + (rank < extra ? 1 : 0);
-  share.first = rank * base + std::min<long>(rank, extra);
-  return share;
-}
-
-DistributedObjective::DistributedObjective(Communicator comm, Local local) : comm_(comm), local_(std::move(local)) {}
-
-std::vector<double> DistributedObjective::evaluate_share(const MatrixRM& points, int rank) {
-  const BatchShare share = batch_share(points.rows(), comm_.size(), rank);
-  // Leading status flag: 1 when this rank's share succeeded.
-  std::vector<double> wire(1, 1.0);
-  try {
-    const std::vector<LatentEvaluation> values = local_(points, share.first, share.count);
-    for (const LatentEvaluation& e : values) {
-      wire.insert(wire.end(), {e.value, e.theta.infarct_fraction, e.theta.mean_theta, e.theta.threshold});
-    }
-  } catch (const std::exception& e) {
-    if (comm_.size() == 1) throw;
-    report_rank_error(rank, e.what());
-    wire.assign(1 + kWireValues * share.count, 0.0);
-    wire[0] = 0.0;
-  }
-  return wire;
-}
-
-std::vector<LatentEvaluation> DistributedObjective::evaluate(const MatrixRM& points) {
-  if (comm_.size() == 1) return local_(points, 0, points.rows());
-  std::vector<double> header = {static_cast<double>(points.rows()), static_cast<double>(points.cols())};
-  comm_.broadcast(header);
-  std::vector<double> flat(points.data(), points.data() + points.size());
-  comm_.broadcast(flat);
-  std::vector<double> wire = evaluate_share(points, 0);
-  comm_.gather(wire);
-  std::vector<LatentEvaluation> out;
-  size_t at = 0;
-  for (int r = 0; r < comm_.size(); ++r) {
-    const BatchShare share = batch_share(points.rows(), comm_.size(), r);
-    if (wire.at(at) != 1.0) {
-      throw ReportedOnAnotherRank("estimate: rank " + std::to_string(r) + " failed to evaluate its share of the batch");
-    }
-    ++at;
-    for (long i = 0; i < share.count; ++i, at += kWireValues) {
-      LatentEvaluation e;
-      e.value = wire[at];
-      e.theta.infarct_fraction = wire[at + 1];
-      e.theta.mean_theta = wire[at + 2];
-      e.theta.threshold = wire[at + 3];
-      out.push_back(e);
-    }
-  }
-  return out;
-}
-
-void DistributedObjective::serve() {
-  for (;;) {
-    std::vector<double> header(2, 0.0);
-    comm_.broadcast(header);
-    const long rows = static_cast<long>(header[0]), cols = static_cast<long>(header[1]);
-    if (rows <= 0) return;  // stop()
-    std::vector<double> flat(static_cast<size_t>(rows * cols));
-    comm_.broadcast(flat);
-    const MatrixRM points = Eigen::Map<const MatrixRM>(flat.data(), rows, cols);
-    std::vector<double> wire = evaluate_share(points, comm_.rank());
-    comm_.gather(wire);
-  }
-}
-
-void DistributedObjective::stop() {
-  if (stopped_ || comm_.size() == 1) return;
-  stopped_ = true;
-  std::vector<double> header = {0.0, 0.0};
-  comm_.broadcast(header);
 }
 
 }  // namespace cardiobo

@@ -120,7 +120,11 @@ void prepare_proposals(std::vector<EstimationTask>& tasks) {
   long preparing = 0;
   for (const EstimationTask& task : tasks) preparing += task.estimator->finished() ? 0 : 1;
   const double share_s = seconds_since(start) / static_cast<double>(std::max(1L, preparing));
-  for (EstimationTask& task : tasks) task.seconds += task.estimator->finished() ? 0.0 : share_s;
+  for (EstimationTask& task : tasks) {
+    if (task.estimator->finished()) continue;
+    task.seconds += share_s;
+    task.propose_s += share_s;
+  }
 }
 
 /// The requests of @p members (task indices) simulated as one ensemble run, each task told its values.
@@ -143,8 +147,10 @@ void simulate_together(std::vector<EstimationTask>& tasks, const std::vector<Est
   for (long t : members) {
     EstimationTask& task = tasks[static_cast<size_t>(t)];
     const long q = requests[static_cast<size_t>(t)].fields();
+    const auto misfits = std::chrono::steady_clock::now();
     Eigen::VectorXd values(q);
     for (long i = 0; i < q; ++i) values(i) = ecg_misfit(*task.measured, result, column + i);
+    const double simulation_s = per_field_s * static_cast<double>(q) + seconds_since(misfits);
     const auto told = std::chrono::steady_clock::now();
     if (task.estimator->wants_outputs()) {
       std::vector<MatrixRM> ecgs;
@@ -153,8 +159,11 @@ void simulate_together(std::vector<EstimationTask>& tasks, const std::vector<Est
     }
     column += q;
     task.estimator->tell(values);
-    task.seconds += seconds_since(told) + per_field_s * static_cast<double>(q);
-    if (after_tell) after_tell(t);
+    const double tell_s = seconds_since(told);
+    task.seconds += tell_s + simulation_s;
+    task.tell_s += tell_s;
+    task.simulation_s += simulation_s;
+    if (after_tell) after_tell(t, requests[static_cast<size_t>(t)]);
     progress.advance(q);
   }
   spdlog::debug("estimations: one ensemble run of {} fields for {} estimations", fields, members.size());
@@ -187,7 +196,9 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
       while (!task.estimator->finished()) {
         auto mark = std::chrono::steady_clock::now();
         requests[t] = task.estimator->ask();
-        task.seconds += seconds_since(mark);
+        const double ask_s = seconds_since(mark);
+        task.seconds += ask_s;
+        task.ask_s += ask_s;
         if (requests[t].fields() == 0) break;
         Eigen::VectorXd values;
         if (task.estimator->wants_outputs() ||
@@ -197,7 +208,9 @@ void run_estimations(std::vector<EstimationTask>& tasks, const EstimationRunOpti
         }
         mark = std::chrono::steady_clock::now();
         task.estimator->tell(values);
-        task.seconds += seconds_since(mark);
+        const double tell_s = seconds_since(mark);
+        task.seconds += tell_s;
+        task.tell_s += tell_s;
         progress.advance(values.size());
       }
     }

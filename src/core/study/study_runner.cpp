@@ -344,7 +344,7 @@ void run_cases(const std::vector<CaseContext*>& mine, const StudyConfig& study, 
                resumed, skipped);
 
   std::vector<bool> written(tasks.size(), false);
-  const auto save = [&](long t) {
+  const auto save = [&](long t, const EstimatorRequest&) {
     Slot& slot = slots[static_cast<size_t>(t)];
     const EstimationTask& task = tasks[static_cast<size_t>(t)];
     if (task.estimator->finished()) {
@@ -361,7 +361,7 @@ void run_cases(const std::vector<CaseContext*>& mine, const StudyConfig& study, 
   EstimationRunOptions run_options;
   run_options.max_fields_per_run = options.max_fields_per_run >= 0 ? options.max_fields_per_run : study.max_fields_per_run;
   run_estimations(tasks, run_options, save);
-  for (size_t t = 0; t < tasks.size(); ++t) save(static_cast<long>(t));
+  for (size_t t = 0; t < tasks.size(); ++t) save(static_cast<long>(t), EstimatorRequest{});
 }
 
 }  // namespace
