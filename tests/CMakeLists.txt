@@ -48,7 +48,7 @@ gtest_discover_tests(cardiobo_backend_tests TEST_FILTER "*/cuda_*" PROPERTIES LA
                      ENVIRONMENT OMP_NUM_THREADS=1 DISCOVERY_MODE PRE_TEST)
 
 # The layering rule on the sources (docs/architecture.md, "The rooms"): core free of io,
-# of the CUDA build flag and of the backends' private headers; each room of the core using only the rooms below it.
+# of the CUDA build flag and of the backends' private headers; each room of the core using only the rooms it may.
 foreach(check io cuda backends rooms)
   add_test(NAME layering.${check} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_layering.sh ${CMAKE_SOURCE_DIR} ${check})
   set_tests_properties(layering.${check} PROPERTIES LABELS unit)

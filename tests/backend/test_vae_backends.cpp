@@ -25,7 +25,7 @@ namespace {
 
 using test::perturbed_vae_parameters;
 using test::random_vae_inputs;
-using test::small_vae_architecture;
+using test::test_vae_architecture;
 
 using test::BackendTarget;
 using test::target_name;
@@ -43,7 +43,7 @@ TEST_P(VaeBackend, NoiseIsKeyedBySampleNotByBatchPosition) {
   // the same in any batch composition and order. float64: agreement to rounding, 1e-12. float32:
   // a batch of 3 and a batch of 1 may take different GEMM kernels, whose sums of at most 7 terms
   // round differently (7ε ≈ 4e-7 relative per layer, six layers), well inside 1e-5.
-  const VaeArchitecture a = small_vae_architecture(VaeActivation::Elu, VaeLikelihood::Bernoulli);
+  const VaeArchitecture a = test_vae_architecture(VaeActivation::Elu, VaeLikelihood::Bernoulli);
   auto vae = engine(a);
   vae->load_data(random_vae_inputs(6, a.inputs, 31));
   const NoiseKey noise{5, 9};
@@ -62,7 +62,7 @@ TEST_P(VaeBackend, TrainStepIsOneAdamStepOnTheGradient) {
   // on the host in the engine's precision. The engine takes the same gradient and runs the same
   // adam_update (one rounding per multiply-add on the host as on a GPU), so the float32 export of
   // parameters and moments agrees exactly.
-  const VaeArchitecture a = small_vae_architecture(VaeActivation::Softplus, VaeLikelihood::Gaussian);
+  const VaeArchitecture a = test_vae_architecture(VaeActivation::Softplus, VaeLikelihood::Gaussian);
   auto vae = engine(a);
   vae->load_data(random_vae_inputs(8, a.inputs, 44));
   const std::vector<double> start = perturbed_vae_parameters(a, 44);
@@ -97,7 +97,7 @@ TEST_P(VaeBackend, TrainStepIsOneAdamStepOnTheGradient) {
 TEST_P(VaeBackend, EvaluateReportsTheClosedFormKlOfTheEncoding) {
   // The KL part of evaluate is the mean of ½Σ(μ² + σ² − 1 − log σ²) over encode's outputs
   // (float32: sums of ~100 terms of size ~1, so 1e-5 relative).
-  VaeArchitecture a = small_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  VaeArchitecture a = test_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   a.latent = 3;
   auto vae = engine(a);
   const std::vector<double> p = perturbed_vae_parameters(a, 8);
@@ -128,7 +128,7 @@ TEST_P(VaeBackend, EvaluateReportsTheClosedFormKlOfTheEncoding) {
 }
 
 TEST_P(VaeBackend, BadInputIsRefusedWithItsLocation) {
-  const VaeArchitecture a = small_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  const VaeArchitecture a = test_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   auto vae = engine(a);
   MaskMatrix masks = MaskMatrix::Zero(3, a.inputs);
   masks(2, 4) = 2;

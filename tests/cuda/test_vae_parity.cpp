@@ -23,14 +23,9 @@ namespace {
 
 constexpr double kTolerance = 1e-4;
 
+/// Large enough that the CUDA engine's GEMMs tile (300 inputs, 64 hidden, d = 3).
 VaeArchitecture parity_architecture(VaeActivation activation, VaeLikelihood likelihood) {
-  VaeArchitecture a;
-  a.inputs = 300;
-  a.hidden = 64;
-  a.latent = 3;
-  a.activation = activation;
-  a.likelihood = likelihood;
-  return a;
+  return test::test_vae_architecture(activation, likelihood, 300, 64, 3);
 }
 
 /// Glorot weights with random biases N(0, 0.1²), so that no bias gradient hides behind zeros.

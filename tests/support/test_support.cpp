@@ -17,11 +17,12 @@ namespace cardiobo::test {
 
 namespace fs = std::filesystem;
 
-VaeArchitecture small_vae_architecture(VaeActivation activation, VaeLikelihood likelihood) {
+VaeArchitecture test_vae_architecture(VaeActivation activation, VaeLikelihood likelihood, long inputs, long hidden,
+                                      long latent) {
   VaeArchitecture a;
-  a.inputs = 7;
-  a.hidden = 5;
-  a.latent = 2;
+  a.inputs = inputs;
+  a.hidden = hidden;
+  a.latent = latent;
   a.activation = activation;
   a.likelihood = likelihood;
   return a;

@@ -26,9 +26,10 @@ Matrix random_uniform(long rows, long cols, typename Matrix::Scalar low, typenam
   return m;
 }
 
-/// A VAE of 7 inputs, 5 hidden units and 2 latent dimensions: small enough that a test can take a
-/// finite difference for every one of its parameters.
-VaeArchitecture small_vae_architecture(VaeActivation activation, VaeLikelihood likelihood);
+/// A VAE of @p inputs inputs, @p hidden hidden units and @p latent latent dimensions; the defaults
+/// (7, 5, 2) are small enough that a test can take a finite difference for every parameter.
+VaeArchitecture test_vae_architecture(VaeActivation activation, VaeLikelihood likelihood, long inputs = 7, long hidden = 5,
+                                      long latent = 2);
 
 /// Soft targets in [0, 1] (not only 0/1, so that every term of the Bernoulli loss is exercised).
 FloatMatrixRM random_vae_inputs(long samples, long inputs, std::uint64_t seed);
@@ -55,6 +56,22 @@ std::string file_bytes(const std::string& path);
 
 /// Writes @p content to @p path as bytes, replacing the file; a test failure naming it when that fails.
 void write_file(const std::string& path, const std::string& content);
+
+/// The what() of the @p E that @p call throws; "" and a test failure when it throws nothing or
+/// another exception.
+template <class E, class Callable>
+std::string message_of(Callable&& call) {
+  try {
+    call();
+  } catch (const E& error) {
+    return error.what();
+  } catch (const std::exception& error) {
+    ADD_FAILURE() << "an exception of another type than expected; what(): " << error.what();
+    return "";
+  }
+  ADD_FAILURE() << "no exception thrown";
+  return "";
+}
 
 /// Checks that @p call throws an @p E whose what() holds every one of @p fragments (failures print what()).
 template <class E, class Callable>

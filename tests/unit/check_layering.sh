@@ -5,7 +5,7 @@
 #   cuda     src/core never asks whether CUDA is built (CARDIOBO_HAVE_CUDA): backends are chosen
 #            at run time behind the interfaces of forward/backend.hpp;
 #   backends src/core includes no backend folder (cuda/*, cpu/*);
-#   rooms    each room of the core includes only the rooms below it (the table in ROOMS below and
+#   rooms    each room of the core includes only itself and the rooms it may use (the table in ROOMS below and
 #            in docs/architecture.md): a header of include/cardiobo/ROOM/ or a file of src/core/ROOM/
 #            names no cardiobo/OTHER/ or core/OTHER/ header of a room it may not use.
 # Usage: check_layering.sh SOURCE_DIR io|cuda|backends|rooms. Prints each offending line; exit 1 if any.

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "bayes_opt_functions.hpp"
+#include "test_support.hpp"
 #include "cardiobo/inference/bayes_opt.hpp"
 #include "cardiobo/inference/estimate.hpp"
 #include "cardiobo/support/error.hpp"
@@ -34,16 +35,6 @@ BayesOptOptions branin_options(long budget, long batch_size, std::uint64_t seed)
   options.seed = seed;
   std::printf("[ seed     ] %llu\n", static_cast<unsigned long long>(seed));
   return options;
-}
-
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
 }
 
 TEST(BayesOptLoop, ProposesTheDesignThenBatchesThatFitTheBudget) {
@@ -142,22 +133,22 @@ TEST(BayesOptLoop, PriorSamplerMatchesTheMixtureMomentsAndStaysInTheBox) {
 
 TEST(BayesOptInput, RefusesBadInputWithClearMessages) {
   BayesOptOptions options = branin_options(4, 1, 0);
-  EXPECT_NE(error_of([&] { test::bayes_opt_loop(negative_branin, options); }).find("smaller than the initial design"), std::string::npos);
+  EXPECT_NE(test::message_of<InputError>([&] { test::bayes_opt_loop(negative_branin, options); }).find("smaller than the initial design"), std::string::npos);
   options.budget = 10;
   // NaN from the objective.
-  const std::string nan = error_of([&] {
+  const std::string nan = test::message_of<InputError>([&] {
     test::bayes_opt_loop([](const MatrixRM& p) { return Eigen::VectorXd::Constant(p.rows(), std::nan("")); }, options);
   });
   EXPECT_NE(nan.find("not finite"), std::string::npos) << nan;
   // Wrong number of values.
-  const std::string count = error_of([&] {
+  const std::string count = test::message_of<InputError>([&] {
     test::bayes_opt_loop([](const MatrixRM& p) { return Eigen::VectorXd::Zero(p.rows() + 1).eval(); }, options);
   });
   EXPECT_NE(count.find("values for"), std::string::npos) << count;
   // A sampler of the wrong dimension.
   BayesOptOptions sampler_options = options;
   sampler_options.initial_sampler = [](long count, std::uint64_t) { return MatrixRM::Zero(count, 3).eval(); };
-  EXPECT_NE(error_of([&] { test::bayes_opt_loop(negative_branin, sampler_options); }).find("initial-design sampler"), std::string::npos);
+  EXPECT_NE(test::message_of<InputError>([&] { test::bayes_opt_loop(negative_branin, sampler_options); }).find("initial-design sampler"), std::string::npos);
   // A state of another dimension.
   BayesOptState state;
   state.points = MatrixRM::Zero(6, 3);
@@ -165,13 +156,13 @@ TEST(BayesOptInput, RefusesBadInputWithClearMessages) {
   state.point_iteration.assign(6, 0);
   state.hyperparameters = MatrixRM::Zero(1, 5);
   state.iterations = 1;
-  EXPECT_NE(error_of([&] { propose(state, options); }).find("points for"), std::string::npos);
+  EXPECT_NE(test::message_of<InputError>([&] { propose(state, options); }).find("points for"), std::string::npos);
   // A prior-informed acquisition without its prior, or with a prior of another dimension.
   BayesOptOptions post1 = options;
   post1.acquisition.kind = AcquisitionKind::EiPost1;
-  EXPECT_NE(error_of([&] { test::bayes_opt_loop(negative_branin, post1); }).find("needs a latent prior"), std::string::npos);
+  EXPECT_NE(test::message_of<InputError>([&] { test::bayes_opt_loop(negative_branin, post1); }).find("needs a latent prior"), std::string::npos);
   post1.acquisition.prior = std::make_shared<const GaussianMixtureDensity>(isotropic_prior(3));
-  EXPECT_NE(error_of([&] { test::bayes_opt_loop(negative_branin, post1); }).find("dimension"), std::string::npos);
+  EXPECT_NE(test::message_of<InputError>([&] { test::bayes_opt_loop(negative_branin, post1); }).find("dimension"), std::string::npos);
   options.batch_size = 0;
   EXPECT_THROW(test::bayes_opt_loop(negative_branin, options), InputError);
 }

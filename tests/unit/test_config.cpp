@@ -35,20 +35,6 @@ std::mt19937_64 seeded_rng(std::uint64_t seed) {
   return std::mt19937_64(seed);
 }
 
-/// The message of the ConfigError that @p body throws ("" plus a test failure when none is thrown).
-std::string config_error(const std::function<void()>& body) {
-  try {
-    body();
-  } catch (const ConfigError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "expected ConfigError, got another exception: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "no ConfigError thrown";
-  return "";
-}
-
 ::testing::AssertionResult starts_with(const std::string& message, const std::string& prefix) {
   if (message.compare(0, prefix.size(), prefix) == 0) return ::testing::AssertionSuccess();
   return ::testing::AssertionFailure() << "'" << message << "' does not start with '" << prefix << "'";
@@ -180,47 +166,47 @@ TEST(ConfigErrors, MisspeltKeyNamesLineAndFullKeyPath) {
       "  lv:\n"            // 3
       "    wal_mm: 9\n"    // 4
       "  jitter: 0.1\n";   // 5
-  const std::string message = config_error([&] { read_text(yaml); });
+  const std::string message = test::message_of<ConfigError>([&] { read_text(yaml); });
   EXPECT_TRUE(starts_with(message, "test.yaml:4: heart.lv.wal_mm: unknown key"));
   EXPECT_TRUE(contains(message, "wall_mm")) << "the known keys should be listed";
 
-  const std::string top = config_error([&] { read_text("seed: 3\nname: x\n\ntorsoo:\n  half_width_mm: 150\n"); });
+  const std::string top = test::message_of<ConfigError>([&] { read_text("seed: 3\nname: x\n\ntorsoo:\n  half_width_mm: 150\n"); });
   EXPECT_TRUE(starts_with(top, "test.yaml:4: torsoo: unknown key"));
   const std::string deep =
-      config_error([&] { read_text("heart:\n  placement:\n    centre_mm: [0, 0, 0]\n    rol_deg: 5\n"); });
+      test::message_of<ConfigError>([&] { read_text("heart:\n  placement:\n    centre_mm: [0, 0, 0]\n    rol_deg: 5\n"); });
   EXPECT_TRUE(starts_with(deep, "test.yaml:4: heart.placement.rol_deg: unknown key"));
-  const std::string import = config_error([&] { read_text("import:\n  heart_units: mm\n  heartmesh: h\n"); });
+  const std::string import = test::message_of<ConfigError>([&] { read_text("import:\n  heart_units: mm\n  heartmesh: h\n"); });
   EXPECT_TRUE(starts_with(import, "test.yaml:3: import.heartmesh: unknown key"));
 }
 
 TEST(ConfigErrors, WrongTypeNamesLineKeyAndExpectedType) {
-  const std::string nodes = config_error([&] { read_text("name: x\nheart:\n  nodes: many\n"); });
+  const std::string nodes = test::message_of<ConfigError>([&] { read_text("name: x\nheart:\n  nodes: many\n"); });
   EXPECT_TRUE(starts_with(nodes, "test.yaml:3: heart.nodes: expected an integer"));
   EXPECT_TRUE(contains(nodes, "many"));
-  const std::string fractional = config_error([&] { read_text("heart:\n  nodes: 1500.5\n"); });
+  const std::string fractional = test::message_of<ConfigError>([&] { read_text("heart:\n  nodes: 1500.5\n"); });
   EXPECT_TRUE(starts_with(fractional, "test.yaml:2: heart.nodes: expected an integer"));
-  const std::string number = config_error([&] { read_text("\ntorso:\n  squareness: boxy\n"); });
+  const std::string number = test::message_of<ConfigError>([&] { read_text("\ntorso:\n  squareness: boxy\n"); });
   EXPECT_TRUE(starts_with(number, "test.yaml:3: torso.squareness: expected a number"));
-  const std::string mapping = config_error([&] { read_text("seed: 1\nheart: 12\n"); });
+  const std::string mapping = test::message_of<ConfigError>([&] { read_text("seed: 1\nheart: 12\n"); });
   EXPECT_TRUE(starts_with(mapping, "test.yaml:2: heart: expected a mapping"));
-  const std::string list = config_error([&] { read_text("heart:\n  placement:\n    centre_mm: 5\n"); });
+  const std::string list = test::message_of<ConfigError>([&] { read_text("heart:\n  placement:\n    centre_mm: 5\n"); });
   EXPECT_TRUE(starts_with(list, "test.yaml:3: heart.placement.centre_mm: expected a list of three numbers"));
-  const std::string units = config_error([&] { read_text("import:\n  heart_units: cm\n"); });
+  const std::string units = test::message_of<ConfigError>([&] { read_text("import:\n  heart_units: cm\n"); });
   EXPECT_TRUE(starts_with(units, "test.yaml:2: import.heart_units: 'cm' is not one of: um, mm"));
-  const std::string seed = config_error([&] { read_text("seed: [1, 2]\n"); });
+  const std::string seed = test::message_of<ConfigError>([&] { read_text("seed: [1, 2]\n"); });
   EXPECT_TRUE(starts_with(seed, "test.yaml:1: seed: expected an integer"));
 }
 
 TEST(ConfigErrors, OutOfRangeValuesNameTheRange) {
-  const std::string jitter = config_error([&] { read_text("heart:\n  jitter: 0.5\n"); });
+  const std::string jitter = test::message_of<ConfigError>([&] { read_text("heart:\n  jitter: 0.5\n"); });
   EXPECT_TRUE(starts_with(jitter, "test.yaml:2: heart.jitter: 0.5 is out of range [0, 0.3]"));
-  const std::string nodes = config_error([&] { read_text("heart:\n  nodes: 10\n"); });
+  const std::string nodes = test::message_of<ConfigError>([&] { read_text("heart:\n  nodes: 10\n"); });
   EXPECT_TRUE(starts_with(nodes, "test.yaml:2: heart.nodes: 10 is out of range [50, 20000000]"));
-  const std::string subdivisions = config_error([&] { read_text("torso:\n  half_width_mm: 150\n  subdivisions: 9\n"); });
+  const std::string subdivisions = test::message_of<ConfigError>([&] { read_text("torso:\n  half_width_mm: 150\n  subdivisions: 9\n"); });
   EXPECT_TRUE(starts_with(subdivisions, "test.yaml:3: torso.subdivisions: 9 is out of range [2, 6]"));
-  const std::string element = config_error([&] { read_text("heart:\n  placement:\n    centre_mm: [0, 2500, 0]\n"); });
+  const std::string element = test::message_of<ConfigError>([&] { read_text("heart:\n  placement:\n    centre_mm: [0, 2500, 0]\n"); });
   EXPECT_TRUE(starts_with(element, "test.yaml:3: heart.placement.centre_mm: element 1 = 2500 is out of range [-2000, 2000]"));
-  const std::string infinite = config_error([&] { read_text("heart:\n  base_height_mm: .inf\n"); });
+  const std::string infinite = test::message_of<ConfigError>([&] { read_text("heart:\n  base_height_mm: .inf\n"); });
   EXPECT_TRUE(starts_with(infinite, "test.yaml:2: heart.base_height_mm: must be finite"));
   // The ends of a range are inside it.
   EXPECT_EQ(read_text("heart:\n  jitter: 0.3\n").heart.jitter, 0.3);
@@ -242,14 +228,14 @@ TEST(ConfigErrors, MalformedYamlGivesTheLine) {
       {"seed: 1\nheart:\n  - 1\n  nodes: 2\n", 3, 4},
   };
   for (const auto& c : cases) {
-    const std::string message = config_error([&] { ConfigNode::parse(c.text, "test.yaml"); });
+    const std::string message = test::message_of<ConfigError>([&] { ConfigNode::parse(c.text, "test.yaml"); });
     std::smatch match;
     ASSERT_TRUE(std::regex_search(message, match, with_line)) << "'" << message << "' for\n" << c.text;
     const int line = std::stoi(match[1]);
     EXPECT_GE(line, c.first_line) << message;
     EXPECT_LE(line, c.last_line) << message;
   }
-  const std::string not_mapping = config_error([&] { ConfigNode::parse("- 1\n- 2\n", "test.yaml"); });
+  const std::string not_mapping = test::message_of<ConfigError>([&] { ConfigNode::parse("- 1\n- 2\n", "test.yaml"); });
   EXPECT_TRUE(starts_with(not_mapping, "test.yaml:1: the config must be a mapping"));
 }
 
@@ -265,15 +251,15 @@ TEST(ConfigErrors, AliasesOfAliasesAreCheckedOnceAndNonScalarKeysNamed) {
     bomb += "}\n";
   }
   EXPECT_NO_THROW(ConfigNode::parse(bomb, "bomb.yaml"));
-  const std::string read = config_error([&] { read_text(bomb); });
+  const std::string read = test::message_of<ConfigError>([&] { read_text(bomb); });
   EXPECT_TRUE(starts_with(read, "test.yaml:1: a0: unknown key")) << read;
 
-  const std::string key = config_error([&] { ConfigNode::parse("heart:\n  ? [a, b]\n  : 1\n", "test.yaml"); });
+  const std::string key = test::message_of<ConfigError>([&] { ConfigNode::parse("heart:\n  ? [a, b]\n  : 1\n", "test.yaml"); });
   EXPECT_TRUE(starts_with(key, "test.yaml:2: heart: a key must be a plain name, not a sequence")) << key;
 }
 
 TEST(ConfigGeometry, NodesAndSpacingTogetherNameSpacing) {
-  const std::string message = config_error([&] { read_text("name: x\nheart:\n  nodes: 1500\n  spacing_mm: 2\n"); });
+  const std::string message = test::message_of<ConfigError>([&] { read_text("name: x\nheart:\n  nodes: 1500\n  spacing_mm: 2\n"); });
   EXPECT_TRUE(starts_with(message, "test.yaml:4: heart.spacing_mm: "));
   EXPECT_TRUE(contains(message, "heart.nodes"));
   const GeometryConfig spacing = read_text("heart:\n  spacing_mm: 2.5\n");
@@ -287,25 +273,25 @@ TEST(ConfigGeometry, NodesAndSpacingTogetherNameSpacing) {
 TEST(ConfigGeometry, BasePlaneMustCutTheLvCavity) {
   // Default LV cavity half length is 65 mm: 65 is at the tip, 70 beyond it.
   for (const char* height : {"65", "70"}) {
-    const std::string message = config_error([&] { read_text(std::string("heart:\n  base_height_mm: ") + height + "\n"); });
+    const std::string message = test::message_of<ConfigError>([&] { read_text(std::string("heart:\n  base_height_mm: ") + height + "\n"); });
     EXPECT_TRUE(starts_with(message, "test.yaml:2: heart.base_height_mm: ")) << height;
     EXPECT_TRUE(contains(message, "endo_half_length_mm")) << height;
   }
   const std::string shorter =
-      config_error([&] { read_text("heart:\n  base_height_mm: 30\n  lv:\n    endo_half_length_mm: 28\n"); });
+      test::message_of<ConfigError>([&] { read_text("heart:\n  base_height_mm: 30\n  lv:\n    endo_half_length_mm: 28\n"); });
   EXPECT_TRUE(starts_with(shorter, "test.yaml:2: heart.base_height_mm: "));
-  const std::string too_low = config_error([&] { read_text("heart:\n  base_height_mm: -40\n"); });
+  const std::string too_low = test::message_of<ConfigError>([&] { read_text("heart:\n  base_height_mm: -40\n"); });
   EXPECT_TRUE(starts_with(too_low, "test.yaml:2: heart.base_height_mm: "));
   EXPECT_EQ(read_text("heart:\n  base_height_mm: 60\n").heart.base_height_mm, 60.0);
 }
 
 TEST(ConfigGeometry, InconsistentRvAndElectrodeBandAreRejected) {
-  const std::string inside = config_error([&] { read_text("heart:\n  rv:\n    endo_half_width_mm: 10\n"); });
+  const std::string inside = test::message_of<ConfigError>([&] { read_text("heart:\n  rv:\n    endo_half_width_mm: 10\n"); });
   EXPECT_TRUE(starts_with(inside, "test.yaml:3: heart.rv.endo_half_width_mm: "));
   const std::string band =
-      config_error([&] { read_text("electrodes:\n  band_bottom_mm: 0\n  band_top_mm: 5\n"); });
+      test::message_of<ConfigError>([&] { read_text("electrodes:\n  band_bottom_mm: 0\n  band_top_mm: 5\n"); });
   EXPECT_TRUE(starts_with(band, "test.yaml:3: electrodes.band_top_mm: "));
-  const std::string name = config_error([&] { read_text("name: ''\n"); });
+  const std::string name = test::message_of<ConfigError>([&] { read_text("name: ''\n"); });
   EXPECT_TRUE(starts_with(name, "test.yaml:1: name: must not be empty"));
 }
 
@@ -322,7 +308,7 @@ TEST(ConfigOverrides, ParseOverrideSplitsAtTheFirstEquals) {
   EXPECT_EQ(equals.key, "name");
   EXPECT_EQ(equals.value, "a=b");
   for (const char* bad : {"novalue", "=3", "a..b=1", ".a=1", "a.=1", "a.b=", ""}) {
-    const std::string message = config_error([&] { parse_override(bad); });
+    const std::string message = test::message_of<ConfigError>([&] { parse_override(bad); });
     EXPECT_TRUE(starts_with(message, "command line: ")) << "'" << bad << "': " << message;
     EXPECT_TRUE(contains(message, bad)) << "'" << bad << "'";
   }
@@ -365,21 +351,21 @@ TEST(ConfigOverrides, ReplaceValuesAndCreateMissingMappings) {
 
 TEST(ConfigOverrides, ErrorsInOverriddenValuesSayCommandLine) {
   const std::string yaml = "name: patient1\nheart:\n  nodes: 1500\n  lv:\n    wall_mm: 10\n";
-  const std::string type = config_error([&] { read_text(yaml, {parse_override("heart.nodes=many")}); });
+  const std::string type = test::message_of<ConfigError>([&] { read_text(yaml, {parse_override("heart.nodes=many")}); });
   EXPECT_TRUE(starts_with(type, "command line: heart.nodes: expected an integer"));
-  const std::string range = config_error([&] { read_text(yaml, {parse_override("heart.lv.wall_mm=500")}); });
+  const std::string range = test::message_of<ConfigError>([&] { read_text(yaml, {parse_override("heart.lv.wall_mm=500")}); });
   EXPECT_TRUE(starts_with(range, "command line: heart.lv.wall_mm: 500 is out of range"));
-  const std::string created = config_error([&] { read_text(yaml, {parse_override("torso.squareness=1")}); });
+  const std::string created = test::message_of<ConfigError>([&] { read_text(yaml, {parse_override("torso.squareness=1")}); });
   EXPECT_TRUE(starts_with(created, "command line: torso.squareness: 1 is out of range"));
-  const std::string unknown = config_error([&] { read_text(yaml, {parse_override("heart.lv.wal_mm=9")}); });
+  const std::string unknown = test::message_of<ConfigError>([&] { read_text(yaml, {parse_override("heart.lv.wal_mm=9")}); });
   EXPECT_TRUE(starts_with(unknown, "command line: heart.lv.wal_mm: unknown key"));
-  const std::string through_scalar = config_error([&] { read_text(yaml, {parse_override("name.first=x")}); });
+  const std::string through_scalar = test::message_of<ConfigError>([&] { read_text(yaml, {parse_override("name.first=x")}); });
   EXPECT_TRUE(starts_with(through_scalar, "command line: name.first: "));
-  const std::string invalid = config_error([&] { read_text(yaml, {parse_override("heart.nodes=[1, 2")}); });
+  const std::string invalid = test::message_of<ConfigError>([&] { read_text(yaml, {parse_override("heart.nodes=[1, 2")}); });
   EXPECT_TRUE(starts_with(invalid, "command line: heart.nodes: "));
   // A key the override did not touch still reports its line in the file.
   const std::string untouched =
-      config_error([&] { read_text("name: p\nheart:\n  jitter: 0.9\n", {parse_override("heart.nodes=2000")}); });
+      test::message_of<ConfigError>([&] { read_text("name: p\nheart:\n  jitter: 0.9\n", {parse_override("heart.nodes=2000")}); });
   EXPECT_TRUE(starts_with(untouched, "test.yaml:3: heart.jitter: 0.9 is out of range"));
 }
 
@@ -388,12 +374,12 @@ TEST(ConfigOverrides, ErrorsInOverriddenValuesSayCommandLine) {
 TEST(ConfigNodeAccess, Vector3NeedsExactlyThreeNumbers) {
   ConfigNode node = ConfigNode::parse("two: [1, 2]\nfour: [1, 2, 3, 4]\nthree: [0.5, -7, 1e3]\nword: [1, x, 3]\n",
                                       "inline.yaml");
-  EXPECT_TRUE(starts_with(config_error([&] { node.vector3("two", {0, 0, 0}, -1e6, 1e6); }),
+  EXPECT_TRUE(starts_with(test::message_of<ConfigError>([&] { node.vector3("two", {0, 0, 0}, -1e6, 1e6); }),
                           "inline.yaml:1: two: expected a list of three numbers"));
-  EXPECT_TRUE(starts_with(config_error([&] { node.vector3("four", {0, 0, 0}, -1e6, 1e6); }),
+  EXPECT_TRUE(starts_with(test::message_of<ConfigError>([&] { node.vector3("four", {0, 0, 0}, -1e6, 1e6); }),
                           "inline.yaml:2: four: expected a list of three numbers"));
   EXPECT_EQ(node.vector3("three", {0, 0, 0}, -1e6, 1e6), (std::array<double, 3>{0.5, -7.0, 1000.0}));
-  EXPECT_TRUE(starts_with(config_error([&] { node.vector3("word", {0, 0, 0}, -1e6, 1e6); }),
+  EXPECT_TRUE(starts_with(test::message_of<ConfigError>([&] { node.vector3("word", {0, 0, 0}, -1e6, 1e6); }),
                           "inline.yaml:4: word: element 1 is not a number"));
   EXPECT_EQ(node.vector3("absent", {4, 5, 6}, -1e6, 1e6), (std::array<double, 3>{4, 5, 6}));
 }
@@ -405,11 +391,11 @@ TEST(ConfigNodeAccess, IntegersAcceptAScalarOrAList) {
   EXPECT_EQ(node.integers("many", {}, -100, 100), (std::vector<long long>{3, -1, 12}));
   EXPECT_EQ(node.integers("empty", {5}, -100, 100), (std::vector<long long>{}));
   EXPECT_EQ(node.integers("absent", {5, 6}, -100, 100), (std::vector<long long>{5, 6}));
-  EXPECT_TRUE(starts_with(config_error([&] { node.integers("bad", {}, -100, 100); }),
+  EXPECT_TRUE(starts_with(test::message_of<ConfigError>([&] { node.integers("bad", {}, -100, 100); }),
                           "inline.yaml:4: bad: element 1 is not an integer"));
-  EXPECT_TRUE(starts_with(config_error([&] { node.integers("high", {}, -100, 50); }),
+  EXPECT_TRUE(starts_with(test::message_of<ConfigError>([&] { node.integers("high", {}, -100, 50); }),
                           "inline.yaml:5: high: element 1 = 99 is out of range [-100, 50]"));
-  EXPECT_TRUE(starts_with(config_error([&] { node.integers("map", {}, -100, 100); }),
+  EXPECT_TRUE(starts_with(test::message_of<ConfigError>([&] { node.integers("map", {}, -100, 100); }),
                           "inline.yaml:6: map: expected a list of integers"));
 
   const GeometryConfig config = read_text("import:\n  lv_tags: 4\n  rv_tags: [5, 6]\n  septum_tags: []\n");
@@ -424,7 +410,7 @@ TEST(ConfigNodeAccess, FlagsTextsAndDefaults) {
   EXPECT_TRUE(node.flag("on", false));
   EXPECT_FALSE(node.flag("off", true));
   EXPECT_TRUE(node.flag("absent", true));
-  EXPECT_TRUE(starts_with(config_error([&] { node.flag("maybe", false); }), "inline.yaml:3: maybe: expected true or false"));
+  EXPECT_TRUE(starts_with(test::message_of<ConfigError>([&] { node.flag("maybe", false); }), "inline.yaml:3: maybe: expected true or false"));
   EXPECT_EQ(node.text("name", ""), "µm heart");
   EXPECT_FALSE(node.has("nothing")) << "a key without a value counts as absent";
   EXPECT_EQ(node.number("nothing", 2.5, 0, 10), 2.5);
@@ -433,13 +419,13 @@ TEST(ConfigNodeAccess, FlagsTextsAndDefaults) {
   EXPECT_NO_THROW(node.reject_unknown_keys());
   ConfigNode partial = ConfigNode::parse("a: 1\nb: 2\n", "inline.yaml");
   partial.integer("a", 0, 0, 9);
-  EXPECT_TRUE(starts_with(config_error([&] { partial.reject_unknown_keys(); }), "inline.yaml:2: b: unknown key"));
+  EXPECT_TRUE(starts_with(test::message_of<ConfigError>([&] { partial.reject_unknown_keys(); }), "inline.yaml:2: b: unknown key"));
 }
 
 TEST(ConfigNodeAccess, LoadOfAMissingFileNamesIt) {
   const std::string dir = test::scratch_dir();
   const std::string path = dir + "/no_such_config.yaml";
-  const std::string message = config_error([&] { ConfigNode::load(path); });
+  const std::string message = test::message_of<ConfigError>([&] { ConfigNode::load(path); });
   EXPECT_TRUE(starts_with(message, path + ": ")) << message;
   // And a file that exists is named in its messages.
   const std::string real = dir + "/real.yaml";
@@ -447,7 +433,7 @@ TEST(ConfigNodeAccess, LoadOfAMissingFileNamesIt) {
     std::ofstream out(real);
     out << "# a comment\nheart:\n  nodes: lots\n";
   }
-  const std::string typed = config_error([&] { read_geometry_config(ConfigNode::load(real), ""); });
+  const std::string typed = test::message_of<ConfigError>([&] { read_geometry_config(ConfigNode::load(real), ""); });
   EXPECT_TRUE(starts_with(typed, real + ":3: heart.nodes: expected an integer"));
 }
 

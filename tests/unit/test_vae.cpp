@@ -165,7 +165,7 @@ TEST(VaeAdam, TwoStepsMatchAHandComputation) {
 // ---- the engine -----------------------------------------------------------------------------------
 
 TEST(VaeLayout, LayersAreContiguousAndCountEveryParameter) {
-  VaeArchitecture a = test::small_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  VaeArchitecture a = test::test_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   const std::vector<VaeLayer> layers = vae_layers(a);
   ASSERT_EQ(layers.size(), 6u);
   const long expected[6][2] = {{7, 5}, {5, 5}, {5, 4}, {2, 5}, {5, 5}, {5, 7}};
@@ -202,7 +202,7 @@ TEST(VaeCpu, GradientMatchesFiniteDifferencesForEveryParameter) {
   const std::uint64_t seed = 777;  // printed seed
   for (VaeActivation activation : {VaeActivation::Sigmoid, VaeActivation::Elu, VaeActivation::Softplus}) {
     for (VaeLikelihood likelihood : {VaeLikelihood::Bernoulli, VaeLikelihood::Gaussian}) {
-      const VaeArchitecture a = test::small_vae_architecture(activation, likelihood);
+      const VaeArchitecture a = test::test_vae_architecture(activation, likelihood);
       SCOPED_TRACE(to_string(activation) + ", " + to_string(likelihood));
       auto engine = make_vae_engine(cpu_device(), a, Precision::Float64, {});
       engine->load_data(test::random_vae_inputs(9, a.inputs, seed));
@@ -237,7 +237,7 @@ TEST(VaeCpu, GradientMatchesFiniteDifferencesForEveryParameter) {
 }
 
 TEST(VaeFactory, ACudaDeviceThatCannotServeIsAnErrorUnlessChosenByAuto) {
-  const VaeArchitecture a = test::small_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  const VaeArchitecture a = test::test_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
   Device cuda;
   cuda.kind = DeviceKind::Cuda;
   EXPECT_THROW(make_vae_engine(cuda, a), DeviceError);
