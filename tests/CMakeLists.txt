@@ -134,3 +134,6 @@ set_tests_properties(install.find_package_example PROPERTIES LABELS regression P
 if(NOT CARDIOBO_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+# The row blocks' test sums its reference without contraction, as the CPU simulator does.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/unit/test_row_blocks.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -14,6 +14,7 @@
 #include "cardiobo/backend/seam.hpp"
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/support/progress.hpp"
+#include "cpu/row_blocks.hpp"
 
 namespace cardiobo::cpu {
 
@@ -228,31 +229,15 @@ void rows_times_fields(const std::int32_t* row_start, const std::int32_t* column
   }
 }
 
-/// A single field's diffusion for rows i0…i1 − 1: each row summed over its non-zeros in ascending
-/// order — the order of rows_times_registers, so that a field's result is the same alone as beside
-/// others (an estimate over R MPI ranks then equals the serial one bit for bit) — with kRowsAtOnce
-/// rows in flight together so that the additions of one row do not wait on each other.
-
-template <class Scalar>
-void single_field_diffusion(const std::int32_t* row_start, const std::int32_t* column, const Scalar* value,
-                            const Scalar* u, long i0, long i1, Scalar* out) {
-  for (long g0 = i0; g0 < i1; g0 += kRowsAtOnce) {
-    const long rows = std::min(kRowsAtOnce, i1 - g0);
-    Scalar acc[kRowsAtOnce] = {};
-    std::int32_t k[kRowsAtOnce] = {}, end[kRowsAtOnce] = {};
-    std::int32_t common = std::numeric_limits<std::int32_t>::max();
-    for (long r = 0; r < kRowsAtOnce; ++r) {
-      k[r] = r < rows ? row_start[g0 + r] : 0;
-      end[r] = r < rows ? row_start[g0 + r + 1] : 0;
-      common = std::min(common, end[r] - k[r]);
-    }
-    for (std::int32_t j = 0; j < common; ++j) {
-      for (long r = 0; r < kRowsAtOnce; ++r) acc[r] += value[k[r] + j] * u[column[k[r] + j]];
-    }
-    for (long r = 0; r < rows; ++r) {
-      for (std::int32_t kk = k[r] + common; kk < end[r]; ++kk) acc[r] += value[kk] * u[column[kk]];
-      out[g0 + r] = acc[r];
-    }
+/// The diffusion of @p fields ≤ RowBlocks::kMaxFields fields of rows i0 … i1 − 1 from the row
+/// blocks into out (rows × fields), dispatched to the field count's own instantiation so that the
+/// accumulators stay in registers.
+template <class Scalar, long F = RowBlocks<Scalar>::kMaxFields>
+void multiply_row_blocks(const RowBlocks<Scalar>& blocks, long fields, const Scalar* u, long i0, long i1,
+                         Scalar* out) {
+  if constexpr (F >= 1) {
+    if (fields == F) return blocks.template multiply<F>(u, F, i0, i1, out, F);
+    multiply_row_blocks<Scalar, F - 1>(blocks, fields, u, i0, i1, out);
   }
 }
 
@@ -304,20 +289,34 @@ void transfer_fields(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic,
                      const State& u, std::vector<Scalar>& y) {
   const long nodes = transfer_t.rows(), leads = transfer_t.cols(), fields = u.cols();
   y.assign(static_cast<size_t>(leads * fields), Scalar(0));
+  if (fields < kLanes<float>) {
+    // Few fields: each field's leads summed in its own row, vectorised over the leads (a loop over
+    // two or three fields inside the loop over leads cost a third of a B = 2 run), then interleaved.
+    std::vector<Scalar> by_field(static_cast<size_t>(leads * fields), Scalar(0));
+    for (long i = 0; i < nodes; ++i) {
+      const Scalar* t_i = transfer_t.data() + i * leads;
+      const Scalar* u_i = u.data() + i * fields;
+      for (long b = 0; b < fields; ++b) {
+        Scalar* out_b = by_field.data() + b * leads;
+        const Scalar u_ib = u_i[b];
+#pragma omp simd
+        for (long l = 0; l < leads; ++l) out_b[l] += t_i[l] * u_ib;
+      }
+    }
+    for (long b = 0; b < fields; ++b) {
+      for (long l = 0; l < leads; ++l) y[static_cast<size_t>(l * fields + b)] = by_field[static_cast<size_t>(b * leads + l)];
+    }
+    return;
+  }
   Scalar* out = y.data();
   for (long i = 0; i < nodes; ++i) {
     const Scalar* t_i = transfer_t.data() + i * leads;
     const Scalar* u_i = u.data() + i * fields;
-    if (fields == 1) {
+    for (long l = 0; l < leads; ++l) {
+      const Scalar a = t_i[l];
+      Scalar* out_l = out + l * fields;
 #pragma omp simd
-      for (long l = 0; l < leads; ++l) out[l] += t_i[l] * u_i[0];
-    } else {
-      for (long l = 0; l < leads; ++l) {
-        const Scalar a = t_i[l];
-        Scalar* out_l = out + l * fields;
-#pragma omp simd
-        for (long b = 0; b < fields; ++b) out_l[b] += a * u_i[b];
-      }
+      for (long b = 0; b < fields; ++b) out_l[b] += a * u_i[b];
     }
   }
 }
@@ -331,6 +330,7 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
     column_.assign(a.innerIndexPtr(), a.innerIndexPtr() + a.nonZeros());
     value_.resize(static_cast<size_t>(a.nonZeros()));
     for (long k = 0; k < a.nonZeros(); ++k) value_[static_cast<size_t>(k)] = static_cast<Scalar>(a.valuePtr()[k]);
+    blocks_ = RowBlocks<Scalar>(a.rows(), row_start_.data(), column_.data(), value_.data());
     transfer_t_ = problem.transfer.transpose().template cast<Scalar>();
     stimulus_first_ = first_steps_at_or_after(problem.stimulus.onset, problem.dt);
     stimulus_last_ = first_steps_at_or_after(problem.stimulus.end, problem.dt);
@@ -344,17 +344,23 @@ class CpuEnsembleSimulator final : public EnsembleSimulator {
   SimulationResult run(const MatrixRM& theta) override;
 
   NodeStepCost cost_per_node_step(long fields) const override {
-    const double per_row = static_cast<double>(value_.size()) / static_cast<double>(problem_.nodes());
-    return {per_row * (sizeof(Scalar) + sizeof(std::int32_t)) / static_cast<double>(fields) + 7.0 * sizeof(Scalar),
+    const double nodes = static_cast<double>(problem_.nodes());
+    const double per_row = static_cast<double>(value_.size()) / nodes;
+    const double operator_bytes =
+        fields == 1 ? blocks_.bytes() / nodes : per_row * (sizeof(Scalar) + sizeof(std::int32_t)) / static_cast<double>(fields);
+    return {operator_bytes + 7.0 * sizeof(Scalar),
             2.0 * per_row + kReactionFlopsPerNodeStep * static_cast<double>(problem_.reaction_substeps),
-            "CSR (value + 32-bit column) once per step for all fields; u, v read and written, θ, activation, "
-            "repolarisation read"};
+            fields == 1 ? "the rows in dense blocks of 8 over their columns (values, 32-bit columns) once per step; u, v read "
+                          "and written, θ, activation, repolarisation read"
+                        : "CSR (value + 32-bit column) once per step for all fields; u, v read and written, θ, "
+                          "activation, repolarisation read"};
   }
 
  private:
   SimulationProblem problem_;
   std::vector<std::int32_t> row_start_, column_;
   std::vector<Scalar> value_;
+  RowBlocks<Scalar> blocks_;  ///< the same operator for one field (row_blocks.hpp)
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> transfer_t_;  ///< N × L
   std::vector<int> stimulus_first_, stimulus_last_;  ///< per node: first step with the current, first without it again
   ThreadingChoice threading_;
@@ -444,12 +450,13 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
     };
     if (fields == 1) {
       // A block's reaction needs only the block's own diffusion: one pass, no barrier between.
-      constexpr long kBlock = 128;  // nodes per block: the block's arrays stay in L1
+      constexpr long kBlock = 128;  // nodes per block (whole row blocks): the block's arrays stay in L1
+      static_assert(kBlock % RowBlocks<Scalar>::kRows == 0);
       const long blocks = (n + kBlock - 1) / kBlock;
 #pragma omp parallel for schedule(static) if (threaded)
       for (long block = 0; block < blocks; ++block) {
         const long i0 = block * kBlock, count = std::min(kBlock, n - i0);
-        single_field_diffusion(row_start, column, value, u_data, i0, i0 + count, single_diffusion.data());
+        blocks_.template multiply<1>(u_data, 1, i0, i0 + count, single_diffusion.data() + i0, 1);
         for (long i = i0; i < i0 + count; ++i) single_current[static_cast<size_t>(i)] = current_at(i);
         react(i0, count, single_current.data() + i0, single_diffusion.data() + i0);
       }
@@ -457,8 +464,12 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
       // Rows in blocks of at least kReactionWidth node-fields, so that the reaction's vector loop is
       // long enough for narrow batches too (B = 2…7 per node was slower than the scalar loop), and
       // of at least the rows a register block takes at once.
-      constexpr long kReactionWidth = 64;
-      const long block_rows = std::max(kRowsAtOnce, kReactionWidth / fields);
+      // Up to RowBlocks::kMaxFields fields, the diffusion from the row blocks, whose rows come in
+      // whole blocks; wider batches from the CSR rows in register blocks of fields.
+      constexpr long kReactionWidth = 64, kBlockRows = RowBlocks<Scalar>::kRows;
+      const bool by_row_blocks = fields <= RowBlocks<Scalar>::kMaxFields;
+      const long block_rows = by_row_blocks ? (kReactionWidth / fields + kBlockRows - 1) / kBlockRows * kBlockRows
+                                            : std::max(kRowsAtOnce, kReactionWidth / fields);
       const long blocks = (n + block_rows - 1) / block_rows;
 #pragma omp parallel if (threaded)
       {
@@ -466,7 +477,11 @@ SimulationResult CpuEnsembleSimulator<Scalar>::run(const MatrixRM& theta_in) {
 #pragma omp for schedule(static)
         for (long block = 0; block < blocks; ++block) {
           const long i0 = block * block_rows, rows = std::min(block_rows, n - i0);
-          rows_times_fields(row_start, column, value, i0, rows, u_data, fields, diffusion.data());
+          if (by_row_blocks) {
+            multiply_row_blocks(blocks_, fields, u_data, i0, i0 + rows, diffusion.data());
+          } else {
+            rows_times_fields(row_start, column, value, i0, rows, u_data, fields, diffusion.data());
+          }
           for (long r = 0; r < rows; ++r) std::fill_n(current.data() + r * fields, fields, current_at(i0 + r));
           react(i0 * fields, rows * fields, current.data(), diffusion.data());
         }

@@ -33,49 +33,62 @@ class EnsembleBackend : public test::BackendTest {
   std::unique_ptr<EnsembleSimulator> simulator(const SimulationProblem& problem) const {
     return make_ensemble_simulator(device, problem, GetParam().precision);
   }
+  /// Every field of one run of @p theta against its own run alone.
+  void expect_fields_as_alone(const SimulationProblem& problem, const MatrixRM& theta) const {
+    const long n = problem.nodes();
+    const auto run = simulator(problem);
+    const SimulationResult together = run->run(theta);
+    // The CPU backend advances each field by the same arithmetic whatever B (a field alone included)
+    // and sums its ECG over the nodes in one order, so everything is bitwise equal there: an estimate
+    // split over MPI ranks depends on it. A GPU may pick another kernel variant for another B, whose
+    // float32 sums run in another order: a crossing time then moves by a few ulps of the state's
+    // slope, well inside 1e-4 relative, and the ECG product blocks differently.
+    const bool exact = device.kind == DeviceKind::Cpu;
+    const float ecg_tolerance = float64() ? 1e-11f : 1e-4f;
+    auto same = [](float a, float c) { return (std::isnan(a) && std::isnan(c)) || a == c; };
+    for (long b = 0; b < theta.cols(); ++b) {
+      const SimulationResult alone = run->run(theta.col(b));
+      for (long s = 0; s < together.samples(); ++s) {
+        for (long l = 0; l < together.leads; ++l) {
+          const float x = together.ecg[static_cast<size_t>((b * together.samples() + s) * together.leads + l)];
+          const float y = alone.ecg[static_cast<size_t>(s * alone.leads + l)];
+          if (exact) {
+            ASSERT_EQ(x, y) << "B " << theta.cols() << " field " << b << " sample " << s << " lead " << l;
+          } else {
+            ASSERT_NEAR(x, y, ecg_tolerance * (1.0f + std::abs(y))) << "B " << theta.cols() << " field " << b;
+          }
+        }
+      }
+      for (long i = 0; i < n; ++i) {
+        const size_t together_at = static_cast<size_t>(i * theta.cols() + b), alone_at = static_cast<size_t>(i);
+        const float a = together.activation[together_at], c = alone.activation[alone_at];
+        if (exact) {
+          ASSERT_TRUE(same(a, c)) << "activation, node " << i << " field " << b << " of " << theta.cols();
+          ASSERT_TRUE(same(together.repolarisation[together_at], alone.repolarisation[alone_at]))
+              << "repolarisation, node " << i << " field " << b << " of " << theta.cols();
+        } else {
+          ASSERT_EQ(std::isnan(a), std::isnan(c)) << "node " << i << " field " << b;
+          if (!std::isnan(a)) ASSERT_NEAR(a, c, 1e-4f * c) << "node " << i << " field " << b;
+        }
+      }
+    }
+  }
   bool float64() const { return GetParam().precision == Precision::Float64; }
 };
 
 TEST_P(EnsembleBackend, FieldsSimulatedTogetherEqualSingleRuns) {
-  const SimulationProblem problem = chain_problem(80, 30.0, 1.0);
   // 127 fields take every register block of the CPU sweep, in float32 (8 lanes: 64 + 32 + 16 + 8
   // + 7 left) and float64 (4 lanes: 3 × 32 + 16 + 8 + 4 + 3 left); printed seed: 99
-  const MatrixRM theta = test::random_uniform<MatrixRM>(80, 127, 0.1, 0.3, 99);
-  const auto run = simulator(problem);
-  const SimulationResult together = run->run(theta);
-  // The CPU backend advances each field by the same arithmetic whatever B (a field alone included)
-  // and sums its ECG over the nodes in one order, so everything is bitwise equal there: an estimate
-  // split over MPI ranks depends on it. A GPU may pick another kernel variant for another B, whose
-  // float32 sums run in another order: a crossing time then moves by a few ulps of the state's
-  // slope, well inside 1e-4 relative, and the ECG product blocks differently.
-  const bool exact = device.kind == DeviceKind::Cpu;
-  const float ecg_tolerance = float64() ? 1e-11f : 1e-4f;
-  auto same = [](float a, float c) { return (std::isnan(a) && std::isnan(c)) || a == c; };
-  for (long b = 0; b < theta.cols(); ++b) {
-    const SimulationResult alone = run->run(theta.col(b));
-    for (long s = 0; s < together.samples(); ++s) {
-      for (long l = 0; l < together.leads; ++l) {
-        const float x = together.ecg[static_cast<size_t>((b * together.samples() + s) * together.leads + l)];
-        const float y = alone.ecg[static_cast<size_t>(s * alone.leads + l)];
-        if (exact) {
-          ASSERT_EQ(x, y) << "field " << b << " sample " << s << " lead " << l;
-        } else {
-          ASSERT_NEAR(x, y, ecg_tolerance * (1.0f + std::abs(y))) << "field " << b << " sample " << s;
-        }
-      }
-    }
-    for (long i = 0; i < 80; ++i) {
-      const size_t together_at = static_cast<size_t>(i * theta.cols() + b), alone_at = static_cast<size_t>(i);
-      const float a = together.activation[together_at], c = alone.activation[alone_at];
-      if (exact) {
-        ASSERT_TRUE(same(a, c)) << "activation, node " << i << " field " << b;
-        ASSERT_TRUE(same(together.repolarisation[together_at], alone.repolarisation[alone_at]))
-            << "repolarisation, node " << i << " field " << b;
-      } else {
-        ASSERT_EQ(std::isnan(a), std::isnan(c)) << "node " << i << " field " << b;
-        if (!std::isnan(a)) ASSERT_NEAR(a, c, 1e-4f * c) << "node " << i << " field " << b;
-      }
-    }
+  expect_fields_as_alone(chain_problem(80, 30.0, 1.0), test::random_uniform<MatrixRM>(80, 127, 0.1, 0.3, 99));
+}
+
+TEST_P(EnsembleBackend, NarrowBatchesEqualSingleRuns) {
+  // B = 2…7, as an estimation's q makes them, take the CPU's row blocks for that many fields;
+  // 83 nodes leave a short last block. printed seed: 98
+  const SimulationProblem problem = chain_problem(83, 30.0, 1.0);
+  for (long fields = 2; fields <= 7; ++fields) {
+    expect_fields_as_alone(problem, test::random_uniform<MatrixRM>(83, fields, 0.1, 0.3, 98));
+    if (HasFatalFailure()) return;
   }
 }
 
