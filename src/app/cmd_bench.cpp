@@ -83,8 +83,13 @@ int run_bench_simulate(const BenchOptions& options, const Device& device) {
     std::printf("measured peaks: %.2f TB/s device copy (read + write), %.1f TFLOP/s float32 FMA\n", peaks.bandwidth / 1e12,
                 peaks.flops / 1e12);
   } else {
-    std::printf("measured peaks: %.1f GB/s memory copy (read + write, 256 MiB), %.1f GFLOP/s float32 FMA\n",
+    std::printf("measured peaks: %.1f GB/s memory copy (read + write, 256 MiB), %.1f GFLOP/s float32 FMA",
                 peaks.bandwidth / 1e9, peaks.flops / 1e9);
+    for (const auto& level : peaks.caches) {
+      std::printf("; %s copy %.1f GB/s (steps touching ≤ %.1f MiB)", level.name.c_str(), level.bandwidth / 1e9,
+                  level.bytes / (1 << 20));
+    }
+    std::printf("\n");
   }
   std::FILE* results = nullptr;
   if (!options.export_folder.empty()) {
@@ -134,10 +139,22 @@ int run_bench_simulate(const BenchOptions& options, const Device& device) {
                 seconds, speed);
     last_cost = simulator->cost_per_node_step(fields);
     if (peaks.bandwidth > 0.0) {
-      const double memory_bound = peaks.bandwidth / last_cost.dram_bytes, flop_bound = peaks.flops / last_cost.flops;
+      // The bytes a step touches decide where they come from: the smallest cache level that holds
+      // them, else DRAM.
+      const double step_bytes = last_cost.dram_bytes * static_cast<double>(heart.size() * fields);
+      std::string memory = "DRAM";
+      double bandwidth = peaks.bandwidth;
+      for (const auto& level : peaks.caches) {
+        if (step_bytes <= level.bytes) {
+          memory = level.name;
+          bandwidth = level.bandwidth;
+          break;
+        }
+      }
+      const double memory_bound = bandwidth / last_cost.dram_bytes, flop_bound = peaks.flops / last_cost.flops;
       const double roof = std::min(memory_bound, flop_bound);
       std::printf(" %8.1f %7.0f %12.3g %6s %6.1f%%", last_cost.dram_bytes, last_cost.flops, roof,
-                  memory_bound < flop_bound ? "DRAM" : "FLOP", 100.0 * speed / roof);
+                  memory_bound < flop_bound ? memory.c_str() : "FLOP", 100.0 * speed / roof);
     } else {
       std::printf(" %8.1f %7.0f %12s %6s %7s", last_cost.dram_bytes, last_cost.flops, "-", "-", "-");
     }
@@ -157,10 +174,11 @@ int run_bench_simulate(const BenchOptions& options, const Device& device) {
   }
   if (results) std::fclose(results);
   std::printf("node-steps/s = nodes × steps × fields / wall time (one run after a warm-up).\n");
-  std::printf("B/n-s, flop/n-s: DRAM bytes and flops per node-step: %s; 2 flops per non-zero + %.0f for the reaction "
+  std::printf("B/n-s, flop/n-s: memory bytes and flops per node-step: %s; 2 flops per non-zero + %.0f for the reaction "
               "(times its sub-steps).\n",
               last_cost.layout.c_str(), kReactionFlopsPerNodeStep);
-  std::printf("roofline = min(bandwidth / B per n-s, FMA peak / flop per n-s); ratio = cardiobo speed / Eigen reference speed.\n");
+  std::printf("roofline = min(bandwidth / B per n-s, FMA peak / flop per n-s), the bandwidth of the smallest measured level "
+              "(cache or DRAM) that holds a step's bytes; ratio = cardiobo speed / Eigen reference speed.\n");
   return 0;
 }
 

@@ -99,6 +99,15 @@ class EnsembleSimulator {
 struct DevicePeaks {
   double bandwidth = 0.0;  ///< bytes/s, device-to-device copy (read + write counted)
   double flops = 0.0;      ///< float32 flop/s of a dependent-chain-free FMA kernel
+  /// A cache level's copy bandwidth, measured on a copy that the level holds.
+  struct CacheLevel {
+    std::string name;    ///< "L2", "L3"
+    double bytes = 0.0;  ///< the most data (over every thread) a step may touch to run from this level
+    double bandwidth = 0.0;
+  };
+  /// Smallest first; empty where not measured (CUDA: the roofline is DRAM's). A working set that
+  /// fits a level is bound by its bandwidth rather than DRAM's.
+  std::vector<CacheLevel> caches;
 };
 
 /// @brief Measures @p device's memory bandwidth and float32 FMA peak (CUDA devices; DeviceError for
