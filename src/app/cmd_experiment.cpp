@@ -18,6 +18,7 @@
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
+#include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/io/study_config.hpp"
 #include "cardiobo/io/study_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
@@ -72,6 +73,23 @@ std::vector<StudyHeartInputs> load_study_hearts(const StudyConfig& study, const 
   return hearts;
 }
 
+/// The θ of every case given by a file, read for its heart (read_theta: a θ file, an estimate, a
+/// simulation or a synthesised measurement; one field).
+void read_case_thetas(StudyConfig& study, const std::vector<StudyHeartInputs>& hearts) {
+  for (StudyCase& study_case : study.cases) {
+    if (study_case.theta_file.empty()) continue;
+    const auto heart = std::find_if(hearts.begin(), hearts.end(),
+                                    [&](const StudyHeartInputs& h) { return h.spec.name == study_case.heart; });
+    if (heart == hearts.end()) continue;  // run_study names the missing heart
+    const MatrixRM theta = read_theta(study_case.theta_file, heart_identity(heart->model.geometry.heart));
+    if (theta.cols() != 1) {
+      throw InputError(study.source + ": cases: case " + study_case.id + ": theta " + study_case.theta_file +
+                       " holds " + std::to_string(theta.cols()) + " θ fields; a case takes one");
+    }
+    study_case.theta = theta.col(0);
+  }
+}
+
 /// results.csv and summary.md of the runs finished so far in DIR/runs, read as they are: where a
 /// study stands while it runs, or after its allocation ended. No heart or VAE is read, so
 /// results.h5 (which holds the hearts) is left as it is.
@@ -108,7 +126,7 @@ int summarize_finished_runs(const ExperimentCommandOptions& command, const Study
 int run_experiment(const ExperimentCommandOptions& command, const Device& device) {
   const auto start = std::chrono::steady_clock::now();
   const Communicator comm = Communicator::world();
-  const StudyConfig study = read_study_config(command.study_file);
+  StudyConfig study = read_study_config(command.study_file);
   if (command.summarize) return comm.is_root() ? summarize_finished_runs(command, study) : 0;
   std::vector<ConfigOverride> overrides;
   for (const std::string& text : study.simulation_set) overrides.push_back(parse_override(text));
@@ -116,6 +134,7 @@ int run_experiment(const ExperimentCommandOptions& command, const Device& device
   const ForwardConfig config = read_forward_config(load_config(command.common, overrides, DefaultConfig::Simulation));
 
   std::vector<StudyHeartInputs> hearts = load_study_hearts(study, config, device);
+  read_case_thetas(study, hearts);
   StudyRunFolder store(command.output);
   StudyRunOptions options;
   options.checkpoint_interval_s = command.checkpoint_interval_s;

@@ -140,7 +140,13 @@ StudyConfig read_study_config(const std::string& path) {
     study_case.heart = node.text("heart", "");
     if (!heart_names.count(study_case.heart)) node.fail("heart", "'" + study_case.heart + "' is not one of the study's hearts");
     for (long long s : node.integers("segments", {}, 1, 18)) study_case.segments.push_back(static_cast<int>(s));
-    if (study_case.segments.empty()) node.fail("segments", "missing (AHA segments 1–17, 18 = RV)");
+    study_case.theta_file = resolve(folder, node.text("theta", ""));
+    if (!study_case.theta_file.empty() && !study_case.segments.empty()) {
+      node.fail("theta", "given with segments: a case is segments or a θ file, not both");
+    }
+    if (study_case.segments.empty() && study_case.theta_file.empty()) {
+      node.fail("segments", "missing (AHA segments 1–17, 18 = RV, or theta: a θ file)");
+    }
     study_case.id = node.text("id", study_case.heart + "-c" + std::to_string(study.cases.size() + 1));
     require_plain_name(node, "id", study_case.id);
     if (!case_ids.insert(study_case.id).second) node.fail("id", "'" + study_case.id + "' appears twice");

@@ -155,6 +155,9 @@ TEST_F(CliExperiment, RefusesABadStudyWithOneLineBeforeAnySimulation) {
       {replaced("segments: [5, 6, 11, 12]", "segments: [5, 19]"), {"ci.yaml", "cases.list[0].segments"}},
       {replaced("vae: small_vae.h5", "vae: other_vae.h5"), {"other_vae.h5", "another heart"}},
       {replaced("{id: small-lateral,", "{id: small-g1,"), {"ci.yaml", "small-g1", "appears twice"}},
+      {replaced("segments: [5, 6, 11, 12]", "segments: [5, 6, 11, 12], theta: scar.h5"),
+       {"ci.yaml", "cases.list[0].theta", "not both"}},
+      {replaced("segments: [5, 6, 11, 12]", "theta: absent_scar.h5"), {"absent_scar.h5"}},
       {replaced("acquisition: ei, budget: 20}", "acquisition: ei, budget: 20, refine: 10}"),
        {"ci.yaml", "methods[0].refine", "37"}},
   };

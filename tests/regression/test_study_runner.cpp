@@ -5,11 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <limits>
 #include <map>
 
 #include "cardiobo/support/device.hpp"
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/forward/forward_model.hpp"
+#include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
@@ -169,6 +171,39 @@ TEST_F(StudyRunner, RefusesAKeptRunOfOtherOptionsNamingItsPlace) {
   } catch (const InputError& error) {
     const std::string message = error.what();
     EXPECT_NE(message.find("memory:small-7/fs: @options"), std::string::npos) << message;
+  }
+}
+
+TEST_F(StudyRunner, ACaseOfAGivenThetaIsMeasuredFromItAndAThetaOfTheWrongSizeIsRefused) {
+  StudyConfig study = small_study();
+  std::vector<StudyHeartInputs> hearts = small_hearts();
+  study.methods.resize(1);  // FS alone
+  const Heart& heart = hearts[0].model.geometry.heart;
+  // A round scar that is no union of segments: the nodes within 12 mm of node 0.
+  Eigen::VectorXd scar = Eigen::VectorXd::Constant(heart.size(), kHealthyTheta);
+  for (long i = 0; i < heart.size(); ++i) {
+    if ((heart.nodes.row(i) - heart.nodes.row(0)).norm() < 12.0) scar(i) = 0.5;
+  }
+  ASSERT_GT((scar.array() > 0.3).count(), 10);
+  study.cases = {StudyCase{"small-scar", "small", {}, "scar.h5", scar}};
+  MemoryStore store;
+  const std::vector<StudyRun> runs = run_study(study, hearts, store, Communicator::world());
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_TRUE(same_bits(runs[0].truth, scar)) << "the run's truth is not the given θ";
+  EXPECT_TRUE(runs[0].segments.empty());
+  ASSERT_TRUE(runs[0].metrics);
+
+  for (const Eigen::VectorXd& bad : {Eigen::VectorXd(scar.head(heart.size() - 1)),
+                                     Eigen::VectorXd(scar.array() * std::numeric_limits<double>::quiet_NaN())}) {
+    study.cases[0].theta = bad;
+    MemoryStore empty;
+    try {
+      run_study(study, hearts, empty, Communicator::world());
+      FAIL() << "a θ of " << bad.size() << " values was taken";
+    } catch (const InputError& error) {
+      EXPECT_NE(std::string(error.what()).find("case small-scar: theta scar.h5"), std::string::npos) << error.what();
+    }
+    EXPECT_TRUE(empty.finished_runs.empty());
   }
 }
 

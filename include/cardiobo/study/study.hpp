@@ -31,11 +31,14 @@ struct StudyHeart {
   std::string measure_on;
 };
 
-/// @brief One infarct: AHA segments (1–17, 18 = RV) of one heart at θ_infarct, the rest healthy.
+/// @brief One infarct of one heart: AHA segments (1–17, 18 = RV) at θ_infarct, the rest healthy;
+///        or a θ given node by node (a user's scar, an earlier estimate), read from a file by io.
 struct StudyCase {
   std::string id;  ///< unique; names the case's outputs
   std::string heart;
-  std::vector<int> segments;
+  std::vector<int> segments;  ///< empty for a case of a given θ
+  std::string theta_file;     ///< the file the given θ came from ("" for segments)
+  Eigen::VectorXd theta;      ///< the given θ on the heart's nodes (theta_file's), filled before the run
 };
 
 /// @brief Draws @p per_heart cases per heart: connected combinations of adjacent segments whose
@@ -133,7 +136,7 @@ std::vector<std::vector<int>> segment_adjacency(const Heart& heart);
 std::vector<StudyCase> generate_segment_cases(const Heart& heart, const std::string& heart_name,
                                               const CaseGenerator& generator, std::uint64_t heart_index);
 
-/// @brief "segments=7,8 theta=0.5": the infarct_theta specification of @p study_case.
+/// @brief "segments=7,8 theta=0.5": the infarct_theta specification of a segment case.
 std::string infarct_specification(const StudyCase& study_case);
 
 }  // namespace cardiobo

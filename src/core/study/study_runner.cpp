@@ -102,6 +102,21 @@ std::vector<CaseContext> expand_cases(const StudyConfig& study, std::vector<Hear
       throw InputError(study.source + ": cases: case " + c.spec.id + ": no heart named " + c.spec.heart);
     }
     c.heart = heart->second;
+    if (!c.spec.theta_file.empty()) {
+      const long nodes = c.heart->heart().size();
+      if (c.spec.theta.size() != nodes) {
+        throw InputError(study.source + ": cases: case " + c.spec.id + ": theta " + c.spec.theta_file + " has " +
+                         std::to_string(c.spec.theta.size()) + " values, heart " + c.spec.heart + " " +
+                         std::to_string(nodes) + " nodes");
+      }
+      if (!c.spec.theta.allFinite()) {
+        throw InputError(study.source + ": cases: case " + c.spec.id + ": theta " + c.spec.theta_file +
+                         " holds a value that is not finite");
+      }
+      c.truth = c.spec.theta;
+      contexts.push_back(std::move(c));
+      continue;
+    }
     for (int s : c.spec.segments) {
       if (segment_fraction(c.heart->heart(), {s}) == 0.0) {
         throw InputError(study.source + ": cases: case " + c.spec.id + ": segment " + std::to_string(s) +
