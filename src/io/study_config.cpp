@@ -162,8 +162,23 @@ StudyConfig read_study_config(const std::string& path) {
   g.max_segments = generate.integer("max_segments", g.max_segments, 1, 18);
   g.seed = static_cast<std::uint64_t>(generate.integer("seed", 1, 0, 9'007'199'254'740'991LL));
   generate.reject_unknown_keys();
+  ConfigNode blobs = cases.child("blobs");
+  BlobGenerator& b = study.blobs;
+  b.per_heart = blobs.integer("per_heart", 0, 0, 10'000);
+  b.min_fraction = blobs.number("min_fraction", b.min_fraction, 0.0, 1.0);
+  b.max_fraction = blobs.number("max_fraction", b.max_fraction, 0.0, 1.0);
+  if (b.max_fraction < b.min_fraction) blobs.fail("max_fraction", "is below min_fraction");
+  if (b.per_heart > 0 && !(b.min_fraction > 0.0 && b.max_fraction < 1.0)) {
+    blobs.fail("min_fraction", "and max_fraction: 0 < min_fraction ≤ max_fraction < 1");
+  }
+  b.compactness = blobs.number("compactness", b.compactness, 0.0, 1.0);
+  b.theta = blobs.number("theta", b.theta, 0.0, 1.0);
+  b.seed = static_cast<std::uint64_t>(blobs.integer("seed", 1, 0, 9'007'199'254'740'991LL));
+  blobs.reject_unknown_keys();
   cases.reject_unknown_keys();
-  if (study.cases.empty() && g.per_heart == 0) root.fail("cases", "missing: list cases or generate them");
+  if (study.cases.empty() && g.per_heart == 0 && b.per_heart == 0) {
+    root.fail("cases", "missing: list cases, generate them or draw blobs");
+  }
 
   std::set<std::string> method_names;
   for (ConfigNode& node : root.children("methods", &present)) {

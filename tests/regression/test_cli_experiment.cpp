@@ -158,6 +158,8 @@ TEST_F(CliExperiment, RefusesABadStudyWithOneLineBeforeAnySimulation) {
       {replaced("segments: [5, 6, 11, 12]", "segments: [5, 6, 11, 12], theta: scar.h5"),
        {"ci.yaml", "cases.list[0].theta", "not both"}},
       {replaced("segments: [5, 6, 11, 12]", "theta: absent_scar.h5"), {"absent_scar.h5"}},
+      {replaced("  generate: {", "  blobs: {per_heart: 2, compactness: 1.5}\n  generate: {"),
+       {"ci.yaml", "cases.blobs.compactness", "1.5"}},
       {replaced("acquisition: ei, budget: 20}", "acquisition: ei, budget: 20, refine: 10}"),
        {"ci.yaml", "methods[0].refine", "37"}},
   };

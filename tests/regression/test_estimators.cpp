@@ -22,6 +22,7 @@
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/inference/metrics.hpp"
+#include "cardiobo/learning/dataset.hpp"
 #include "cardiobo/study/study.hpp"
 #include "test_support.hpp"
 
@@ -396,6 +397,63 @@ TEST_F(Estimators, GeneratedCasesAreDistinctConnectedSegmentCombinationsInTheSiz
   for (size_t k = 0; k < cases.size(); ++k) EXPECT_EQ(again[k].segments, cases[k].segments);
   // Segment 7's neighbours on the generated heart include segment 8 beside it on the mid ring.
   EXPECT_TRUE(std::count(adjacency[7].begin(), adjacency[7].end(), 8));
+}
+
+TEST_F(Estimators, BlobCasesAreConnectedRegionsInTheSizeRangeThatNoSegmentUnionMakes) {
+  const Heart& heart = planted().geometry.heart;
+  BlobGenerator generator;
+  generator.per_heart = 8;
+  generator.min_fraction = 0.05;
+  generator.max_fraction = 0.30;
+  generator.seed = 31;
+  const std::vector<StudyCase> cases = generate_blob_cases(heart, "small", generator, 0);
+  ASSERT_EQ(cases.size(), 8u);
+  const NeighbourGraph graph = knn_graph(heart.nodes);
+  long not_segment_shaped = 0;
+  for (const StudyCase& c : cases) {
+    EXPECT_TRUE(c.given_theta()) << c.id;
+    EXPECT_TRUE(c.segments.empty()) << c.id;
+    ASSERT_EQ(c.theta.size(), heart.size()) << c.id;
+    std::vector<long> members;
+    for (long i = 0; i < heart.size(); ++i) {
+      ASSERT_TRUE(c.theta(i) == kHealthyTheta || c.theta(i) == generator.theta) << c.id << " node " << i;
+      if (c.theta(i) == generator.theta) members.push_back(i);
+    }
+    const double fraction = static_cast<double>(members.size()) / static_cast<double>(heart.size());
+    EXPECT_GE(fraction, generator.min_fraction - 1.0 / static_cast<double>(heart.size())) << c.id;
+    EXPECT_LE(fraction, generator.max_fraction) << c.id;
+    // Connected on the growth graph (the patient hearts and this one are one component).
+    std::set<long> reached = {members.front()}, frontier = reached;
+    while (!frontier.empty()) {
+      std::set<long> next;
+      for (long i : frontier) {
+        for (const std::int32_t* j = graph.begin(i); j != graph.end(i); ++j) {
+          if (c.theta(*j) == generator.theta && reached.insert(*j).second) next.insert(*j);
+        }
+      }
+      frontier = next;
+    }
+    EXPECT_EQ(reached.size(), members.size()) << c.id << " is not connected";
+    // Some segment is cut by the blob: partly in, partly out.
+    for (int s = 1; s <= kSegmentCount; ++s) {
+      long in = 0, all = 0;
+      for (long i = 0; i < heart.size(); ++i) {
+        if (heart.segment[static_cast<size_t>(i)] != s) continue;
+        ++all;
+        in += c.theta(i) == generator.theta;
+      }
+      if (in > 0 && in < all) {
+        ++not_segment_shaped;
+        break;
+      }
+    }
+  }
+  EXPECT_EQ(not_segment_shaped, 8) << "every blob should cut across a segment";
+  // A pure function of its seed; another seed, other blobs.
+  const std::vector<StudyCase> again = generate_blob_cases(heart, "small", generator, 0);
+  for (size_t k = 0; k < cases.size(); ++k) EXPECT_EQ(again[k].theta, cases[k].theta) << cases[k].id;
+  generator.seed = 32;
+  EXPECT_NE(generate_blob_cases(heart, "small", generator, 0)[0].theta, cases[0].theta);
 }
 
 }  // namespace

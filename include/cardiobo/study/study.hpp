@@ -37,8 +37,10 @@ struct StudyCase {
   std::string id;  ///< unique; names the case's outputs
   std::string heart;
   std::vector<int> segments;  ///< empty for a case of a given θ
-  std::string theta_file;     ///< the file the given θ came from ("" for segments)
-  Eigen::VectorXd theta;      ///< the given θ on the heart's nodes (theta_file's), filled before the run
+  std::string theta_file;     ///< the file a listed case's θ is read from ("" for segments and blobs)
+  Eigen::VectorXd theta;      ///< a given θ on the heart's nodes (theta_file's, filled by io; a blob's)
+  /// @brief Whether the case's truth is a given θ rather than segments.
+  bool given_theta() const { return !theta_file.empty() || theta.size() > 0; }
 };
 
 /// @brief Draws @p per_heart cases per heart: connected combinations of adjacent segments whose
@@ -48,6 +50,18 @@ struct CaseGenerator {
   long per_heart = 0;
   double min_fraction = 0.02, max_fraction = 0.40;
   long max_segments = 6;
+  std::uint64_t seed = 1;
+};
+
+/// @brief Draws @p per_heart region-grown infarcts per heart (docs/study.md, "Blob cases"): the VAE
+///        data set's growth (learning/dataset.hpp: the random and compact families, a target size
+///        uniform in [min_fraction, max_fraction]) from the study's own seed, so that the cases are
+///        not masks the VAE was trained on; θ = theta on the region, healthy elsewhere.
+struct BlobGenerator {
+  long per_heart = 0;
+  double min_fraction = 0.02, max_fraction = 0.40;
+  double compactness = 0.5;  ///< the probability that a blob grows compact (toward its centroid)
+  double theta = 0.5;
   std::uint64_t seed = 1;
 };
 
@@ -88,6 +102,7 @@ struct StudyConfig {
   std::vector<StudyHeart> hearts;
   std::vector<StudyCase> cases;  ///< listed
   CaseGenerator generator;       ///< drawn in addition (per_heart 0: none)
+  BlobGenerator blobs;           ///< drawn in addition (per_heart 0: none)
   std::vector<StudyMethod> methods;
   std::string reference_method;  ///< the paired tests compare every other method with this one
   double snr_db = 20.0;
@@ -135,6 +150,10 @@ std::vector<std::vector<int>> segment_adjacency(const Heart& heart);
 ///        cannot give that many distinct cases in the size range.
 std::vector<StudyCase> generate_segment_cases(const Heart& heart, const std::string& heart_name,
                                               const CaseGenerator& generator, std::uint64_t heart_index);
+
+/// @brief The blobs of @p generator on @p heart, ids "<heart>-b<k>", each a case of a given θ.
+std::vector<StudyCase> generate_blob_cases(const Heart& heart, const std::string& heart_name,
+                                           const BlobGenerator& generator, std::uint64_t heart_index);
 
 /// @brief "segments=7,8 theta=0.5": the infarct_theta specification of a segment case.
 std::string infarct_specification(const StudyCase& study_case);

@@ -12,6 +12,7 @@
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/geometry/kdtree.hpp"
+#include "cardiobo/learning/dataset.hpp"
 
 namespace cardiobo {
 
@@ -73,6 +74,29 @@ std::vector<std::vector<int>> segment_adjacency(const Heart& heart) {
   std::vector<std::vector<int>> adjacency;
   for (const std::set<int>& set : neighbours) adjacency.emplace_back(set.begin(), set.end());
   return adjacency;
+}
+
+std::vector<StudyCase> generate_blob_cases(const Heart& heart, const std::string& heart_name,
+                                           const BlobGenerator& generator, std::uint64_t heart_index) {
+  std::vector<StudyCase> cases;
+  if (generator.per_heart <= 0) return cases;
+  DatasetOptions growth;
+  growth.samples = generator.per_heart;
+  growth.seed = derive_seed(generator.seed, heart_index);
+  growth.min_fraction = generator.min_fraction;
+  growth.max_fraction = generator.max_fraction;
+  growth.compact_fraction = generator.compactness;
+  const NeighbourGraph graph = knn_graph(heart.nodes);
+  for (long k = 0; k < generator.per_heart; ++k) {
+    const InfarctSample blob = generate_sample(heart, graph, growth, k);
+    StudyCase study_case;
+    study_case.id = heart_name + "-b" + std::to_string(k + 1);
+    study_case.heart = heart_name;
+    study_case.theta = Eigen::VectorXd::Constant(heart.size(), kHealthyTheta);
+    for (std::int32_t node : blob.members) study_case.theta(node) = generator.theta;
+    cases.push_back(std::move(study_case));
+  }
+  return cases;
 }
 
 std::vector<StudyCase> generate_segment_cases(const Heart& heart, const std::string& heart_name,

@@ -83,6 +83,9 @@ std::vector<CaseContext> expand_cases(const StudyConfig& study, std::vector<Hear
       for (StudyCase& generated : generate_segment_cases(hearts[h].heart(), name, study.generator, h)) {
         cases.push_back(std::move(generated));
       }
+      for (StudyCase& generated : generate_blob_cases(hearts[h].heart(), name, study.blobs, h)) {
+        cases.push_back(std::move(generated));
+      }
     } catch (const InputError& error) {
       throw InputError(study.source + ": " + error.what());
     }
@@ -102,15 +105,16 @@ std::vector<CaseContext> expand_cases(const StudyConfig& study, std::vector<Hear
       throw InputError(study.source + ": cases: case " + c.spec.id + ": no heart named " + c.spec.heart);
     }
     c.heart = heart->second;
-    if (!c.spec.theta_file.empty()) {
+    if (c.spec.given_theta()) {
       const long nodes = c.heart->heart().size();
+      const std::string source = c.spec.theta_file.empty() ? "(generated)" : c.spec.theta_file;
       if (c.spec.theta.size() != nodes) {
-        throw InputError(study.source + ": cases: case " + c.spec.id + ": theta " + c.spec.theta_file + " has " +
+        throw InputError(study.source + ": cases: case " + c.spec.id + ": theta " + source + " has " +
                          std::to_string(c.spec.theta.size()) + " values, heart " + c.spec.heart + " " +
                          std::to_string(nodes) + " nodes");
       }
       if (!c.spec.theta.allFinite()) {
-        throw InputError(study.source + ": cases: case " + c.spec.id + ": theta " + c.spec.theta_file +
+        throw InputError(study.source + ": cases: case " + c.spec.id + ": theta " + source +
                          " holds a value that is not finite");
       }
       c.truth = c.spec.theta;
