@@ -141,12 +141,21 @@ StudyConfig read_study_config(const std::string& path) {
     if (!heart_names.count(study_case.heart)) node.fail("heart", "'" + study_case.heart + "' is not one of the study's hearts");
     for (long long s : node.integers("segments", {}, 1, 18)) study_case.segments.push_back(static_cast<int>(s));
     study_case.theta_file = resolve(folder, node.text("theta", ""));
-    if (!study_case.theta_file.empty() && !study_case.segments.empty()) {
-      node.fail("theta", "given with segments: a case is segments or a θ file, not both");
+    if (node.has("territory")) {
+      ConfigNode territory = node.child("territory");
+      CoronaryOcclusion o;
+      o.artery = parse_coronary_artery(territory.text("artery", "lad", {"lad", "lcx", "rca"}), "territory.artery");
+      o.position = territory.number("position", o.position, 0.0, 0.999);
+      o.transmural = territory.flag("transmural", o.transmural);
+      o.theta = territory.number("theta", o.theta, 0.0, 1.0);
+      o.border_mm = territory.number("border_mm", o.border_mm, 0.0, 1000.0);
+      o.border_theta = territory.number("border_theta", o.border_theta, 0.0, 1.0);
+      territory.reject_unknown_keys();
+      study_case.occlusion = o;
     }
-    if (study_case.segments.empty() && study_case.theta_file.empty()) {
-      node.fail("segments", "missing (AHA segments 1–17, 18 = RV, or theta: a θ file)");
-    }
+    const int kinds = !study_case.segments.empty() + !study_case.theta_file.empty() + study_case.occlusion.has_value();
+    if (kinds > 1) node.fail(study_case.occlusion ? "territory" : "theta", "a case is one of segments, theta or territory");
+    if (kinds == 0) node.fail("segments", "missing (AHA segments 1–17, 18 = RV; or theta: a θ file; or territory:)");
     study_case.id = node.text("id", study_case.heart + "-c" + std::to_string(study.cases.size() + 1));
     require_plain_name(node, "id", study_case.id);
     if (!case_ids.insert(study_case.id).second) node.fail("id", "'" + study_case.id + "' appears twice");
@@ -175,9 +184,21 @@ StudyConfig read_study_config(const std::string& path) {
   b.theta = blobs.number("theta", b.theta, 0.0, 1.0);
   b.seed = static_cast<std::uint64_t>(blobs.integer("seed", 1, 0, 9'007'199'254'740'991LL));
   blobs.reject_unknown_keys();
+  ConfigNode territories = cases.child("territories");
+  TerritoryGenerator& t = study.territories;
+  t.per_heart = territories.integer("per_heart", 0, 0, 10'000);
+  t.min_position = territories.number("min_position", t.min_position, 0.0, 0.999);
+  t.max_position = territories.number("max_position", t.max_position, 0.0, 0.999);
+  if (t.max_position < t.min_position) territories.fail("max_position", "is below min_position");
+  t.transmural_fraction = territories.number("transmural_fraction", t.transmural_fraction, 0.0, 1.0);
+  t.theta = territories.number("theta", t.theta, 0.0, 1.0);
+  t.border_mm = territories.number("border_mm", t.border_mm, 0.0, 1000.0);
+  t.border_theta = territories.number("border_theta", t.border_theta, 0.0, 1.0);
+  t.seed = static_cast<std::uint64_t>(territories.integer("seed", 1, 0, 9'007'199'254'740'991LL));
+  territories.reject_unknown_keys();
   cases.reject_unknown_keys();
-  if (study.cases.empty() && g.per_heart == 0 && b.per_heart == 0) {
-    root.fail("cases", "missing: list cases, generate them or draw blobs");
+  if (study.cases.empty() && g.per_heart == 0 && b.per_heart == 0 && t.per_heart == 0) {
+    root.fail("cases", "missing: list cases, or generate segments, blobs or territories");
   }
 
   std::set<std::string> method_names;

@@ -399,6 +399,36 @@ TEST_F(Estimators, GeneratedCasesAreDistinctConnectedSegmentCombinationsInTheSiz
   EXPECT_TRUE(std::count(adjacency[7].begin(), adjacency[7].end(), 8));
 }
 
+TEST_F(Estimators, TerritoryCasesCycleTheArteriesWithinTheirPositionRange) {
+  const Heart& heart = planted().geometry.heart;
+  TerritoryGenerator generator;
+  generator.per_heart = 6;
+  generator.min_position = 0.1;
+  generator.max_position = 0.5;
+  generator.border_mm = 1.5 * heart.spacing_mm;
+  generator.seed = 5;
+  const std::vector<StudyCase> cases = generate_territory_cases(heart, "small", generator, 0);
+  ASSERT_EQ(cases.size(), 6u);
+  std::map<CoronaryArtery, long> arteries;
+  long transmural = 0;
+  for (const StudyCase& c : cases) {
+    ASSERT_TRUE(c.occlusion) << c.id;
+    EXPECT_FALSE(c.given_theta()) << c.id;
+    EXPECT_GE(c.occlusion->position, generator.min_position) << c.id;
+    EXPECT_LE(c.occlusion->position, generator.max_position) << c.id;
+    EXPECT_EQ(c.occlusion->border_mm, generator.border_mm) << c.id;
+    ++arteries[c.occlusion->artery];
+    transmural += c.occlusion->transmural;
+    EXPECT_NO_THROW(coronary_theta(heart, *c.occlusion)) << c.id;
+  }
+  EXPECT_EQ(arteries.size(), 3u);
+  for (const auto& [artery, count] : arteries) EXPECT_EQ(count, 2) << to_string(artery);
+  EXPECT_GT(transmural, 0);
+  EXPECT_LT(transmural, 6);
+  const std::vector<StudyCase> again = generate_territory_cases(heart, "small", generator, 0);
+  for (size_t k = 0; k < cases.size(); ++k) EXPECT_EQ(again[k].occlusion->position, cases[k].occlusion->position);
+}
+
 TEST_F(Estimators, BlobCasesAreConnectedRegionsInTheSizeRangeThatNoSegmentUnionMakes) {
   const Heart& heart = planted().geometry.heart;
   BlobGenerator generator;

@@ -185,7 +185,12 @@ TEST_F(StudyRunner, ACaseOfAGivenThetaIsMeasuredFromItAndAThetaOfTheWrongSizeIsR
     if ((heart.nodes.row(i) - heart.nodes.row(0)).norm() < 12.0) scar(i) = 0.5;
   }
   ASSERT_GT((scar.array() > 0.3).count(), 10);
-  study.cases = {StudyCase{"small-scar", "small", {}, "scar.h5", scar}};
+  StudyCase scar_case;
+  scar_case.id = "small-scar";
+  scar_case.heart = "small";
+  scar_case.theta_file = "scar.h5";
+  scar_case.theta = scar;
+  study.cases = {scar_case};
   MemoryStore store;
   const std::vector<StudyRun> runs = run_study(study, hearts, store, Communicator::world());
   ASSERT_EQ(runs.size(), 1u);

@@ -19,7 +19,8 @@ TEST(ShippedStudies, EveryStudyFileReadsWithCasesAndMethods) {
     const StudyConfig study = read_study_config(entry.path().string());
     EXPECT_FALSE(study.hearts.empty());
     EXPECT_FALSE(study.methods.empty());
-    EXPECT_TRUE(!study.cases.empty() || study.generator.per_heart > 0 || study.blobs.per_heart > 0);
+    EXPECT_TRUE(!study.cases.empty() || study.generator.per_heart > 0 || study.blobs.per_heart > 0 ||
+                study.territories.per_heart > 0);
     ++read;
   }
   EXPECT_GE(read, 6);

@@ -15,6 +15,7 @@
 #include "cardiobo/inference/acquisition.hpp"
 #include "cardiobo/inference/estimator.hpp"
 #include "cardiobo/inference/latent_posterior.hpp"
+#include "cardiobo/geometry/coronary.hpp"
 #include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/inference/metrics.hpp"
 
@@ -37,6 +38,7 @@ struct StudyCase {
   std::string id;  ///< unique; names the case's outputs
   std::string heart;
   std::vector<int> segments;  ///< empty for a case of a given θ
+  std::optional<CoronaryOcclusion> occlusion;  ///< a coronary occlusion's infarct (geometry/coronary.hpp)
   std::string theta_file;     ///< the file a listed case's θ is read from ("" for segments and blobs)
   Eigen::VectorXd theta;      ///< a given θ on the heart's nodes (theta_file's, filled by io; a blob's)
   /// @brief Whether the case's truth is a given θ rather than segments.
@@ -62,6 +64,20 @@ struct BlobGenerator {
   double min_fraction = 0.02, max_fraction = 0.40;
   double compactness = 0.5;  ///< the probability that a blob grows compact (toward its centroid)
   double theta = 0.5;
+  std::uint64_t seed = 1;
+};
+
+/// @brief Draws @p per_heart coronary occlusions per heart (docs/study.md, "Territory cases"): the
+///        artery in turn LAD, LCx, RCA from a seeded start, the position uniform in
+///        [min_position, max_position], transmural with probability transmural_fraction (else
+///        subendocardial), the border zone as given.
+struct TerritoryGenerator {
+  long per_heart = 0;
+  double min_position = 0.0, max_position = 0.6;
+  double transmural_fraction = 0.5;
+  double theta = kInfarctTheta;
+  double border_mm = 0.0;
+  double border_theta = 0.3;
   std::uint64_t seed = 1;
 };
 
@@ -103,6 +119,7 @@ struct StudyConfig {
   std::vector<StudyCase> cases;  ///< listed
   CaseGenerator generator;       ///< drawn in addition (per_heart 0: none)
   BlobGenerator blobs;           ///< drawn in addition (per_heart 0: none)
+  TerritoryGenerator territories;  ///< drawn in addition (per_heart 0: none)
   std::vector<StudyMethod> methods;
   std::string reference_method;  ///< the paired tests compare every other method with this one
   double snr_db = 20.0;
@@ -154,6 +171,10 @@ std::vector<StudyCase> generate_segment_cases(const Heart& heart, const std::str
 /// @brief The blobs of @p generator on @p heart, ids "<heart>-b<k>", each a case of a given θ.
 std::vector<StudyCase> generate_blob_cases(const Heart& heart, const std::string& heart_name,
                                            const BlobGenerator& generator, std::uint64_t heart_index);
+
+/// @brief The occlusions of @p generator on @p heart, ids "<heart>-t<k>".
+std::vector<StudyCase> generate_territory_cases(const Heart& heart, const std::string& heart_name,
+                                                const TerritoryGenerator& generator, std::uint64_t heart_index);
 
 /// @brief "segments=7,8 theta=0.5": the infarct_theta specification of a segment case.
 std::string infarct_specification(const StudyCase& study_case);

@@ -99,6 +99,43 @@ std::vector<StudyCase> generate_blob_cases(const Heart& heart, const std::string
   return cases;
 }
 
+std::vector<StudyCase> generate_territory_cases(const Heart& heart, const std::string& heart_name,
+                                                const TerritoryGenerator& generator, std::uint64_t heart_index) {
+  std::vector<StudyCase> cases;
+  const std::uint64_t seed = derive_seed(generator.seed, heart_index);
+  constexpr CoronaryArtery kArteries[] = {CoronaryArtery::Lad, CoronaryArtery::Lcx, CoronaryArtery::Rca};
+  const auto first = static_cast<long>(counter_uniform(seed, 0, 0, 0) * 3.0);
+  // An occlusion with no node downstream on this heart (an artery that ends above the drawn
+  // level) is drawn again.
+  for (std::uint32_t draw = 0; static_cast<long>(cases.size()) < generator.per_heart; ++draw) {
+    if (draw >= 1000 * static_cast<std::uint32_t>(generator.per_heart)) {
+      throw InputError("territories: heart " + heart_name + " gives no infarct for " +
+                       std::to_string(generator.per_heart - static_cast<long>(cases.size())) +
+                       " of its occlusions in [min_position, max_position]");
+    }
+    const auto k = static_cast<long>(cases.size());
+    CoronaryOcclusion occlusion;
+    occlusion.artery = kArteries[(first + k) % 3];
+    occlusion.position = generator.min_position +
+                         counter_uniform(seed, 1, draw, 0) * (generator.max_position - generator.min_position);
+    occlusion.transmural = counter_uniform(seed, 2, draw, 0) < generator.transmural_fraction;
+    occlusion.theta = generator.theta;
+    occlusion.border_mm = generator.border_mm;
+    occlusion.border_theta = generator.border_theta;
+    try {
+      coronary_theta(heart, occlusion);
+    } catch (const InputError&) {
+      continue;
+    }
+    StudyCase study_case;
+    study_case.id = heart_name + "-t" + std::to_string(k + 1);
+    study_case.heart = heart_name;
+    study_case.occlusion = occlusion;
+    cases.push_back(std::move(study_case));
+  }
+  return cases;
+}
+
 std::vector<StudyCase> generate_segment_cases(const Heart& heart, const std::string& heart_name,
                                               const CaseGenerator& generator, std::uint64_t heart_index) {
   std::vector<StudyCase> cases;
@@ -142,7 +179,11 @@ std::vector<StudyCase> generate_segment_cases(const Heart& heart, const std::str
     std::sort(chosen.begin(), chosen.end());
     const double fraction = segment_fraction(heart, chosen);
     if (fraction < generator.min_fraction || fraction > generator.max_fraction || !seen.insert(chosen).second) continue;
-    cases.push_back({heart_name + "-g" + std::to_string(cases.size() + 1), heart_name, chosen});
+    StudyCase study_case;
+    study_case.id = heart_name + "-g" + std::to_string(cases.size() + 1);
+    study_case.heart = heart_name;
+    study_case.segments = chosen;
+    cases.push_back(std::move(study_case));
   }
   if (static_cast<long>(cases.size()) < generator.per_heart) {
     throw InputError("cases.generate: heart " + heart_name + " gave only " + std::to_string(cases.size()) + " of " +

@@ -86,6 +86,9 @@ std::vector<CaseContext> expand_cases(const StudyConfig& study, std::vector<Hear
       for (StudyCase& generated : generate_blob_cases(hearts[h].heart(), name, study.blobs, h)) {
         cases.push_back(std::move(generated));
       }
+      for (StudyCase& generated : generate_territory_cases(hearts[h].heart(), name, study.territories, h)) {
+        cases.push_back(std::move(generated));
+      }
     } catch (const InputError& error) {
       throw InputError(study.source + ": " + error.what());
     }
@@ -105,6 +108,15 @@ std::vector<CaseContext> expand_cases(const StudyConfig& study, std::vector<Hear
       throw InputError(study.source + ": cases: case " + c.spec.id + ": no heart named " + c.spec.heart);
     }
     c.heart = heart->second;
+    if (c.spec.occlusion) {
+      try {
+        c.truth = coronary_theta(c.heart->heart(), *c.spec.occlusion);
+      } catch (const InputError& error) {
+        throw InputError(study.source + ": cases: case " + c.spec.id + ": " + error.what());
+      }
+      contexts.push_back(std::move(c));
+      continue;
+    }
     if (c.spec.given_theta()) {
       const long nodes = c.heart->heart().size();
       const std::string source = c.spec.theta_file.empty() ? "(generated)" : c.spec.theta_file;
