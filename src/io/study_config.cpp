@@ -21,6 +21,18 @@ std::string resolve(const std::string& folder, const std::string& path) {
   return (std::filesystem::path(folder) / path).lexically_normal().string();
 }
 
+/// A study's or a case generator's seed: any integer a YAML reader keeps exactly (below 2^53).
+std::uint64_t read_seed(ConfigNode& node) {
+  return static_cast<std::uint64_t>(node.integer("seed", 1, 0, 9'007'199'254'740'991LL));
+}
+
+/// An occlusion's core θ and border zone, listed or drawn alike.
+void read_infarct_levels(ConfigNode& node, CoronaryOcclusion& occlusion) {
+  occlusion.theta = node.number("theta", occlusion.theta, 0.0, 1.0);
+  occlusion.border_mm = node.number("border_mm", occlusion.border_mm, 0.0, 1000.0);
+  occlusion.border_theta = node.number("border_theta", occlusion.border_theta, 0.0, 1.0);
+}
+
 /// The `simulation:` mapping as "a.b=value" overrides of the forward-model config, which checks
 /// every key itself when it is read.
 void flatten(const YAML::Node& node, const std::string& prefix, std::vector<std::string>& out) {
@@ -96,7 +108,7 @@ StudyConfig read_study_config(const std::string& path) {
   study.source = path;
   study.name = root.text("name", std::filesystem::path(path).stem().string());
   study.snr_db = root.number("snr_db", study.snr_db, -20.0, 200.0);
-  study.seed = static_cast<std::uint64_t>(root.integer("seed", 1, 0, 9'007'199'254'740'991LL));
+  study.seed = read_seed(root);
   study.batch_size = root.integer("batch", study.batch_size, 1, 1024);
   study.max_fields_per_run = root.integer("max_fields_per_run", 0, 0, 1'000'000);
 
@@ -147,9 +159,7 @@ StudyConfig read_study_config(const std::string& path) {
       o.artery = parse_coronary_artery(territory.text("artery", "lad", {"lad", "lcx", "rca"}), "territory.artery");
       o.position = territory.number("position", o.position, 0.0, 0.999);
       o.transmural = territory.flag("transmural", o.transmural);
-      o.theta = territory.number("theta", o.theta, 0.0, 1.0);
-      o.border_mm = territory.number("border_mm", o.border_mm, 0.0, 1000.0);
-      o.border_theta = territory.number("border_theta", o.border_theta, 0.0, 1.0);
+      read_infarct_levels(territory, o);
       territory.reject_unknown_keys();
       study_case.occlusion = o;
     }
@@ -169,7 +179,7 @@ StudyConfig read_study_config(const std::string& path) {
   g.max_fraction = generate.number("max_fraction", g.max_fraction, 0.0, 1.0);
   if (g.max_fraction < g.min_fraction) generate.fail("max_fraction", "is below min_fraction");
   g.max_segments = generate.integer("max_segments", g.max_segments, 1, 18);
-  g.seed = static_cast<std::uint64_t>(generate.integer("seed", 1, 0, 9'007'199'254'740'991LL));
+  g.seed = read_seed(generate);
   generate.reject_unknown_keys();
   ConfigNode blobs = cases.child("blobs");
   BlobGenerator& b = study.blobs;
@@ -182,7 +192,7 @@ StudyConfig read_study_config(const std::string& path) {
   }
   b.compactness = blobs.number("compactness", b.compactness, 0.0, 1.0);
   b.theta = blobs.number("theta", b.theta, 0.0, 1.0);
-  b.seed = static_cast<std::uint64_t>(blobs.integer("seed", 1, 0, 9'007'199'254'740'991LL));
+  b.seed = read_seed(blobs);
   blobs.reject_unknown_keys();
   ConfigNode territories = cases.child("territories");
   TerritoryGenerator& t = study.territories;
@@ -191,10 +201,8 @@ StudyConfig read_study_config(const std::string& path) {
   t.max_position = territories.number("max_position", t.max_position, 0.0, 0.999);
   if (t.max_position < t.min_position) territories.fail("max_position", "is below min_position");
   t.transmural_fraction = territories.number("transmural_fraction", t.transmural_fraction, 0.0, 1.0);
-  t.theta = territories.number("theta", t.theta, 0.0, 1.0);
-  t.border_mm = territories.number("border_mm", t.border_mm, 0.0, 1000.0);
-  t.border_theta = territories.number("border_theta", t.border_theta, 0.0, 1.0);
-  t.seed = static_cast<std::uint64_t>(territories.integer("seed", 1, 0, 9'007'199'254'740'991LL));
+  read_infarct_levels(territories, t.infarct);
+  t.seed = read_seed(territories);
   territories.reject_unknown_keys();
   cases.reject_unknown_keys();
   if (study.cases.empty() && g.per_heart == 0 && b.per_heart == 0 && t.per_heart == 0) {

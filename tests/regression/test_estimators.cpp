@@ -405,7 +405,7 @@ TEST_F(Estimators, TerritoryCasesCycleTheArteriesWithinTheirPositionRange) {
   generator.per_heart = 6;
   generator.min_position = 0.1;
   generator.max_position = 0.5;
-  generator.border_mm = 1.5 * heart.spacing_mm;
+  generator.infarct.border_mm = 1.5 * heart.spacing_mm;
   generator.seed = 5;
   const std::vector<StudyCase> cases = generate_territory_cases(heart, "small", generator, 0);
   ASSERT_EQ(cases.size(), 6u);
@@ -416,7 +416,7 @@ TEST_F(Estimators, TerritoryCasesCycleTheArteriesWithinTheirPositionRange) {
     EXPECT_FALSE(c.given_theta()) << c.id;
     EXPECT_GE(c.occlusion->position, generator.min_position) << c.id;
     EXPECT_LE(c.occlusion->position, generator.max_position) << c.id;
-    EXPECT_EQ(c.occlusion->border_mm, generator.border_mm) << c.id;
+    EXPECT_EQ(c.occlusion->border_mm, generator.infarct.border_mm) << c.id;
     ++arteries[c.occlusion->artery];
     transmural += c.occlusion->transmural;
     EXPECT_NO_THROW(coronary_theta(heart, *c.occlusion)) << c.id;

@@ -1,5 +1,7 @@
 #include "test_support.hpp"
 
+#include "cardiobo/io/config_reader.hpp"
+#include "cardiobo/io/geometry_config.hpp"
 #include "cardiobo/io/hdf5.hpp"
 
 #include <gtest/gtest.h>
@@ -249,6 +251,15 @@ const SharedHeart& shared_prepared_heart() {
     h.nodes = static_cast<long>(h5::File::open_read(h.geometry).shape("/heart/nodes").at(0));
     h.ok = h.nodes > 0;
     return h;
+  }();
+  return heart;
+}
+
+const Heart& small_generated_heart() {
+  static const Heart heart = [] {
+    GeometryConfig config = read_geometry_config(ConfigNode::load(source_path("configs/hearts/patient1.yaml")), "");
+    config.heart.target_nodes = 600;
+    return generate_heart(config.heart, config.seed);
   }();
   return heart;
 }

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/learning/vae.hpp"
 
 namespace cardiobo::test {
@@ -126,5 +127,9 @@ struct SharedHeart {
 
 /// The shared heart, built at most once per cardiobo executable (see test_support.cpp).
 const SharedHeart& shared_prepared_heart();
+
+/// patient1's shape generated at 600 nodes in this process, once: the size the regression tests
+/// use, large enough for 2–40% regions of 12–240 nodes, small enough for O(N²) references.
+const Heart& small_generated_heart();
 
 }  // namespace cardiobo::test

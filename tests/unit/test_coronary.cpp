@@ -9,22 +9,13 @@
 
 #include "cardiobo/geometry/coronary.hpp"
 #include "cardiobo/geometry/geometry.hpp"
-#include "cardiobo/io/config_reader.hpp"
-#include "cardiobo/io/geometry_config.hpp"
 #include "cardiobo/support/error.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
 namespace {
 
-const Heart& small_heart() {
-  static const Heart heart = [] {
-    GeometryConfig config = read_geometry_config(ConfigNode::load(test::source_path("configs/hearts/patient1.yaml")), "");
-    config.heart.target_nodes = 600;
-    return generate_heart(config.heart, config.seed);
-  }();
-  return heart;
-}
+using test::small_generated_heart;
 
 /// 0 at the base plane, 1 at the most apical node.
 double level_of(const Heart& heart, long i) {
@@ -39,7 +30,7 @@ bool in_territory(const Heart& heart, long i, CoronaryArtery artery) {
 }
 
 TEST(Coronary, TheCoreIsTheTerritoryDownstreamOfTheOcclusionInTheChosenLayer) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   for (CoronaryArtery artery : {CoronaryArtery::Lad, CoronaryArtery::Lcx, CoronaryArtery::Rca}) {
     for (double position : {0.0, 0.4}) {
       for (bool transmural : {true, false}) {
@@ -63,7 +54,7 @@ TEST(Coronary, TheCoreIsTheTerritoryDownstreamOfTheOcclusionInTheChosenLayer) {
 }
 
 TEST(Coronary, TheBorderZoneIsEveryOtherNodeWithinItsWidthOfTheCore) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   CoronaryOcclusion o;
   o.artery = CoronaryArtery::Lad;
   o.position = 0.3;
@@ -83,7 +74,7 @@ TEST(Coronary, TheBorderZoneIsEveryOtherNodeWithinItsWidthOfTheCore) {
 }
 
 TEST(Coronary, AnOcclusionOutOfRangeOrWithoutDownstreamNodesIsAnInputError) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   CoronaryOcclusion o;
   o.position = 1.0;
   EXPECT_THROW(coronary_theta(heart, o), InputError);

@@ -37,19 +37,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// patient1 at 600 nodes: the size the regression tests use, large enough for 2–40% regions of
-/// 12–240 nodes, small enough for the O(N²) references.
-const Heart& small_heart() {
-  static const Heart heart = [] {
-    GeometryConfig config = read_geometry_config(ConfigNode::load(test::source_path("configs/hearts/patient1.yaml")), "");
-    config.heart.target_nodes = 600;
-    return generate_heart(config.heart, config.seed);
-  }();
-  return heart;
-}
+using test::small_generated_heart;
 
 const NeighbourGraph& small_graph() {
-  static const NeighbourGraph graph = knn_graph(small_heart().nodes);
+  static const NeighbourGraph graph = knn_graph(small_generated_heart().nodes);
   return graph;
 }
 
@@ -149,7 +140,7 @@ void expect_same(const InfarctDataset& a, const InfarctDataset& b) {
 // The graph
 
 TEST(DatasetGraph, SymmetrisedKnnGraphEqualsTheBruteForceOne) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   const NeighbourGraph& graph = small_graph();
   const auto reference = reference_knn(heart.nodes, kGrowthNeighbours);
   ASSERT_EQ(graph.size(), heart.size());
@@ -176,7 +167,7 @@ TEST(DatasetGraph, GeneratedPatientHeartsAreOneComponent) {
 // Growth
 
 TEST(DatasetGrowth, RegionsHaveExactlyTheTargetSizeAndAreConnected) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   const auto reference = reference_knn(heart.nodes, kGrowthNeighbours);
   std::mt19937_64 rng(20240611);
   std::cout << "[ seed     ] 20240611\n";
@@ -198,7 +189,7 @@ TEST(DatasetGrowth, RegionsHaveExactlyTheTargetSizeAndAreConnected) {
 }
 
 TEST(DatasetGrowth, EveryGeneratedSampleIsConnectedAndWithinTheSizeRange) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   const auto reference = reference_knn(heart.nodes, kGrowthNeighbours);
   const DatasetOptions options = options_with(600, 11);
   const auto [smallest, largest] = target_size_range(options, heart.size());
@@ -244,7 +235,7 @@ TEST(DatasetGrowth, CompactFamilyIsMoreCompactThanRandom) {
   // (a disc of m nodes minimises it). Measured on this heart: compact ≈ 0.83 × random on average
   // (21.4 vs 25.7 mm), smaller in 200 of 200 pairs. The check asks for < 0.9 and for compact to
   // win in at least 90% of pairs; a compact family that grew at random would give ≈ 1 and 50%.
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   std::mt19937_64 rng(77);
   std::cout << "[ seed     ] 77\n";
   std::uniform_int_distribution<long> node(0, heart.size() - 1), size(30, 240);
@@ -270,7 +261,7 @@ TEST(DatasetGrowth, CompactFamilyIsMoreCompactThanRandom) {
 // The data set
 
 TEST(Dataset, SizesAreUniformOverTheRequestedRangeAndFamiliesMixAsAsked) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   const DatasetOptions options = options_with(4000, 3);
   const auto [smallest, largest] = target_size_range(options, heart.size());
   const InfarctDataset dataset = generate_dataset(heart, small_graph(), options, Communicator::world());
@@ -301,7 +292,7 @@ TEST(Dataset, SizesAreUniformOverTheRequestedRangeAndFamiliesMixAsAsked) {
 }
 
 TEST(Dataset, MetadataAreTheMeanAndModeOfTheMembers) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   const InfarctDataset dataset = generate_dataset(heart, small_graph(), options_with(300, 8), Communicator::world());
   long ties = 0;
   for (long s = 0; s < dataset.samples(); ++s) {
@@ -333,7 +324,7 @@ TEST(Dataset, MetadataAreTheMeanAndModeOfTheMembers) {
 }
 
 TEST(Dataset, SameSeedSameDataDifferentSeedDifferentData) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   const InfarctDataset a = generate_dataset(heart, small_graph(), options_with(200, 42), Communicator::world());
   const InfarctDataset b = generate_dataset(heart, small_graph(), options_with(200, 42), Communicator::world());
   const InfarctDataset c = generate_dataset(heart, small_graph(), options_with(200, 43), Communicator::world());
@@ -349,7 +340,7 @@ TEST(Dataset, SameSeedSameDataDifferentSeedDifferentData) {
 }
 
 TEST(Dataset, OneAndTwoThreadsGiveIdenticalData) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   const int before = omp_get_max_threads();
   omp_set_num_threads(1);
   const InfarctDataset one = generate_dataset(heart, small_graph(), options_with(400, 5), Communicator::world());
@@ -360,7 +351,7 @@ TEST(Dataset, OneAndTwoThreadsGiveIdenticalData) {
 }
 
 TEST(Dataset, MasksAsFloatGiveThetaOrUnitValues) {
-  const Heart& heart = small_heart();
+  const Heart& heart = small_generated_heart();
   const InfarctDataset dataset = generate_dataset(heart, small_graph(), options_with(20, 2), Communicator::world());
   const auto theta = masks_as_float(dataset, MaskScale::Theta, 5, 10);
   const auto unit = masks_as_float(dataset, MaskScale::Unit);
@@ -448,7 +439,7 @@ class DatasetFile : public ::testing::Test {
   void SetUp() override {
     dir = test::scratch_dir();
     path = dir + "/train.h5";
-    dataset = generate_dataset(small_heart(), small_graph(), options_with(500, 21), Communicator::world());
+    dataset = generate_dataset(small_generated_heart(), small_graph(), options_with(500, 21), Communicator::world());
     write_dataset(path, dataset, "heart.h5", "patient1");
   }
   /// A copy of the file with dataset @p name rewritten by @p edit.
@@ -476,9 +467,9 @@ class DatasetFile : public ::testing::Test {
 };
 
 TEST_F(DatasetFile, RoundTripIsExactAndMasksAreChunkedAndCompressed) {
-  const InfarctDataset back = read_dataset(path, heart_identity(small_heart()));
+  const InfarctDataset back = read_dataset(path, heart_identity(small_generated_heart()));
   expect_same(back, dataset);
-  EXPECT_EQ(back.nodes, small_heart().size());
+  EXPECT_EQ(back.nodes, small_generated_heart().size());
   EXPECT_EQ(back.options.samples, 500);
   EXPECT_EQ(back.options.seed, 21u);
   EXPECT_EQ(back.options.min_fraction, 0.02);
@@ -494,7 +485,7 @@ TEST_F(DatasetFile, RoundTripIsExactAndMasksAreChunkedAndCompressed) {
 }
 
 TEST_F(DatasetFile, AnotherHeartIsRefusedNamingFileAndField) {
-  HeartIdentity other = heart_identity(small_heart());
+  HeartIdentity other = heart_identity(small_generated_heart());
   other.checksum ^= 1;
   const std::string message = read_error(path, other);
   EXPECT_NE(message.find(path), std::string::npos) << message;
@@ -503,7 +494,7 @@ TEST_F(DatasetFile, AnotherHeartIsRefusedNamingFileAndField) {
 }
 
 TEST_F(DatasetFile, EmptyTruncatedAndInconsistentFilesAreRefused) {
-  const HeartIdentity heart = heart_identity(small_heart());
+  const HeartIdentity heart = heart_identity(small_generated_heart());
   const std::string empty = dir + "/empty.h5";
   std::ofstream(empty).close();
   EXPECT_NE(read_error(empty, heart).find("not an HDF5 file"), std::string::npos) << read_error(empty, heart);
@@ -537,7 +528,7 @@ TEST_F(DatasetFile, EmptyTruncatedAndInconsistentFilesAreRefused) {
       << read_error(bad_segment, heart);
 
   const std::string theta = dir + "/theta.h5";
-  write_theta(theta, MatrixRM::Constant(small_heart().size(), 1, 0.15), "", 1);
+  write_theta(theta, MatrixRM::Constant(small_generated_heart().size(), 1, 0.15), "", 1);
   EXPECT_NE(read_error(theta, heart).find("expected 'cardiobo.dataset'"), std::string::npos) << read_error(theta, heart);
 }
 

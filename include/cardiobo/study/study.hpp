@@ -70,14 +70,12 @@ struct BlobGenerator {
 /// @brief Draws @p per_heart coronary occlusions per heart (docs/study.md, "Territory cases"): the
 ///        artery in turn LAD, LCx, RCA from a seeded start, the position uniform in
 ///        [min_position, max_position], transmural with probability transmural_fraction (else
-///        subendocardial), the border zone as given.
+///        subendocardial), the core's θ and the border zone those of @p infarct.
 struct TerritoryGenerator {
   long per_heart = 0;
   double min_position = 0.0, max_position = 0.6;
   double transmural_fraction = 0.5;
-  double theta = kInfarctTheta;
-  double border_mm = 0.0;
-  double border_theta = 0.3;
+  CoronaryOcclusion infarct;  ///< every occlusion's θ and border zone; artery, position, layer drawn
   std::uint64_t seed = 1;
 };
 

@@ -114,14 +114,11 @@ std::vector<StudyCase> generate_territory_cases(const Heart& heart, const std::s
                        " of its occlusions in [min_position, max_position]");
     }
     const auto k = static_cast<long>(cases.size());
-    CoronaryOcclusion occlusion;
+    CoronaryOcclusion occlusion = generator.infarct;
     occlusion.artery = kArteries[(first + k) % 3];
     occlusion.position = generator.min_position +
                          counter_uniform(seed, 1, draw, 0) * (generator.max_position - generator.min_position);
     occlusion.transmural = counter_uniform(seed, 2, draw, 0) < generator.transmural_fraction;
-    occlusion.theta = generator.theta;
-    occlusion.border_mm = generator.border_mm;
-    occlusion.border_theta = generator.border_theta;
     try {
       coronary_theta(heart, occlusion);
     } catch (const InputError&) {

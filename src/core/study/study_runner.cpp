@@ -72,6 +72,35 @@ std::vector<HeartContext> check_hearts(const StudyConfig& study, std::vector<Stu
   return contexts;
 }
 
+/// The truth θ of @p study_case on @p heart, whichever kind the case is: a coronary occlusion, a
+/// given θ (a file's or a blob's), or segments; InputError naming the case when it does not fit
+/// the heart.
+Eigen::VectorXd case_truth(const StudyConfig& study, const StudyCase& study_case, const Heart& heart) {
+  const std::string where = study.source + ": cases: case " + study_case.id + ": ";
+  if (study_case.occlusion) {
+    try {
+      return coronary_theta(heart, *study_case.occlusion);
+    } catch (const InputError& error) {
+      throw InputError(where + error.what());
+    }
+  }
+  if (study_case.given_theta()) {
+    const std::string source = study_case.theta_file.empty() ? "(generated)" : study_case.theta_file;
+    if (study_case.theta.size() != heart.size()) {
+      throw InputError(where + "theta " + source + " has " + std::to_string(study_case.theta.size()) +
+                       " values, heart " + study_case.heart + " " + std::to_string(heart.size()) + " nodes");
+    }
+    if (!study_case.theta.allFinite()) throw InputError(where + "theta " + source + " holds a value that is not finite");
+    return study_case.theta;
+  }
+  for (int s : study_case.segments) {
+    if (segment_fraction(heart, {s}) == 0.0) {
+      throw InputError(where + "segment " + std::to_string(s) + " has no nodes on heart " + study_case.heart);
+    }
+  }
+  return infarct_theta(heart, infarct_specification(study_case));
+}
+
 /// The study's cases, listed then generated, each checked against its heart.
 std::vector<CaseContext> expand_cases(const StudyConfig& study, std::vector<HeartContext>& hearts) {
   std::map<std::string, HeartContext*> by_name;
@@ -108,38 +137,7 @@ std::vector<CaseContext> expand_cases(const StudyConfig& study, std::vector<Hear
       throw InputError(study.source + ": cases: case " + c.spec.id + ": no heart named " + c.spec.heart);
     }
     c.heart = heart->second;
-    if (c.spec.occlusion) {
-      try {
-        c.truth = coronary_theta(c.heart->heart(), *c.spec.occlusion);
-      } catch (const InputError& error) {
-        throw InputError(study.source + ": cases: case " + c.spec.id + ": " + error.what());
-      }
-      contexts.push_back(std::move(c));
-      continue;
-    }
-    if (c.spec.given_theta()) {
-      const long nodes = c.heart->heart().size();
-      const std::string source = c.spec.theta_file.empty() ? "(generated)" : c.spec.theta_file;
-      if (c.spec.theta.size() != nodes) {
-        throw InputError(study.source + ": cases: case " + c.spec.id + ": theta " + source + " has " +
-                         std::to_string(c.spec.theta.size()) + " values, heart " + c.spec.heart + " " +
-                         std::to_string(nodes) + " nodes");
-      }
-      if (!c.spec.theta.allFinite()) {
-        throw InputError(study.source + ": cases: case " + c.spec.id + ": theta " + source +
-                         " holds a value that is not finite");
-      }
-      c.truth = c.spec.theta;
-      contexts.push_back(std::move(c));
-      continue;
-    }
-    for (int s : c.spec.segments) {
-      if (segment_fraction(c.heart->heart(), {s}) == 0.0) {
-        throw InputError(study.source + ": cases: case " + c.spec.id + ": segment " + std::to_string(s) +
-                         " has no nodes on heart " + c.spec.heart);
-      }
-    }
-    c.truth = infarct_theta(c.heart->heart(), infarct_specification(c.spec));
+    c.truth = case_truth(study, c.spec, c.heart->heart());
     contexts.push_back(std::move(c));
   }
   return contexts;
