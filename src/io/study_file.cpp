@@ -71,6 +71,8 @@ void write_run_body(h5::File& file, const std::string& group, const StudyRun& ru
   file.set_attribute(group, "evaluations", static_cast<std::int64_t>(r.evaluations()));
   file.set_attribute(group, "seconds", run.seconds);
   file.set_attribute(group, "vae_reconstruction_dice", run.vae_reconstruction_dice);
+  file.set_attribute(group, "vae_reconstruction_value", run.vae_reconstruction_value);
+  file.set_attribute(group, "truth_value", run.truth_value);
   file.set_attribute(group, "vae", run.vae);
   file.write(group + "/values", as_vector(r.values));
   file.set_attribute(group + "/values", "definition", std::string("f = -||Y_meas - Y(theta)||_F^2, mV^2"));
@@ -135,6 +137,11 @@ StudyRun read_study_run(const std::string& path) {
   run.finished = file.attribute_int("/", "finished") != 0;
   run.seconds = file.attribute_double("/", "seconds");
   run.vae_reconstruction_dice = file.attribute_double("/", "vae_reconstruction_dice");
+  // Runs written before the misfits were recorded get them from the runner at its next start.
+  if (file.has_attribute("/", "vae_reconstruction_value")) {
+    run.vae_reconstruction_value = file.attribute_double("/", "vae_reconstruction_value");
+  }
+  if (file.has_attribute("/", "truth_value")) run.truth_value = file.attribute_double("/", "truth_value");
   // Runs written before @vae was recorded measured it through the default VAE.
   if (file.has_attribute("/", "vae")) run.vae = file.attribute_string("/", "vae");
   EstimatorReport& r = run.report;
@@ -248,7 +255,8 @@ void write_study_csv(const std::string& path, const std::vector<StudyRun>& runs)
     std::ofstream csv(output.temporary_path());
     csv.precision(8);
     csv << "case,heart,segments,method,kind,evaluations,budget,dice,rmse,truth_infarct_fraction,"
-           "estimate_infarct_fraction,vae_reconstruction_dice,best_value,seconds,stop_reason\n";
+           "estimate_infarct_fraction,vae_reconstruction_dice,best_value,vae_reconstruction_value,truth_value,seconds,"
+           "stop_reason\n";
     for (const StudyRun& run : runs) {
       // An unfinished run has no metrics: NaN, never a Dice of 0 that reads like a result.
       EstimateMetrics m = run.metrics.value_or(EstimateMetrics{});
@@ -256,7 +264,7 @@ void write_study_csv(const std::string& path, const std::vector<StudyRun>& runs)
       csv << run.case_id << ',' << run.heart << ',' << join(run.segments, " ") << ',' << run.method << ',' << run.kind
           << ',' << run.report.evaluations() << ',' << run.report.budget << ',' << m.dice << ',' << m.rmse << ','
           << m.truth_infarct_fraction << ',' << m.estimate_infarct_fraction << ',' << run.vae_reconstruction_dice << ','
-          << run.report.best_value << ',' << run.seconds << ',' << run.report.stop_reason << '\n';
+          << run.report.best_value << ',' << run.vae_reconstruction_value << ',' << run.truth_value << ',' << run.seconds << ',' << run.report.stop_reason << '\n';
     }
     csv.flush();
     if (!csv) throw FileError(path + ": cannot write");
@@ -363,6 +371,43 @@ void write_uncertainty_section(std::ostream& md, const std::vector<std::string>&
   }
 }
 
+/// Which limit each run's answer met, from its best misfit against the truth's own and its VAE's
+/// encoding of the truth (docs/study.md, "What limits a method").
+void write_limits_section(std::ostream& md, const std::vector<std::string>& methods, const std::vector<StudyRun>& runs) {
+  bool any = false;
+  for (const StudyRun& run : runs) any = any || (run.finished && run.metrics && std::isfinite(run.truth_value));
+  if (!any) return;
+  md << "\n## What limits each method\n\n"
+     << "Per run, its best misfit f against two of the case's: the truth's own on the model heart, and the "
+        "truth's encode → decode through the run's VAE (BO-VAE only). **objective**: the best fits at least as "
+        "well as the truth, so noise and the model's error let another map explain the ECG. **search**: the "
+        "latent space holds a better fit (the encoding's) that the search did not find. **space**: neither — "
+        "the method's parameters cannot reach the truth's fit. Each: runs, median Dice.\n\n"
+     << "| method | cases | objective | search | space |\n|---|---|---|---|---|\n";
+  const auto cell = [](const std::vector<double>& dice) {
+    return dice.empty() ? std::string("0") : std::to_string(dice.size()) + ", " + format(summarise_sample(dice).median, 3);
+  };
+  for (const std::string& method : methods) {
+    std::vector<double> objective, search, space;
+    for (const StudyRun& run : runs) {
+      if (run.method != method || !run.finished || !run.metrics || !std::isfinite(run.truth_value)) continue;
+      const double best = run.report.best_value, dice = run.metrics->dice;
+      if (best >= run.truth_value) {
+        objective.push_back(dice);
+      } else if (std::isfinite(run.vae_reconstruction_value) && run.kind == to_string(StudyMethodKind::BoVae) &&
+                 best < run.vae_reconstruction_value) {
+        search.push_back(dice);
+      } else {
+        space.push_back(dice);
+      }
+    }
+    const size_t count = objective.size() + search.size() + space.size();
+    if (count == 0) continue;
+    md << "| " << method << " | " << count << " | " << cell(objective) << " | " << cell(search) << " | " << cell(space)
+       << " |\n";
+  }
+}
+
 }  // namespace
 
 void write_study_summary(const std::string& path, const StudyConfig& study, const std::vector<StudyRun>& runs) {
@@ -444,6 +489,7 @@ void write_study_summary(const std::string& path, const StudyConfig& study, cons
          << format(dice_ref.empty() ? NAN : rmse_mean, 4) << " | " << p_value(rmse_t.p_value) << " | "
          << p_value(rmse_w.p_value) << " |\n";
     }
+    write_limits_section(md, methods, runs);
     write_uncertainty_section(md, methods, runs);
     md << "\n## Figures\n\nAfter `tools/plot_study.py DIR`: the paper's Fig. 2 (Dice, RMSE and evaluations per method) "
           "and its Fig. 3 (θ maps of the truth and every method, FH's tree) for the first cases.\n\n"

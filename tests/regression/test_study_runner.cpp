@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -17,6 +18,8 @@
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
 #include "cardiobo/study/study_runner.hpp"
+#include "cardiobo/forward/measurement.hpp"
+#include "cardiobo/support/counter_rng.hpp"
 #include "test_support.hpp"
 
 namespace cardiobo {
@@ -172,6 +175,29 @@ TEST_F(StudyRunner, RefusesAKeptRunOfOtherOptionsNamingItsPlace) {
     const std::string message = error.what();
     EXPECT_NE(message.find("memory:small-7/fs: @options"), std::string::npos) << message;
   }
+}
+
+TEST_F(StudyRunner, EveryRunCarriesTheMisfitOfTheTruthItselfOnTheModelHeart) {
+  StudyConfig study = small_study();
+  std::vector<StudyHeartInputs> hearts = small_hearts();
+  study.methods.resize(1);  // FS alone
+  MemoryStore store;
+  const std::vector<StudyRun> runs = run_study(study, hearts, store, Communicator::world());
+  ASSERT_EQ(runs.size(), 1u);
+  // Independently: the truth simulated alone, the case's noise drawn again from its seed; the
+  // misfit of the truth is then minus the noise's energy.
+  const Heart& heart = hearts[0].model.geometry.heart;
+  MatrixRM theta(heart.size(), 1);
+  theta.col(0) = infarct_theta(heart, infarct_specification(study.cases[0]));
+  const SimulationResult clean = hearts[0].model.simulator->run(theta);
+  const MatrixRM signal = clean.ecg_of(0);
+  MatrixRM noisy = signal;
+  add_measurement_noise(noisy, study.snr_db, derive_seed(study.seed, 0));
+  const double noise_energy = (noisy - signal).squaredNorm();
+  EXPECT_NEAR(runs[0].truth_value, -noise_energy, 1e-9 * noise_energy);
+  EXPECT_NEAR(noise_energy, signal.squaredNorm() * std::pow(10.0, -study.snr_db / 10.0), 0.1 * noise_energy);
+  EXPECT_TRUE(std::isnan(runs[0].vae_reconstruction_value)) << "FS has no VAE here";
+  EXPECT_EQ(store.finished_runs.at("small-7/fs").truth_value, runs[0].truth_value);
 }
 
 TEST_F(StudyRunner, ACaseOfAGivenThetaIsMeasuredFromItAndAThetaOfTheWrongSizeIsRefused) {

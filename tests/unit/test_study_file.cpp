@@ -96,6 +96,56 @@ TEST(StudyFiles, EachRunReportsTheTruthThroughItsOwnVae) {
 namespace cardiobo {
 namespace {
 
+/// A run's best misfit against its case's two references: the truth's own misfit and that of the
+/// truth's encoding through the run's VAE.
+StudyRun run_with_misfits(const std::string& method, const std::string& kind, const std::string& case_id,
+                          double best, double encoded, double truth, double dice) {
+  StudyRun run = finished_run(method, kind, "default", 0.6);
+  run.case_id = case_id;
+  run.report.values = Eigen::VectorXd::Constant(1, best);
+  run.report.best_value = best;
+  run.vae_reconstruction_value = encoded;
+  run.truth_value = truth;
+  run.metrics->dice = dice;
+  return run;
+}
+
+TEST(StudyFiles, TheSummaryNamesTheLimitEachRunMetFromItsMisfits) {
+  const fs::path dir = fs::path(testing::TempDir()) / "study_file_limits";
+  fs::create_directories(dir);
+  // bo: one run fits as well as the truth (objective), one below its encoding (search), one
+  // between (space); fs: above the truth, and below the encoding, which does not count for FS.
+  const std::vector<StudyRun> runs = {run_with_misfits("bo", "bo-vae", "c1", -9.9, -12.0, -10.0, 0.1),
+                                      run_with_misfits("bo", "bo-vae", "c2", -15.0, -11.0, -10.0, 0.2),
+                                      run_with_misfits("bo", "bo-vae", "c3", -11.0, -14.0, -10.0, 0.7),
+                                      run_with_misfits("fs", "fs", "c1", -10.0, -12.0, -10.0, 0.4),
+                                      run_with_misfits("fs", "fs", "c2", -15.0, -11.0, -10.0, 0.5)};
+  StudyConfig study;
+  study.name = "limits";
+  study.reference_method = "bo";
+  for (const std::string name : {"bo", "fs"}) {
+    StudyMethod method;
+    method.name = name;
+    study.methods.push_back(method);
+  }
+  study.hearts.resize(1);
+  const std::string run_file = (dir / "run.h5").string();
+  write_study_run(run_file, runs[1]);
+  const StudyRun back = read_study_run(run_file);
+  EXPECT_EQ(back.vae_reconstruction_value, -11.0);
+  EXPECT_EQ(back.truth_value, -10.0);
+
+  write_study_summary((dir / "summary.md").string(), study, runs);
+  std::ifstream in(dir / "summary.md");
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string summary = text.str();
+  const size_t section = summary.find("## What limits each method");
+  ASSERT_NE(section, std::string::npos) << summary;
+  EXPECT_NE(summary.find("| bo | 3 | 1, 0.100 | 1, 0.200 | 1, 0.700 |", section), std::string::npos) << summary;
+  EXPECT_NE(summary.find("| fs | 2 | 1, 0.400 | 0 | 1, 0.500 |", section), std::string::npos) << summary;
+}
+
 TEST(StudyFiles, ARunKeepsItsProposalsBitForBitAndRefusesMoreThanItsEvaluations) {
   const fs::path dir = fs::path(testing::TempDir()) / "study_file_proposals";
   fs::create_directories(dir);

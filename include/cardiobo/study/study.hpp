@@ -142,6 +142,12 @@ struct StudyRun {
   /// the VAE's approximation alone accounts for): a BO-VAE run's own VAE, the heart's default
   /// for FS and FH; NaN without a VAE.
   double vae_reconstruction_dice = std::numeric_limits<double>::quiet_NaN();
+  /// The misfit f = −‖Y_meas − Y(θ)‖² of that encode → decode: a best_value below it is the
+  /// search's miss, a point of its own latent space it did not find. NaN without a VAE.
+  double vae_reconstruction_value = std::numeric_limits<double>::quiet_NaN();
+  /// The misfit of the truth itself on the model heart: a best_value at or above it means the
+  /// objective cannot tell the estimate from the truth (noise, and the model's error with measure_on).
+  double truth_value = std::numeric_limits<double>::quiet_NaN();
   std::string vae = "default";
   /// BO-VAE runs once finished: the posterior of their latent search (latent_posterior.hpp).
   std::optional<LatentUncertainty> uncertainty;

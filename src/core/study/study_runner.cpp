@@ -7,6 +7,8 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <set>
 
 #include "cardiobo/geometry/cluster_tree.hpp"
@@ -31,13 +33,22 @@ struct HeartContext {
   StudyVae& vae(const std::string& name) const { return inputs->vaes.at(name); }
 };
 
+/// The truth's own encode → decode through one VAE: its Dice against the truth and its misfit
+/// f = −‖Y_meas − Y(θ)‖², the objective every method maximises.
+struct Reconstruction {
+  double dice = std::numeric_limits<double>::quiet_NaN();
+  double value = std::numeric_limits<double>::quiet_NaN();
+};
+
 struct CaseContext {
   StudyCase spec;
   long index = 0;  ///< in the study's case order; seeds derive from it
   HeartContext* heart = nullptr;
   Eigen::VectorXd truth;
   MatrixRM measured;
-  std::map<std::string, double> reconstruction_dice;  ///< by VAE name
+  /// The truth's own encode → decode through each of the heart's VAEs, by VAE name.
+  std::map<std::string, Reconstruction> reconstruction;
+  double truth_value = std::numeric_limits<double>::quiet_NaN();  ///< f at the truth on the model heart
 };
 
 /// Checks the hearts' inputs against the study's methods and builds what the methods share.
@@ -170,17 +181,42 @@ void measure(std::vector<CaseContext*>& cases, const StudyConfig& study) {
   }
 }
 
-/// Dice of the truth's own encode → decode through each of @p heart's VAEs, by name.
-std::map<std::string, double> reconstruction_dice(HeartContext& heart, const Eigen::VectorXd& truth) {
-  std::map<std::string, double> dice;
-  const MatrixRM truth_row = truth.transpose();
-  for (auto& [name, vae] : heart.inputs->vaes) {
+/// For every case of @p cases (all of one heart): the misfit of the truth itself on the model heart
+/// and the Dice and misfit of its encode → decode through each of the heart's VAEs, the fields of
+/// all simulated together. A best misfit below the encoding's is the search's miss (its own latent
+/// space holds a better point); one at or above the truth's, the objective's (noise and the model's
+/// error make another map fit as well as the truth).
+void reconstruct(std::vector<CaseContext*>& cases) {
+  if (cases.empty()) return;
+  StudyHeartInputs& heart = *cases.front()->heart->inputs;
+  const long n = heart.model.geometry.heart.size(), count = static_cast<long>(cases.size());
+  const long vaes = static_cast<long>(heart.vaes.size());
+  MatrixRM theta(n, count * (1 + vaes));
+  for (long c = 0; c < count; ++c) theta.col(c) = cases[static_cast<size_t>(c)]->truth;
+  long column = count;
+  for (auto& [name, vae] : heart.vaes) {
     const VaeNormalisation& normalisation = vae.state.normalisation;
-    const FloatMatrixRM z = vae.engine->encode(normalisation.to_x(truth_row)).mean;
-    const MatrixRM theta = decode_theta(*vae.engine, normalisation, z.cast<double>());
-    dice[name] = compare_with_truth(theta.col(0), truth).dice;
+    MatrixRM truths(count, n);
+    for (long c = 0; c < count; ++c) truths.row(c) = cases[static_cast<size_t>(c)]->truth.transpose();
+    const FloatMatrixRM z = vae.engine->encode(normalisation.to_x(truths)).mean;
+    const MatrixRM decoded = decode_theta(*vae.engine, normalisation, z.cast<double>());
+    for (long c = 0; c < count; ++c) {
+      theta.col(column + c) = decoded.col(c);
+      cases[static_cast<size_t>(c)]->reconstruction[name].dice =
+          compare_with_truth(decoded.col(c), cases[static_cast<size_t>(c)]->truth).dice;
+    }
+    column += count;
   }
-  return dice;
+  const SimulationResult result = heart.model.simulator->run(theta);
+  for (long c = 0; c < count; ++c) {
+    CaseContext& each = *cases[static_cast<size_t>(c)];
+    each.truth_value = ecg_misfit(each.measured, result, c);
+    long at = count + c;
+    for (auto& entry : heart.vaes) {
+      each.reconstruction[entry.first].value = ecg_misfit(each.measured, result, at);
+      at += count;
+    }
+  }
 }
 
 std::unique_ptr<Estimator> make_estimator(const StudyMethod& method, const StudyConfig& study, CaseContext& c) {
@@ -253,6 +289,18 @@ void require_same_run(const std::string& where, const StudyRun& earlier, const S
   }
 }
 
+/// The case's reconstruction through @p run's VAE and the truth's own misfit (computed anew at every
+/// start, so a run finished by an earlier version gets them too).
+void attach_reconstruction(StudyRun& run, const CaseContext& c) {
+  const auto reconstruction = c.reconstruction.find(run.vae);
+  if (reconstruction != c.reconstruction.end()) {
+    run.vae_reconstruction_dice = reconstruction->second.dice;
+    run.vae_reconstruction_value = reconstruction->second.value;
+  }
+  // Another rank's case has no reconstruction here; its run keeps what that rank stored.
+  if (std::isfinite(c.truth_value)) run.truth_value = c.truth_value;
+}
+
 /// The record of @p task so far, with the metrics against the truth once it has finished.
 StudyRun run_record(const CaseContext& c, const StudyMethod& method, const EstimationTask& task) {
   StudyRun run;
@@ -267,8 +315,7 @@ StudyRun run_record(const CaseContext& c, const StudyMethod& method, const Estim
   run.seconds = task.seconds;
   run.truth = c.truth;
   run.vae = method.kind == StudyMethodKind::BoVae ? method.vae : "default";
-  const auto reconstruction = c.reconstruction_dice.find(run.vae);
-  if (reconstruction != c.reconstruction_dice.end()) run.vae_reconstruction_dice = reconstruction->second;
+  attach_reconstruction(run, c);
   run.finished = task.estimator->finished();
   if (run.finished && run.report.best_index >= 0) run.metrics = compare_with_truth(run.report.best_theta, c.truth);
   return run;
@@ -410,7 +457,7 @@ std::vector<StudyRun> run_study(const StudyConfig& study, std::vector<StudyHeart
   for (CaseContext* c : mine) by_heart[c->heart].push_back(c);
   for (auto& [heart, heart_cases] : by_heart) {
     measure(heart_cases, study);
-    for (CaseContext* c : heart_cases) c->reconstruction_dice = reconstruction_dice(*heart, c->truth);
+    reconstruct(heart_cases);
   }
   run_cases(mine, study, store, comm, options);
   add_uncertainty(mine, study, store);
@@ -422,6 +469,7 @@ std::vector<StudyRun> run_study(const StudyConfig& study, std::vector<StudyHeart
     for (const StudyMethod& method : study.methods) {
       std::optional<StudyRun> run = store.finished(c.spec.id, method.name);
       if (!run) throw FileError(store.where(c.spec.id, method.name, false) + ": missing after the study ran (did a rank fail?)");
+      attach_reconstruction(*run, c);
       runs.push_back(std::move(*run));
     }
   }
