@@ -42,6 +42,7 @@ struct EstimateCommandOptions {
   EstimateOptions estimate;  ///< the flags' values; the acquisition parsed and n0 resolved at set-up
   bool resume = false;
   bool uncertainty = true;
+  double posterior_temperature = kDefaultPosteriorTemperature;
 };
 
 std::string checkpoint_path(const std::string& output) { return output + ".checkpoint.h5"; }
@@ -268,6 +269,7 @@ int run_estimate(const EstimateCommandOptions& command, const Device& device) {
     const SimulationResult best = setup->simulator->run(MatrixRM(result.best_theta));
     LatentUncertaintyOptions uncertainty;
     uncertainty.chain.seed = derive_seed(options.seed, kUncertaintySeedPurpose);
+    uncertainty.temperature = command.posterior_temperature;
     VaeEngine& decoder = *setup->decoder;
     const VaeNormalisation& normalisation = setup->normalisation;
     result.uncertainty = latent_uncertainty(
@@ -344,6 +346,11 @@ Runner register_estimate(CLI::App& app) {
   command->add_flag("--uncertainty,!--no-uncertainty", options->uncertainty,
                     "P(infarct) per node from the posterior over z, written to /uncertainty (default: on; "
                     "one more simulation and a few seconds of sampling)");
+  command->add_option("--posterior-temperature", options->posterior_temperature,
+                      "T of P(infarct)'s tempered likelihood p(Y | z)^(1/T), for the decoder's and model's error "
+                      "(docs/estimate.md, \"Uncertainty\")")
+      ->check(CLI::Range(1e-3, 1e9))
+      ->capture_default_str();
   command->footer("A checkpoint <output>.checkpoint.h5 is written after every iteration; docs/estimate.md has the\n"
                   "output schema. Under mpirun the batch's points are spread over the ranks.");
   return [options](const Device& device) { return run_estimate(*options, device); };

@@ -73,6 +73,12 @@ StudyMethod read_method(ConfigNode& node) {
     method.gp_refit_every = node.integer("gp_refit_every", method.gp_refit_every, 1, 1'000'000);
     method.gp_random_starts = node.integer("gp_random_starts", method.gp_random_starts, 0, 1000);
     method.gp_noise_min = node.number("gp_noise_min", method.gp_noise_min, 1e-12, 0.05);
+    method.posterior_temperature = node.number("posterior_temperature", method.posterior_temperature, 1e-3, 1e9);
+    method.decoding.binary = node.text("theta_decoding", "mean", {"mean", "binary"}) == "binary";
+    method.decoding.threshold = node.number("binary_threshold", method.decoding.threshold, 0.01, 0.99);
+    if (method.decoding.binary && method.composite) {
+      node.fail("theta_decoding", "binary is for the scalar model (model: composite decodes the mean)");
+    }
     if (method.refine_budget > 0 && method.refine_budget < 37) {
       node.fail("refine", "is below the refinement's initial design of 37 evaluations (2 × 18 segments + 1)");
     }

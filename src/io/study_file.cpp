@@ -334,34 +334,62 @@ std::vector<bool> truth_mask(const Eigen::VectorXd& truth) {
   return mask;
 }
 
-/// P(infarct) of the BO-VAE runs: the Dice of the P ≥ ½ map and the reliability table pooled over
-/// every case's nodes (calibrated: within 0.1 of the diagonal in each bin holding ≥ 1 % of them).
+/// A run's P(infarct): a latent search's posterior, or a point estimate read as a certain one (1
+/// where θ is at or above its Otsu threshold, the rule of its Dice); empty for a run without either.
+Eigen::VectorXd run_probability(const StudyRun& run) {
+  if (run.uncertainty) return run.uncertainty->infarct_probability;
+  if (!run.metrics || run.report.best_theta.size() != run.truth.size()) return {};
+  return (run.report.best_theta.array() >= run.metrics->estimate_threshold).cast<double>().matrix();
+}
+
+/// P(infarct) of every method: the Dice of the P ≥ ½ map, the Brier score and the reliability
+/// table pooled over every case's nodes, with the verdict of issue 34's rule (each bin holding
+/// ≥ 1 % of the nodes within 0.1 of its mean P). FS and FH score their point estimates.
 void write_uncertainty_section(std::ostream& md, const std::vector<std::string>& methods,
                                const std::vector<StudyRun>& runs) {
   bool any = false;
   for (const StudyRun& run : runs) any = any || (run.finished && run.uncertainty);
   if (!any) return;
-  md << "\n## Uncertainty of the latent search\n\n"
-     << "P(infarct) per node from the posterior over z (docs/study.md, \"Uncertainty\"). Reliability: nodes "
-        "pooled over the cases by their P, with the fraction truly infarcted (truth θ ≥ "
-     << kTruthInfarctThreshold << ").\n\n"
-     << "| method | cases | Dice of P ≥ 0.5 | n_eff | bins: P range → nodes, fraction infarcted |\n"
-     << "|---|---|---|---|---|\n";
+  md << "\n## Uncertainty\n\n"
+     << "P(infarct) per node: a latent search's from the posterior over z (docs/study.md, \"Uncertainty\"; T its "
+        "likelihood's temperature), a point estimate's 1 at or above its Otsu threshold and 0 elsewhere. Brier: "
+        "the mean of (P − 1[infarct])² over every case's nodes. Reliability: nodes pooled over the cases by their P, "
+        "with the fraction truly infarcted (truth θ ≥ "
+     << kTruthInfarctThreshold << "); calibrated when every bin holding ≥ 1 % of the nodes is within 0.1 of its "
+        "mean P.\n\n"
+     << "| method | cases | Dice of P ≥ 0.5 | Brier | calibrated | T | n_eff | bins: P range → nodes, fraction infarcted |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
   for (const std::string& method : methods) {
-    std::vector<double> dice, effective;
+    std::vector<double> dice, effective, temperature;
     std::vector<ReliabilityBin> pooled;
+    double squared_misses = 0.0;
+    long nodes = 0;
     for (const StudyRun& run : runs) {
-      if (run.method != method || !run.finished || !run.uncertainty) continue;
+      if (run.method != method || !run.finished) continue;
+      const Eigen::VectorXd probability = run_probability(run);
+      if (probability.size() == 0) continue;
       const std::vector<bool> truth = truth_mask(run.truth);
       std::vector<bool> half(truth.size());
-      for (size_t i = 0; i < half.size(); ++i) half[i] = run.uncertainty->infarct_probability(static_cast<long>(i)) >= 0.5;
+      for (size_t i = 0; i < half.size(); ++i) half[i] = probability(static_cast<long>(i)) >= 0.5;
       dice.push_back(dice_coefficient(half, truth));
-      effective.push_back(run.uncertainty->effective_samples);
-      pool_reliability(pooled, reliability_table(run.uncertainty->infarct_probability, truth));
+      if (run.uncertainty) {
+        effective.push_back(run.uncertainty->effective_samples);
+        temperature.push_back(run.uncertainty->temperature);
+      }
+      squared_misses += brier_score(probability, truth) * static_cast<double>(truth.size());
+      nodes += static_cast<long>(truth.size());
+      pool_reliability(pooled, reliability_table(probability, truth));
     }
     if (dice.empty()) continue;
+    const ReliabilityBin* off = miscalibrated_bin(pooled);
+    const std::string verdict = off ? "no: [" + format(off->low, 1) + ", " + format(off->high, 1) + "): " +
+                                          format(off->fraction_infarcted(), 2) + " at P̄ " +
+                                          format(off->mean_probability(), 2)
+                                    : std::string("yes");
     md << "| " << method << " | " << dice.size() << " | " << mean_sd(summarise_sample(dice), 3) << " | "
-       << format(summarise_sample(effective).median, 0) << " |";
+       << format(squared_misses / static_cast<double>(nodes), 4) << " | " << verdict << " | "
+       << (temperature.empty() ? std::string("—") : format(summarise_sample(temperature).median, 0)) << " | "
+       << (effective.empty() ? std::string("—") : format(summarise_sample(effective).median, 0)) << " |";
     for (const ReliabilityBin& bin : pooled) {
       if (bin.nodes == 0) continue;
       md << " [" << format(bin.low, 1) << ", " << format(bin.high, 1) << "): " << bin.nodes << ", "

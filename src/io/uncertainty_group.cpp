@@ -15,6 +15,7 @@ void write_uncertainty_group(h5::File& file, const std::string& group, const Lat
                      std::string("P(theta >= its Otsu threshold) over posterior samples of z, per node"));
   file.set_attribute(group, "effective_samples", u.effective_samples);
   file.set_attribute(group, "best_misfit", u.best_misfit);
+  file.set_attribute(group, "temperature", u.temperature);
   file.set_attribute(group, "acceptance", u.acceptance);
   file.set_attribute(group, "samples", static_cast<std::int64_t>(u.samples));
 }
@@ -25,6 +26,8 @@ LatentUncertainty read_uncertainty_group(const h5::File& file, const std::string
   u.infarct_probability = Eigen::Map<const Eigen::VectorXd>(p.data(), static_cast<long>(p.size()));
   u.effective_samples = file.attribute_double(group, "effective_samples");
   u.best_misfit = file.attribute_double(group, "best_misfit");
+  // Files written before the likelihood was tempered sampled the untempered one.
+  u.temperature = file.has_attribute(group, "temperature") ? file.attribute_double(group, "temperature") : 1.0;
   u.acceptance = file.attribute_double(group, "acceptance");
   u.samples = file.attribute_int(group, "samples");
   return u;

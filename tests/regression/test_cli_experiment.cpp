@@ -56,7 +56,9 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   EXPECT_EQ(p.size(), results.read_vector<double>("/cases/small-lateral/truth_theta", -1).size());
   EXPECT_TRUE(std::all_of(p.begin(), p.end(), [](double v) { return v >= 0.0 && v <= 1.0; }));
   EXPECT_FALSE(results.exists("/cases/small-lateral/methods/fs/uncertainty"));
-  EXPECT_NE(summary.find("Uncertainty of the latent search"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("## Uncertainty"), std::string::npos) << summary;
+  // FS is scored too, its point estimate read as a certain P(infarct).
+  EXPECT_NE(summary.find("| fs | 2 |", summary.find("## Uncertainty")), std::string::npos) << summary;
 
   // A killed study: one run finished (kept), one half done (a checkpoint), the rest never started.
   const std::string fs_run = out + "/runs/small-lateral/fs.h5";
@@ -165,6 +167,12 @@ TEST_F(CliExperiment, RefusesABadStudyWithOneLineBeforeAnySimulation) {
        {"ci.yaml", "cases.list[0].territory", "one of"}},
       {replaced("acquisition: ei, budget: 20}", "acquisition: ei, budget: 20, refine: 10}"),
        {"ci.yaml", "methods[0].refine", "37"}},
+      {replaced("acquisition: ei, budget: 20}", "acquisition: ei, budget: 20, theta_decoding: sharp}"),
+       {"ci.yaml", "methods[0].theta_decoding", "sharp"}},
+      {replaced("acquisition: ei, budget: 20}", "acquisition: ei, budget: 20, theta_decoding: binary, binary_threshold: 1.5}"),
+       {"ci.yaml", "methods[0].binary_threshold", "1.5"}},
+      {replaced("acquisition: ei, budget: 20}", "acquisition: ei, budget: 20, posterior_temperature: 0}"),
+       {"ci.yaml", "methods[0].posterior_temperature"}},
   };
   for (const Case& c : cases) {
     const std::string folder = study_folder(c.yaml);

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -118,13 +119,15 @@ inline std::string study_folder(const std::string& yaml_text = "") {
 inline std::string csv_without_seconds(const std::string& path) {
   std::ifstream in(path);
   std::string line, out;
+  size_t seconds = std::string::npos;  // the column, from the header
   while (std::getline(in, line)) {
     std::vector<std::string> cells;
     std::stringstream row(line);
     std::string cell;
     while (std::getline(row, cell, ',')) cells.push_back(cell);
+    if (seconds == std::string::npos) seconds = static_cast<size_t>(std::find(cells.begin(), cells.end(), "seconds") - cells.begin());
     for (size_t i = 0; i < cells.size(); ++i) {
-      if (i != 13) out += cells[i] + ",";
+      if (i != seconds) out += cells[i] + ",";
     }
     out += "\n";
   }

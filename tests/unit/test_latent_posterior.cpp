@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <Eigen/LU>
+#include <limits>
 #include <random>
 
 #include "cardiobo/support/error.hpp"
@@ -132,9 +133,9 @@ TEST(ReliabilityTable, PoolsCasesAsOneTableOfAllTheirNodes) {
 namespace cardiobo {
 namespace {
 
-TEST(LatentUncertainty, RecoversTheAnalyticPosteriorOfAQuadraticMisfit) {
-  // f(z) = −M (1 + ‖z − c‖²/ρ²) and a white-noise residual: the posterior is Gaussian with
-  // precision a = n_eff/ρ² + 1 and mean (n_eff/ρ²) c / a per coordinate. The decoder infarcts node i
+TEST(LatentUncertainty, RecoversTheAnalyticPosteriorOfAQuadraticMisfitAtEveryTemperature) {
+  // f(z) = −M (1 + ‖z − c‖²/ρ²) and a white-noise residual: the posterior, its likelihood tempered
+  // by T, is Gaussian with precision a = n_eff/(T ρ²) + 1 and mean (n_eff/(T ρ²)) c / a per coordinate. The decoder infarcts node i
   // when z₀ > c_i (two more nodes always healthy and always infarct keep Otsu's threshold between
   // the levels), so P(infarct)_i = P(z₀ > c_i) = Φ((m₀ − c_i)√a).
   const double misfit = 10.0, rho2 = 20000.0;
@@ -161,19 +162,49 @@ TEST(LatentUncertainty, RecoversTheAnalyticPosteriorOfAQuadraticMisfit) {
     }
     return theta;
   };
-  LatentUncertaintyOptions options;
-  options.chain.samples = 4000;
-  const LatentUncertainty u = latent_uncertainty(points, values, residual, decode, options);
-  EXPECT_EQ(u.samples, 4000);
-  EXPECT_DOUBLE_EQ(u.best_misfit, -values.maxCoeff());
-  const double a = u.effective_samples / rho2 + 1.0;
-  const double mean0 = (u.effective_samples / rho2) * centre(0) / a;
-  for (size_t i = 0; i < cuts.size(); ++i) {
-    const double expected = 0.5 * std::erfc(-(mean0 - cuts[i]) * std::sqrt(a) / std::sqrt(2.0));
-    EXPECT_NEAR(u.infarct_probability(static_cast<long>(i)), expected, 0.04) << "cut " << cuts[i];
+  for (const double temperature : {1.0, 8.0}) {
+    LatentUncertaintyOptions options;
+    options.chain.samples = 4000;
+    options.temperature = temperature;
+    const LatentUncertainty u = latent_uncertainty(points, values, residual, decode, options);
+    EXPECT_EQ(u.samples, 4000);
+    EXPECT_EQ(u.temperature, temperature);
+    EXPECT_DOUBLE_EQ(u.best_misfit, -values.maxCoeff());
+    const double weight = u.effective_samples / (temperature * rho2);
+    const double a = weight + 1.0, mean0 = weight * centre(0) / a;
+    for (size_t i = 0; i < cuts.size(); ++i) {
+      const double expected = 0.5 * std::erfc(-(mean0 - cuts[i]) * std::sqrt(a) / std::sqrt(2.0));
+      EXPECT_NEAR(u.infarct_probability(static_cast<long>(i)), expected, 0.04) << "T " << temperature << ", cut " << cuts[i];
+    }
+    EXPECT_EQ(u.infarct_probability(static_cast<long>(cuts.size())), 0.0);
+    EXPECT_EQ(u.infarct_probability(static_cast<long>(cuts.size()) + 1), 1.0);
   }
-  EXPECT_EQ(u.infarct_probability(static_cast<long>(cuts.size())), 0.0);
-  EXPECT_EQ(u.infarct_probability(static_cast<long>(cuts.size()) + 1), 1.0);
+  LatentUncertaintyOptions frozen;
+  for (const double bad : {0.0, -1.0, std::numeric_limits<double>::infinity()}) {
+    frozen.temperature = bad;
+    EXPECT_THROW(latent_uncertainty(points, values, residual, decode, frozen), InputError) << bad;
+  }
+}
+
+TEST(Calibration, TheBrierScoreAndTheFirstBinOffTheDiagonal) {
+  const Eigen::VectorXd p = (Eigen::VectorXd(4) << 0.0, 1.0, 0.5, 0.5).finished();
+  EXPECT_DOUBLE_EQ(brier_score(p, {false, true, true, false}), (0.25 + 0.25) / 4.0);
+  EXPECT_DOUBLE_EQ(brier_score(p, {true, false, true, false}), (1.0 + 1.0 + 0.25 + 0.25) / 4.0);
+  EXPECT_THROW(brier_score(p, {true}), InputError);
+
+  // 100 nodes at P 0.05 of which 5 infarcted (on the diagonal), 10 at P 0.95 of which 5 (0.45 off)
+  // and 1 at P 0.45 of which none (off, but under 1 % of the nodes).
+  Eigen::VectorXd probability(111);
+  std::vector<bool> truth(111, false);
+  for (long i = 0; i < 111; ++i) probability(i) = i < 100 ? 0.05 : (i < 110 ? 0.95 : 0.45);
+  for (long i : {0, 1, 2, 3, 4, 100, 101, 102, 103, 104}) truth[static_cast<size_t>(i)] = true;
+  const std::vector<ReliabilityBin> table = reliability_table(probability, truth);
+  const ReliabilityBin* off = miscalibrated_bin(table);
+  ASSERT_NE(off, nullptr);
+  EXPECT_DOUBLE_EQ(off->low, 0.9);
+  for (long i : {105, 106, 107, 108}) truth[static_cast<size_t>(i)] = true;  // 9 of 10 at 0.95
+  EXPECT_EQ(miscalibrated_bin(reliability_table(probability, truth)), nullptr);
+  EXPECT_NE(miscalibrated_bin(reliability_table(probability, truth), 0.001), nullptr) << "the lone 0.45 node counts";
 }
 
 }  // namespace

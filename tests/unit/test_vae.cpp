@@ -6,12 +6,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "cardiobo/support/counter_rng.hpp"
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/inference/metrics.hpp"
+#include "cardiobo/inference/estimator.hpp"
 #include "cardiobo/learning/vae.hpp"
 #include "test_support.hpp"
 
@@ -234,6 +236,44 @@ TEST(VaeCpu, GradientMatchesFiniteDifferencesForEveryParameter) {
                   to_string(likelihood).c_str(), text, a.parameter_count());
     }
   }
+}
+
+TEST(ThetaDecoding, BinaryIsTheMeanThresholdedAtTheTwoLevelsOfTheMasks) {
+  const VaeArchitecture a = test::test_vae_architecture(VaeActivation::Sigmoid, VaeLikelihood::Bernoulli);
+  auto engine = make_vae_engine(cpu_device(), a, Precision::Float32, {});
+  const std::vector<double> p = test::perturbed_vae_parameters(a, 5);
+  engine->set_parameters(std::vector<float>(p.begin(), p.end()));
+  VaeNormalisation normalisation;
+  normalisation.theta_healthy = 0.1;
+  normalisation.theta_infarct = 0.6;
+  MatrixRM z(6, a.latent);
+  for (long i = 0; i < z.size(); ++i) z.data()[i] = -2.0 + 0.37 * static_cast<double>(i);
+  const MatrixRM mean = decode_theta(*engine, normalisation, z);
+  // Thresholds at the quartiles of this untrained decoder's x̂, so that each splits the nodes.
+  std::vector<double> x_sorted(static_cast<size_t>(mean.size()));
+  for (long i = 0; i < mean.size(); ++i) x_sorted[static_cast<size_t>(i)] = (mean.data()[i] - 0.1) / 0.5;
+  std::sort(x_sorted.begin(), x_sorted.end());
+  for (const double quantile : {0.25, 0.5, 0.75}) {
+    const double threshold = x_sorted[static_cast<size_t>(quantile * static_cast<double>(x_sorted.size()))] + 1e-4;
+    ThetaDecoding binary;
+    binary.binary = true;
+    binary.threshold = threshold;
+    const MatrixRM theta = decode_theta(*engine, normalisation, z, binary);
+    ASSERT_EQ(theta.rows(), mean.rows());
+    ASSERT_EQ(theta.cols(), mean.cols());
+    long infarcted = 0;
+    for (long i = 0; i < theta.size(); ++i) {
+      // x̂ from the mean's θ, against the threshold (away from it by more than float rounding).
+      const double x = (mean.data()[i] - 0.1) / 0.5;
+      if (std::abs(x - threshold) < 1e-5) continue;
+      EXPECT_EQ(theta.data()[i], x >= threshold ? 0.6 : 0.1) << "x̂ " << x << ", threshold " << threshold;
+      infarcted += theta.data()[i] == 0.6 ? 1 : 0;
+    }
+    EXPECT_GT(infarcted, 0) << threshold;
+    EXPECT_LT(infarcted, theta.size()) << threshold;
+  }
+  EXPECT_EQ(to_string(ThetaDecoding{}), "mean");
+  EXPECT_EQ(to_string(ThetaDecoding{true, 0.5}), "binary@0.5");
 }
 
 TEST(VaeFactory, ACudaDeviceThatCannotServeIsAnErrorUnlessChosenByAuto) {

@@ -98,14 +98,27 @@ class Estimator {
   bool finished_ = false;
 };
 
-/// @brief θ(z) of the rows of @p z: the decoder mean mapped back by the VAE's normalisation and
-///        clamped into [0, 1], the range the simulator accepts (N × rows).
-MatrixRM decode_theta(VaeEngine& decoder, const VaeNormalisation& normalisation, const MatrixRM& z);
+/// @brief How θ is read from the decoder's x̂ ∈ [0, 1]. The paper's mean, θ = θ_h + x̂ (θ_i − θ_h),
+///        turns the decoder's doubt at an infarct's edge into a band of intermediate θ whose ECG
+///        no scar of the training set's two levels has; binary gives θ_i where x̂ ≥ threshold and
+///        θ_h elsewhere, the two levels of the masks the VAE learnt (docs/estimate.md).
+struct ThetaDecoding {
+  bool binary = false;
+  double threshold = 0.5;  ///< of x̂, when binary
+};
+
+/// @brief "mean" or "binary@0.5": for a run's options and messages.
+std::string to_string(const ThetaDecoding& decoding);
+
+/// @brief θ(z) of the rows of @p z: by @p decoding from the decoder mean, mapped back by the VAE's
+///        normalisation and clamped into [0, 1], the range the simulator accepts (N × rows).
+MatrixRM decode_theta(VaeEngine& decoder, const VaeNormalisation& normalisation, const MatrixRM& z,
+                      const ThetaDecoding& decoding = {});
 
 /// @brief BO-VAE: BO in the latent space with the settings @p bo (make_estimate_bayes_opt_options),
 ///        θ(z) decoded per batch; to @p bo.budget evaluations. Keeps a reference to @p decoder.
 std::unique_ptr<Estimator> make_latent_bo_estimator(VaeEngine& decoder, const VaeNormalisation& normalisation,
-                                                    const BayesOptOptions& bo);
+                                                    const BayesOptOptions& bo, const ThetaDecoding& decoding = {});
 
 /// @brief BO-VAE with a composite objective (composite_model.hpp; Astudillo & Frazier 2019): the
 ///        design of @p bo, then per iteration one point, the maximiser of the misfit's EI under a

@@ -6,8 +6,8 @@
 ///        infarct. The likelihood is Gaussian in the ECG residual with the noise variance
 ///        estimated at the best fit, σ̂² = ‖Y − Y(ẑ)‖²/n, and the n samples counted as the n_eff
 ///        independent ones they are worth (the ECG is smooth in time and across leads):
-///        log p(Y | z) = −(n_eff / 2) ‖Y − Y(z)‖² / ‖Y − Y(ẑ)‖² + const (docs/estimate.md,
-///        "Uncertainty").
+///        log p(Y | z) = −(n_eff / 2) ‖Y − Y(z)‖² / ‖Y − Y(ẑ)‖² + const, tempered by a T ≥ 1
+///        chosen by held-out calibration (docs/study.md, "Uncertainty").
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -73,15 +73,34 @@ std::vector<ReliabilityBin> reliability_table(const Eigen::VectorXd& probability
 ///        Throws InputError when the two have different bins.
 void pool_reliability(std::vector<ReliabilityBin>& pooled, const std::vector<ReliabilityBin>& table);
 
+/// @brief The first bin of @p table that holds at least @p min_share of its nodes and whose
+///        fraction infarcted lies more than @p tolerance from its mean P; nullptr when none does
+///        (the table is calibrated by issue 34's rule: 1 % of the nodes, 0.1).
+const ReliabilityBin* miscalibrated_bin(const std::vector<ReliabilityBin>& table, double min_share = 0.01,
+                                        double tolerance = 0.1);
+
+/// @brief The Brier score mean over nodes of (P − 1[infarct])²: 0 for certainty that is right,
+///        0.25 for P = ½ everywhere. InputError on mismatched sizes.
+double brier_score(const Eigen::VectorXd& probability, const std::vector<bool>& truth);
+
 /// @brief The uncertainty of a finished latent search.
+/// The likelihood's temperature when none is given: chosen by held-out calibration on the studies
+/// (docs/results.md, "Calibrated P(infarct)").
+inline constexpr double kDefaultPosteriorTemperature = 1.0;
+
 struct LatentUncertaintyOptions {
   MetropolisOptions chain;        ///< its kept samples are decoded
   long hyperparameter_starts = 20;  ///< quasi-random starts of the surrogate's fit
+  /// T of the tempered likelihood p(Y | z)^(1/T): T > 1 widens the posterior for the errors the
+  /// noise estimate at the best fit does not see — the decoder's approximation of the infarct and
+  /// the model's of the heart — which make the untempered posterior confidently wrong.
+  double temperature = kDefaultPosteriorTemperature;
 };
 struct LatentUncertainty {
   Eigen::VectorXd infarct_probability;  ///< N
   double effective_samples = 0.0;       ///< n_eff of the best fit's residual
   double best_misfit = 0.0;             ///< ‖Y − Y(ẑ)‖², the scale of the likelihood
+  double temperature = kDefaultPosteriorTemperature;  ///< T of the tempered likelihood
   double acceptance = 0.0;
   long samples = 0;
 };
@@ -89,7 +108,7 @@ struct LatentUncertainty {
 /// @brief P(infarct) of a latent search that evaluated f at @p points (n × d, in the box
 ///        [−4, 4]^d) with values @p values, the best of which left the residual
 ///        @p best_residual (T × L): a GP fitted to (points, values) stands in for f, the
-///        posterior log p(z | Y) = (n_eff / 2) μ(z) / |f_best| − ‖z‖²/2 inside the box (−∞
+///        posterior log p(z | Y) = (n_eff / 2T) μ(z) / |f_best| − ‖z‖²/2 inside the box (−∞
 ///        outside, where the surrogate knows nothing) is sampled from the best point, and each
 ///        sample is decoded by @p decode (rows of z → N × rows θ). InputError on bad input.
 LatentUncertainty latent_uncertainty(const MatrixRM& points, const Eigen::VectorXd& values,

@@ -102,9 +102,13 @@ struct StudyMethod {
   /// The latent search's model: false, a GP of the misfit (the paper); true, the composite model
   /// of the ECG (make_composite_latent_estimator; plain EI, q = 1).
   bool composite = false;
+  ThetaDecoding decoding;       ///< θ from the decoder's x̂: the paper's mean, or binary
   long gp_refit_every = 5;      ///< EstimateOptions::gp_refit_every
   long gp_random_starts = 4;    ///< EstimateOptions::gp_random_starts
   double gp_noise_min = 1e-6;   ///< EstimateOptions::gp_noise_min
+  /// P(infarct)'s tempered likelihood (LatentUncertaintyOptions::temperature). Not part of the
+  /// run's options: a change samples the posterior of a finished search again, the search stays.
+  double posterior_temperature = kDefaultPosteriorTemperature;
   // FS and FH
   SegmentSearchOptions segments;
   HierarchySearchOptions hierarchy;

@@ -11,6 +11,7 @@
 #include <exception>
 #include <algorithm>
 #include <map>
+#include <sstream>
 
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/support/progress.hpp"
@@ -44,11 +45,25 @@ void Estimator::record(EstimatorReport& report, const EstimatorRequest& request,
   }
 }
 
-MatrixRM decode_theta(VaeEngine& decoder, const VaeNormalisation& normalisation, const MatrixRM& z) {
+std::string to_string(const ThetaDecoding& decoding) {
+  if (!decoding.binary) return "mean";
+  std::ostringstream text;
+  text << "binary@" << decoding.threshold;
+  return text.str();
+}
+
+MatrixRM decode_theta(VaeEngine& decoder, const VaeNormalisation& normalisation, const MatrixRM& z,
+                      const ThetaDecoding& decoding) {
+  const FloatMatrixRM x = decoder.decode(z.cast<float>());
+  if (decoding.binary) {
+    const auto threshold = static_cast<float>(decoding.threshold);
+    const double healthy = normalisation.theta_healthy, infarct = normalisation.theta_infarct;
+    return x.unaryExpr([&](float v) { return v >= threshold ? infarct : healthy; }).transpose().cwiseMax(0.0).cwiseMin(1.0);
+  }
   // θ(z) = decoder mean mapped back (docs/estimate.md). A Bernoulli decoder's x̂ ∈ (0, 1) gives θ
   // between the two tissue levels already; the clamp keeps a Gaussian decoder's overshoot inside
   // the range the simulator accepts.
-  const MatrixRM theta = normalisation.to_theta(decoder.decode(z.cast<float>())).transpose();
+  const MatrixRM theta = normalisation.to_theta(x).transpose();
   return theta.cwiseMax(0.0).cwiseMin(1.0);
 }
 

@@ -148,11 +148,38 @@ void pool_reliability(std::vector<ReliabilityBin>& pooled, const std::vector<Rel
   }
 }
 
+const ReliabilityBin* miscalibrated_bin(const std::vector<ReliabilityBin>& table, double min_share, double tolerance) {
+  long total = 0;
+  for (const ReliabilityBin& bin : table) total += bin.nodes;
+  for (const ReliabilityBin& bin : table) {
+    if (bin.nodes == 0 || static_cast<double>(bin.nodes) < min_share * static_cast<double>(total)) continue;
+    if (std::abs(bin.fraction_infarcted() - bin.mean_probability()) > tolerance) return &bin;
+  }
+  return nullptr;
+}
+
+double brier_score(const Eigen::VectorXd& probability, const std::vector<bool>& truth) {
+  if (probability.size() < 1 || probability.size() != static_cast<long>(truth.size())) {
+    throw InputError("Brier score: " + std::to_string(probability.size()) + " probabilities for " +
+                     std::to_string(truth.size()) + " truth values");
+  }
+  double sum = 0.0;
+  for (long i = 0; i < probability.size(); ++i) {
+    const double miss = probability(i) - (truth[static_cast<size_t>(i)] ? 1.0 : 0.0);
+    sum += miss * miss;
+  }
+  return sum / static_cast<double>(probability.size());
+}
+
 LatentUncertainty latent_uncertainty(const MatrixRM& points, const Eigen::VectorXd& values,
                                      const MatrixRM& best_residual,
                                      const std::function<MatrixRM(const MatrixRM&)>& decode,
                                      const LatentUncertaintyOptions& options) {
   const long n = points.rows(), d = points.cols();
+  if (!(options.temperature > 0.0) || !std::isfinite(options.temperature)) {
+    throw InputError("latent uncertainty: the posterior temperature must be a finite number > 0, not " +
+                     std::to_string(options.temperature));
+  }
   if (n < 2 || d < 1 || values.size() != n || !points.allFinite() || !values.allFinite()) {
     throw InputError("latent uncertainty: " + std::to_string(values.size()) + " values for " + std::to_string(n) +
                      " finite points (at least two) are needed");
@@ -163,6 +190,7 @@ LatentUncertainty latent_uncertainty(const MatrixRM& points, const Eigen::Vector
   result.best_misfit = -values(best);
   if (!(result.best_misfit > 0.0)) throw InputError("latent uncertainty: the best misfit is not positive");
   result.effective_samples = effective_sample_count(best_residual);
+  result.temperature = options.temperature;
 
   const SearchBox box = SearchBox::cube(d, -kLatentBoxHalfWidth, kLatentBoxHalfWidth);
   GpFitOptions fit;
@@ -171,7 +199,7 @@ LatentUncertainty latent_uncertainty(const MatrixRM& points, const Eigen::Vector
   fit.quasi_random_starts = options.hyperparameter_starts;
   fit.seed = options.chain.seed;
   const GaussianProcess surrogate = fit_gaussian_process(points, values, fit).gp;
-  const double scale = 0.5 * result.effective_samples / result.best_misfit;
+  const double scale = 0.5 * result.effective_samples / (options.temperature * result.best_misfit);
   const auto log_posterior = [&](const Eigen::VectorXd& z) {
     if ((z.array().abs() > kLatentBoxHalfWidth).any()) return -std::numeric_limits<double>::infinity();
     return scale * surrogate.predict(z).mean - 0.5 * z.squaredNorm();

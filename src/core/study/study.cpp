@@ -206,6 +206,7 @@ std::string study_method_options(const StudyMethod& method) {
              << " gp_noise_min=" << method.gp_noise_min;
       }
       if (method.composite) text << " model=composite";
+      if (method.decoding.binary) text << " theta_decoding=" << to_string(method.decoding);
       if (method.refine_budget > 0) text << " refine=" << method.refine_budget << " refine_optimiser=nlopt-bobyqa";
       break;
     case StudyMethodKind::Segments:

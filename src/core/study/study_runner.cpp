@@ -196,14 +196,14 @@ void reconstruct(std::vector<CaseContext*>& cases) {
   long column = count;
   for (auto& [name, vae] : heart.vaes) {
     const VaeNormalisation& normalisation = vae.state.normalisation;
-    MatrixRM truths(count, n);
-    for (long c = 0; c < count; ++c) truths.row(c) = cases[static_cast<size_t>(c)]->truth.transpose();
-    const FloatMatrixRM z = vae.engine->encode(normalisation.to_x(truths)).mean;
-    const MatrixRM decoded = decode_theta(*vae.engine, normalisation, z.cast<double>());
+    // One case at a time: the float32 GEMMs round differently for another number of rows, and a
+    // case's figures must not depend on which others share its rank.
     for (long c = 0; c < count; ++c) {
-      theta.col(column + c) = decoded.col(c);
-      cases[static_cast<size_t>(c)]->reconstruction[name].dice =
-          compare_with_truth(decoded.col(c), cases[static_cast<size_t>(c)]->truth).dice;
+      CaseContext& each = *cases[static_cast<size_t>(c)];
+      const MatrixRM truth_row = each.truth.transpose();
+      const FloatMatrixRM z = vae.engine->encode(normalisation.to_x(truth_row)).mean;
+      theta.col(column + c) = decode_theta(*vae.engine, normalisation, z.cast<double>()).col(0);
+      each.reconstruction[name].dice = compare_with_truth(theta.col(column + c), each.truth).dice;
     }
     column += count;
   }
@@ -238,7 +238,7 @@ std::unique_ptr<Estimator> make_estimator(const StudyMethod& method, const Study
       const BayesOptOptions bo = make_estimate_bayes_opt_options(options, *vae.priors, d);
       auto latent = method.composite ? make_composite_latent_estimator(*vae.engine, vae.state.normalisation, bo,
                                                                        c.measured, CompositeModelOptions{})
-                                     : make_latent_bo_estimator(*vae.engine, vae.state.normalisation, bo);
+                                     : make_latent_bo_estimator(*vae.engine, vae.state.normalisation, bo, method.decoding);
       if (method.refine_budget == 0) return latent;
       const Heart& geometry = heart.heart();
       const long budget = method.refine_budget;
@@ -349,7 +349,7 @@ void add_uncertainty(const std::vector<CaseContext*>& mine, const StudyConfig& s
     for (const StudyMethod& method : study.methods) {
       if (method.kind != StudyMethodKind::BoVae) continue;
       std::optional<StudyRun> run = store.finished(c->spec.id, method.name);
-      if (!run || run->uncertainty) continue;
+      if (!run || (run->uncertainty && run->uncertainty->temperature == method.posterior_temperature)) continue;
       const long d = c->heart->vae(method.vae).state.architecture.latent;
       auto [points, values] = latent_evaluations(run->report, d);
       if (points.rows() < 2) continue;
@@ -363,7 +363,7 @@ void add_uncertainty(const std::vector<CaseContext*>& mine, const StudyConfig& s
       pending[p].values.maxCoeff(&best);
       StudyVae& vae = heart->vae(pending[p].method->vae);
       best_theta.col(static_cast<long>(p)) =
-          decode_theta(*vae.engine, vae.state.normalisation, pending[p].points.row(best)).col(0);
+          decode_theta(*vae.engine, vae.state.normalisation, pending[p].points.row(best), pending[p].method->decoding).col(0);
     }
     const SimulationResult result = heart->inputs->model.simulator->run(best_theta);
     spdlog::info("uncertainty: the posterior of {} latent search(es) on {}", pending.size(), heart->inputs->spec.name);
@@ -373,9 +373,11 @@ void add_uncertainty(const std::vector<CaseContext*>& mine, const StudyConfig& s
       const MatrixRM residual = item.c->measured - result.ecg_of(static_cast<long>(p));
       LatentUncertaintyOptions options;
       options.chain.seed = derive_seed(study.seed, 2000 + static_cast<std::uint64_t>(item.c->index));
+      options.temperature = item.method->posterior_temperature;
       item.run.uncertainty = latent_uncertainty(
           item.points, item.values, residual,
-          [&](const MatrixRM& z) { return decode_theta(*vae.engine, vae.state.normalisation, z); }, options);
+          [&](const MatrixRM& z) { return decode_theta(*vae.engine, vae.state.normalisation, z, item.method->decoding); },
+          options);
       store.save_finished(item.run);
     }
   }
