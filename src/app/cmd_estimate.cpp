@@ -39,6 +39,7 @@ struct EstimateCommandOptions {
   CommonOptions common;
   std::string heart_file, vae_file, ecg_file, truth_file, output;
   std::string acquisition = "ei-post1";
+  std::string theta_decoding = "mean";
   EstimateOptions estimate;  ///< the flags' values; the acquisition parsed and n0 resolved at set-up
   bool resume = false;
   bool uncertainty = true;
@@ -68,6 +69,7 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
   EstimateOptions& options = setup->plan.options;
   options = command.estimate;
   options.acquisition = parse_acquisition_kind(command.acquisition);
+  options.decoding.binary = command.theta_decoding == "binary";
   if (options.budget < 1) throw InputError("--budget " + std::to_string(options.budget) + ": must be at least 1");
   if (options.batch_size < 1) throw InputError("--batch " + std::to_string(options.batch_size) + ": must be at least 1");
   if (options.initial_points < 0) {
@@ -274,7 +276,10 @@ int run_estimate(const EstimateCommandOptions& command, const Device& device) {
     const VaeNormalisation& normalisation = setup->normalisation;
     result.uncertainty = latent_uncertainty(
         result.state.points, result.state.values, setup->measured - best.ecg_of(0),
-        [&decoder, &normalisation](const MatrixRM& z) { return decode_theta(decoder, normalisation, z); }, uncertainty);
+        [&decoder, &normalisation, &options](const MatrixRM& z) {
+          return decode_theta(decoder, normalisation, z, options.decoding);
+        },
+        uncertainty);
     spdlog::info("uncertainty: P(infarct) from {} posterior samples (n_eff {:.0f}, acceptance {:.2f}) in {:.1f} s",
                  result.uncertainty->samples, result.uncertainty->effective_samples, result.uncertainty->acceptance,
                  seconds_since(began));
@@ -346,6 +351,13 @@ Runner register_estimate(CLI::App& app) {
   command->add_flag("--uncertainty,!--no-uncertainty", options->uncertainty,
                     "P(infarct) per node from the posterior over z, written to /uncertainty (default: on; "
                     "one more simulation and a few seconds of sampling)");
+  command->add_option("--theta-decoding", options->theta_decoding,
+                      "θ from the decoder's x̂: mean (the paper's) or binary (θ_infarct where x̂ ≥ --binary-threshold)")
+      ->check(CLI::IsMember({"mean", "binary"}))
+      ->capture_default_str();
+  command->add_option("--binary-threshold", options->estimate.decoding.threshold, "x̂ at or above which a node is infarct")
+      ->check(CLI::Range(0.01, 0.99))
+      ->capture_default_str();
   command->add_option("--posterior-temperature", options->posterior_temperature,
                       "T of P(infarct)'s tempered likelihood p(Y | z)^(1/T), for the decoder's and model's error "
                       "(docs/estimate.md, \"Uncertainty\")")

@@ -49,6 +49,7 @@ void write_options(h5::File& file, const EstimateOptions& options, long initial_
   file.set_attribute("/options", "gp_refit_every", static_cast<std::int64_t>(options.gp_refit_every));
   file.set_attribute("/options", "gp_random_starts", static_cast<std::int64_t>(options.gp_random_starts));
   file.set_attribute("/options", "gp_noise_min", options.gp_noise_min);
+  file.set_attribute("/options", "theta_decoding", to_string(options.decoding));
 }
 
 EstimateOptions read_options(const h5::File& file) {
@@ -62,6 +63,16 @@ EstimateOptions read_options(const h5::File& file) {
     options.gp_refit_every = file.attribute_int("/options", "gp_refit_every");
     options.gp_random_starts = file.attribute_int("/options", "gp_random_starts");
     options.gp_noise_min = file.attribute_double("/options", "gp_noise_min");
+  }
+  // Files written before the decoding was an option decoded the mean.
+  if (file.has_attribute("/options", "theta_decoding")) {
+    const std::string decoding = file.attribute_string("/options", "theta_decoding");
+    options.decoding.binary = decoding.rfind("binary@", 0) == 0;
+    if (options.decoding.binary) {
+      options.decoding.threshold = std::stod(decoding.substr(7));
+    } else if (decoding != "mean") {
+      throw FileError(file.name() + ": /options@theta_decoding: \"" + decoding + "\" is neither mean nor binary@<x̂>");
+    }
   }
   const std::string seed = file.attribute_string("/options", "seed");
   try {
@@ -257,6 +268,9 @@ void require_same_estimation(const std::string& path, const EstimateCheckpoint& 
   }
   if (a.gp_noise_min != options.gp_noise_min) {
     refuse("/options@gp_noise_min", fmt::format("{:g}", a.gp_noise_min), fmt::format("{:g}", options.gp_noise_min));
+  }
+  if (to_string(a.decoding) != to_string(options.decoding)) {
+    refuse("/options@theta_decoding", to_string(a.decoding), to_string(options.decoding));
   }
   if (found.state.evaluations() > options.budget) {
     refuse("/trace/values", std::to_string(found.state.evaluations()) + " evaluations done",

@@ -25,6 +25,8 @@
 #include "cardiobo/forward/forward_model.hpp"
 #include "cardiobo/geometry/geometry.hpp"
 #include "cardiobo/geometry/heart_identity.hpp"
+#include "cardiobo/geometry/infarct.hpp"
+#include "cardiobo/inference/estimator.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/estimate_file.hpp"
 #include "cardiobo/io/forward_config.hpp"
@@ -351,6 +353,7 @@ TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
   expect_clean_failure(estimate(out, "--budget 8 --resume --set model.k=8.5"), {checkpoint, "/inputs@forward_config"});
   expect_clean_failure(estimate(out, "--budget 8 --gp-noise-min 1e-3 --resume"), {checkpoint, "/options@gp_noise_min"});
   expect_clean_failure(estimate(out, "--budget 8 --gp-refit-every 1 --resume"), {checkpoint, "/options@gp_refit_every"});
+  expect_clean_failure(estimate(out, "--budget 8 --theta-decoding binary --resume"), {checkpoint, "/options@theta_decoding"});
   EXPECT_EQ(file_bytes(checkpoint), saved);
   EXPECT_EQ(file_bytes(out), finished);
 
@@ -394,6 +397,19 @@ TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
     EXPECT_GE(theta(theta.size() - 1), std::log(1e-3) - 1e-9) << "iteration " << r;
   }
   EXPECT_EQ(fits, 3);
+
+  // The binary decoding: every θ the search simulated, the best's included, and every posterior
+  // sample has the two levels of the masks; recorded with the run; a tempered posterior recorded too.
+  const std::string binary = dir + "/binary.h5";
+  run = run_cardiobo(estimate(binary, "--budget 8 --theta-decoding binary --binary-threshold 0.4 --posterior-temperature 50"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_EQ(to_string(read_estimate_checkpoint(binary + ".checkpoint.h5").options.decoding), "binary@0.4");
+  const h5::File file = h5::File::open_read(binary);
+  for (const double theta : file.read_vector<double>("/best/theta", -1)) {
+    EXPECT_TRUE(theta == kHealthyTheta || theta == kInfarctTheta) << theta;
+  }
+  EXPECT_EQ(file.attribute_double("/uncertainty", "temperature"), 50.0);
+  expect_clean_failure(estimate(dir + "/bad.h5", "--budget 8 --theta-decoding sharp"), {"--theta-decoding", "sharp"});
 }
 
 }  // namespace

@@ -43,6 +43,7 @@ struct EstimateOptions {
   long gp_refit_every = 5;
   long gp_random_starts = 4;
   double gp_noise_min = 1e-6;
+  ThetaDecoding decoding;    ///< θ from the decoder: the paper's mean, or binary (estimator.hpp)
 };
 
 /// @brief n0 by latent dimension: 5 for d ≤ 2, else 10 (the seed authors' 5/10 for d = 2/3;

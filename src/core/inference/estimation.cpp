@@ -60,7 +60,7 @@ EstimateResult run_estimation(const EstimationPlan& plan, VaeEngine& decoder, co
                               const std::optional<EstimateCheckpoint>& resume, const CheckpointSink& checkpoint) {
   const auto start = std::chrono::steady_clock::now();
   const long d = plan.bo.box.dimension();
-  const std::unique_ptr<Estimator> estimator = make_latent_bo_estimator(decoder, normalisation, plan.bo);
+  const std::unique_ptr<Estimator> estimator = make_latent_bo_estimator(decoder, normalisation, plan.bo, plan.options.decoding);
   EstimateCheckpoint progress_state;
   progress_state.options = plan.options;
   progress_state.inputs = plan.inputs;
