@@ -90,6 +90,13 @@ Runner register_dataset(CLI::App& app) {
   command->add_option("--max-size", options->dataset.max_fraction,
                       "Largest infarct, as a fraction of the heart's nodes, in (0, 1); sizes are uniform between")
       ->capture_default_str();
+  command->add_option("--territory-fraction", options->dataset.territory_fraction,
+                      "Share of samples that are coronary territories (an occluded LAD, LCx or RCA's core) instead of "
+                      "grown regions (docs/dataset.md)")
+      ->capture_default_str();
+  command->add_option("--segment-fraction", options->dataset.segment_fraction,
+                      "Share of samples that are unions of 1–6 adjacent AHA segments instead of grown regions")
+      ->capture_default_str();
   command->add_option("--compact-fraction", options->dataset.compact_fraction,
                       "Share of samples grown compactly (nearest node to the centroid first) rather than at random")
       ->capture_default_str();

@@ -25,6 +25,8 @@ std::string options_yaml(const DatasetOptions& options, const std::string& heart
   dataset["min_size"] = yaml_number(options.min_fraction);
   dataset["max_size"] = yaml_number(options.max_fraction);
   dataset["compact_fraction"] = yaml_number(options.compact_fraction);
+  dataset["territory_fraction"] = yaml_number(options.territory_fraction);
+  dataset["segment_fraction"] = yaml_number(options.segment_fraction);
   dataset["neighbours"] = kGrowthNeighbours;
   YAML::Node root;
   root["dataset"] = dataset;
@@ -57,11 +59,13 @@ void write_dataset(const std::string& path, const InfarctDataset& dataset, const
     file.write_matrix("/samples/centre_mm", dataset.centre_mm);
     file.write("/samples/dominant_segment", dataset.dominant_segment);
     file.write("/samples/family", dataset.family);
-    file.set_attribute("/samples", "family_names", std::string("0 random, 1 compact"));
+    file.set_attribute("/samples", "family_names", std::string("0 random, 1 compact, 2 territory, 3 segments"));
     file.set_attribute("/samples", "neighbours", static_cast<std::int64_t>(kGrowthNeighbours));
     file.set_attribute("/samples", "min_size", dataset.options.min_fraction);
     file.set_attribute("/samples", "max_size", dataset.options.max_fraction);
     file.set_attribute("/samples", "compact_fraction", dataset.options.compact_fraction);
+    file.set_attribute("/samples", "territory_fraction", dataset.options.territory_fraction);
+    file.set_attribute("/samples", "segment_fraction", dataset.options.segment_fraction);
     file.close();
   }
   output.commit();
@@ -95,6 +99,13 @@ InfarctDataset read_dataset(const std::string& path, const HeartIdentity& expect
   dataset.options.min_fraction = file.attribute_double("/samples", "min_size");
   dataset.options.max_fraction = file.attribute_double("/samples", "max_size");
   dataset.options.compact_fraction = file.attribute_double("/samples", "compact_fraction");
+  // Sets written before territories were a family have none.
+  if (file.has_attribute("/samples", "territory_fraction")) {
+    dataset.options.territory_fraction = file.attribute_double("/samples", "territory_fraction");
+  }
+  if (file.has_attribute("/samples", "segment_fraction")) {
+    dataset.options.segment_fraction = file.attribute_double("/samples", "segment_fraction");
+  }
 
   // A damaged or hand-edited file shows as metadata that disagree with the masks: refuse it here
   // rather than train a VAE on it.
@@ -119,8 +130,8 @@ InfarctDataset read_dataset(const std::string& path, const HeartIdentity& expect
     if (segment < 1 || segment > kSegmentCount) {
       fail("/samples/dominant_segment", std::to_string(segment) + " outside 1.." + std::to_string(kSegmentCount) + sample);
     }
-    if (dataset.family[static_cast<size_t>(s)] > static_cast<std::uint8_t>(InfarctFamily::Compact)) {
-      fail("/samples/family", std::to_string(dataset.family[static_cast<size_t>(s)]) + sample + ", expected 0 or 1");
+    if (dataset.family[static_cast<size_t>(s)] > static_cast<std::uint8_t>(InfarctFamily::Segments)) {
+      fail("/samples/family", std::to_string(dataset.family[static_cast<size_t>(s)]) + sample + ", expected 0, 1, 2 or 3");
     }
   }
   if (!dataset.centre_mm.allFinite()) fail("/samples/centre_mm", "holds NaN or infinite values");

@@ -20,6 +20,7 @@
 #include <random>
 #include <set>
 
+#include "cardiobo/geometry/coronary.hpp"
 #include "cardiobo/learning/dataset.hpp"
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/geometry/geometry.hpp"
@@ -289,6 +290,66 @@ TEST(Dataset, SizesAreUniformOverTheRequestedRangeAndFamiliesMixAsAsked) {
   // Binomial(4000, 0.5): standard deviation 0.0079 in the fraction; 5σ is a 6e-7 tail.
   const double compact = static_cast<double>(std::count(dataset.family.begin(), dataset.family.end(), 1)) / 4000.0;
   EXPECT_NEAR(compact, 0.5, 5 * 0.0079);
+}
+
+TEST(Dataset, TerritoriesAndSegmentUnionsJoinAsAskedAndLeaveTheGrownSamplesAsTheyWere) {
+  const Heart& heart = small_generated_heart();
+  const DatasetOptions grown_only = options_with(1500, 5);
+  DatasetOptions mixed = grown_only;
+  mixed.territory_fraction = 0.4;
+  mixed.segment_fraction = 0.3;
+  const auto [smallest, largest] = target_size_range(mixed, heart.size());
+  std::vector<std::vector<int>> perfused;
+  for (const CoronaryArtery artery : {CoronaryArtery::Lad, CoronaryArtery::Lcx, CoronaryArtery::Rca}) {
+    perfused.push_back(coronary_territory(artery));
+  }
+  long territories = 0, unions = 0;
+  for (long index = 0; index < 1500; ++index) {
+    SCOPED_TRACE("sample " + std::to_string(index));
+    const InfarctSample sample = generate_sample(heart, small_graph(), mixed, index);
+    if (sample.family == InfarctFamily::Segments) {
+      ++unions;
+      // Whole segments: every node of a member's segment is a member.
+      std::set<int> segments;
+      for (const std::int32_t node : sample.members) segments.insert(heart.segment[static_cast<size_t>(node)]);
+      long whole = 0;
+      for (long i = 0; i < heart.size(); ++i) whole += segments.count(heart.segment[static_cast<size_t>(i)]) ? 1 : 0;
+      EXPECT_EQ(whole, static_cast<long>(sample.members.size()));
+      EXPECT_LE(segments.size(), 6u);
+      EXPECT_GE(static_cast<long>(sample.members.size()), smallest);
+      EXPECT_LE(static_cast<long>(sample.members.size()), largest);
+      continue;
+    }
+    if (sample.family != InfarctFamily::Territory) {
+      EXPECT_EQ(sample.members, generate_sample(heart, small_graph(), grown_only, index).members);
+      continue;
+    }
+    ++territories;
+    const auto size = static_cast<long>(sample.members.size());
+    EXPECT_GE(size, smallest);
+    EXPECT_LE(size, largest);
+    EXPECT_EQ(sample.seed_node, sample.members.front());
+    // Every member in the segments of one artery (an occlusion's core is downstream of it).
+    bool one_artery = false;
+    for (const std::vector<int>& segments : perfused) {
+      bool inside = true;
+      for (const std::int32_t node : sample.members) {
+        inside = inside && std::count(segments.begin(), segments.end(), heart.segment[static_cast<size_t>(node)]) > 0;
+      }
+      one_artery = one_artery || inside;
+    }
+    EXPECT_TRUE(one_artery);
+  }
+  // Binomial(1500, 0.4): standard deviation 0.0126 in the fraction; 5σ is a 6e-7 tail.
+  EXPECT_NEAR(static_cast<double>(territories) / 1500.0, 0.4, 5 * 0.0126);
+  // Binomial(1500, 0.3): standard deviation 0.0118.
+  EXPECT_NEAR(static_cast<double>(unions) / 1500.0, 0.3, 5 * 0.0118);
+  EXPECT_STREQ(family_name(InfarctFamily::Territory), "territory");
+  EXPECT_STREQ(family_name(InfarctFamily::Segments), "segments");
+  mixed.segment_fraction = 0.7;
+  test::expect_error<InputError>([&] { validate_dataset_options(mixed); }, {"--segment-fraction", "0.7"});
+  mixed.territory_fraction = 1.5;
+  test::expect_error<InputError>([&] { validate_dataset_options(mixed); }, {"--territory-fraction", "1.5"});
 }
 
 TEST(Dataset, MetadataAreTheMeanAndModeOfTheMembers) {

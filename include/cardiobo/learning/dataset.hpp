@@ -22,13 +22,15 @@ namespace cardiobo {
 /// @brief Neighbours per node of the growth graph (docs/dataset.md, as in the paper).
 constexpr int kGrowthNeighbours = 5;
 
-/// @brief How a region grows. Stored as uint8 (0, 1) in the dataset file.
+/// @brief How a mask is made. Stored as uint8 (0, 1, 2) in the dataset file.
 enum class InfarctFamily : std::uint8_t {
-  Random = 0,   ///< add a frontier node chosen uniformly at random
-  Compact = 1,  ///< add the frontier node nearest to the region's current centroid
+  Random = 0,     ///< grown: add a frontier node chosen uniformly at random
+  Compact = 1,    ///< grown: add the frontier node nearest to the region's current centroid
+  Territory = 2,  ///< a coronary occlusion's core (geometry/coronary.hpp), not grown
+  Segments = 3,   ///< a union of adjacent AHA segments, the shape FS searches
 };
 
-/// @brief "random" or "compact".
+/// @brief "random", "compact", "territory" or "segments".
 const char* family_name(InfarctFamily family);
 
 /// @brief What `cardiobo dataset` generates.
@@ -37,12 +39,22 @@ struct DatasetOptions {
   std::uint64_t seed = 1;        ///< sample i draws from its own generator seeded from (seed, i)
   double min_fraction = 0.02;    ///< smallest target size, as a fraction of the heart's nodes
   double max_fraction = 0.40;    ///< largest target size
-  double compact_fraction = 0.5; ///< probability that a sample belongs to the compact family
+  double compact_fraction = 0.5; ///< probability that a grown sample belongs to the compact family
+  /// Probability that a sample is a coronary territory instead of a grown region: the LAD, LCx or
+  /// RCA occluded at a level uniform in [0, 0.8] of its course, transmural or subendocardial with
+  /// equal odds, its core as the mask, drawn again until its size lies in [min, max]. 0 (the
+  /// paper's set) draws no territory and leaves every grown sample as it was.
+  double territory_fraction = 0.0;
+  /// Probability that a sample is a union of 1–6 adjacent segments (AHA 17 + RV; adjacent: joined
+  /// by an edge of the growth graph), grown segment by segment from a random one, drawn again
+  /// until its size lies in [min, max]. territory_fraction + segment_fraction ≤ 1.
+  double segment_fraction = 0.0;
 };
 
 /// @brief InputError naming the command-line flag (--samples, --min-size, --max-size,
-///        --compact-fraction) when a value is out of range: samples ≥ 1, 0 < min ≤ max < 1,
-///        compact fraction in [0, 1].
+///        --compact-fraction, --territory-fraction, --segment-fraction) when a value is out of
+///        range: samples ≥ 1, 0 < min ≤ max < 1, the fractions in [0, 1], territories and
+///        segments together at most 1.
 void validate_dataset_options(const DatasetOptions& options);
 
 /// @brief Smallest and largest target size in nodes for a heart of @p nodes nodes:
@@ -92,7 +104,10 @@ struct InfarctSample {
 /// @brief Sample @p index of a data set: its own std::mt19937_64 seeded with
 ///        splitmix64(splitmix64(seed) XOR index) draws the family, then the target size, then the
 ///        seed node, then the growth steps; so the sample depends on (seed, index) only, not on
-///        threads or ranks.
+///        threads or ranks. With a territory or segment fraction a second generator, of the same
+///        seed and index on another stream, decides territory, segments or grown and draws the
+///        occlusion or the segments (such a sample's seed node is its first member). InputError
+///        when no draw of a territory or segments sample fits the size range in 1 000.
 InfarctSample generate_sample(const Heart& heart, const NeighbourGraph& graph, const DatasetOptions& options,
                               long index);
 

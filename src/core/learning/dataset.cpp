@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "cardiobo/support/error.hpp"
+#include "cardiobo/geometry/coronary.hpp"
 #include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/geometry/kdtree.hpp"
 #include "cardiobo/support/progress.hpp"
@@ -40,9 +41,97 @@ double uniform_unit(std::mt19937_64& rng) { return static_cast<double>(rng() >> 
 
 enum class NodeState : std::uint8_t { Outside, Frontier, Member };
 
+/// The seed of the territory samples' stream (any constant other than 0).
+constexpr std::uint64_t kTerritoryStream = 0x7e1a5c0d3b9f2461ULL;
+
+/// A union of 1–6 segments drawn from @p rng whose size lies in [smallest, largest] nodes: from a
+/// random segment present on the heart, a random neighbour of the union (joined by an edge of
+/// @p graph) added until the drawn count, as FS's segment cases are drawn.
+std::vector<std::int32_t> segment_union_members(const Heart& heart, const NeighbourGraph& graph, long smallest,
+                                                long largest, std::mt19937_64& rng) {
+  constexpr int kMostSegments = 6;
+  std::array<std::array<bool, kSegmentCount + 1>, kSegmentCount + 1> adjacent{};
+  std::array<long, kSegmentCount + 1> count{};
+  for (long i = 0; i < graph.size(); ++i) {
+    const int a = heart.segment[static_cast<size_t>(i)];
+    ++count[static_cast<size_t>(a)];
+    for (const std::int32_t* j = graph.begin(i); j != graph.end(i); ++j) {
+      adjacent[static_cast<size_t>(a)][heart.segment[static_cast<size_t>(*j)]] = true;
+    }
+  }
+  std::vector<int> present;
+  for (int s = 1; s <= kSegmentCount; ++s) {
+    if (count[static_cast<size_t>(s)] > 0) present.push_back(s);
+  }
+  for (int draw = 0; draw < 1000; ++draw) {
+    const long wanted = 1 + static_cast<long>(uniform_below(rng, kMostSegments));
+    std::vector<int> chosen = {present[uniform_below(rng, present.size())]};
+    while (static_cast<long>(chosen.size()) < wanted) {
+      std::vector<int> frontier;
+      for (const int s : present) {
+        if (std::find(chosen.begin(), chosen.end(), s) != chosen.end()) continue;
+        for (const int c : chosen) {
+          if (adjacent[static_cast<size_t>(c)][static_cast<size_t>(s)]) {
+            frontier.push_back(s);
+            break;
+          }
+        }
+      }
+      if (frontier.empty()) break;
+      chosen.push_back(frontier[uniform_below(rng, frontier.size())]);
+    }
+    long size = 0;
+    for (const int s : chosen) size += count[static_cast<size_t>(s)];
+    if (size < smallest || size > largest) continue;
+    std::vector<std::int32_t> members;
+    for (long i = 0; i < heart.size(); ++i) {
+      if (std::find(chosen.begin(), chosen.end(), heart.segment[static_cast<size_t>(i)]) != chosen.end()) {
+        members.push_back(static_cast<std::int32_t>(i));
+      }
+    }
+    return members;
+  }
+  throw InputError("dataset: no union of adjacent segments of " + std::to_string(smallest) + "–" +
+                   std::to_string(largest) + " nodes in 1000 draws on this heart (--min-size, --max-size)");
+}
+
+/// The core of an occlusion drawn from @p rng whose size lies in [smallest, largest] nodes: the
+/// artery uniform of three, its level uniform in [0, 0.8], transmural with probability ½.
+std::vector<std::int32_t> territory_members(const Heart& heart, long smallest, long largest, std::mt19937_64& rng) {
+  constexpr CoronaryArtery kArteries[] = {CoronaryArtery::Lad, CoronaryArtery::Lcx, CoronaryArtery::Rca};
+  for (int draw = 0; draw < 1000; ++draw) {
+    CoronaryOcclusion occlusion;
+    occlusion.artery = kArteries[uniform_below(rng, 3)];
+    occlusion.position = 0.8 * uniform_unit(rng);
+    occlusion.transmural = uniform_unit(rng) < 0.5;
+    Eigen::VectorXd theta;
+    try {
+      theta = coronary_theta(heart, occlusion);
+    } catch (const InputError&) {
+      continue;  // no node downstream of this level on this heart
+    }
+    std::vector<std::int32_t> members;
+    for (long i = 0; i < theta.size(); ++i) {
+      if (theta(i) >= 0.5 * (kHealthyTheta + kInfarctTheta)) members.push_back(static_cast<std::int32_t>(i));
+    }
+    const auto size = static_cast<long>(members.size());
+    if (size >= smallest && size <= largest) return members;
+  }
+  throw InputError("dataset: no coronary territory of " + std::to_string(smallest) + "–" + std::to_string(largest) +
+                   " nodes in 1000 draws on this heart (--min-size, --max-size)");
+}
+
 }  // namespace
 
-const char* family_name(InfarctFamily family) { return family == InfarctFamily::Compact ? "compact" : "random"; }
+const char* family_name(InfarctFamily family) {
+  switch (family) {
+    case InfarctFamily::Compact: return "compact";
+    case InfarctFamily::Territory: return "territory";
+    case InfarctFamily::Segments: return "segments";
+    case InfarctFamily::Random: break;
+  }
+  return "random";
+}
 
 void validate_dataset_options(const DatasetOptions& options) {
   if (options.samples < 1) throw InputError("dataset: --samples " + std::to_string(options.samples) + ": must be at least 1");
@@ -59,6 +148,13 @@ void validate_dataset_options(const DatasetOptions& options) {
   }
   if (!(options.compact_fraction >= 0.0 && options.compact_fraction <= 1.0)) {
     throw InputError("dataset: --compact-fraction " + fraction_text(options.compact_fraction) + ": must lie in [0, 1]");
+  }
+  if (!(options.territory_fraction >= 0.0 && options.territory_fraction <= 1.0)) {
+    throw InputError("dataset: --territory-fraction " + fraction_text(options.territory_fraction) + ": must lie in [0, 1]");
+  }
+  if (!(options.segment_fraction >= 0.0 && options.segment_fraction <= 1.0 - options.territory_fraction)) {
+    throw InputError("dataset: --segment-fraction " + fraction_text(options.segment_fraction) +
+                     ": must lie in [0, 1 − --territory-fraction " + fraction_text(options.territory_fraction) + "]");
   }
 }
 
@@ -194,14 +290,33 @@ std::vector<std::int32_t> grow_region(const NeighbourGraph& graph, const Points&
 
 InfarctSample generate_sample(const Heart& heart, const NeighbourGraph& graph, const DatasetOptions& options,
                               long index) {
-  std::mt19937_64 rng(splitmix64(splitmix64(options.seed) ^ static_cast<std::uint64_t>(index)));
   InfarctSample sample;
-  // uniform_unit < p: a compact fraction of 0 or 1 gives one family only, exactly.
-  sample.family = uniform_unit(rng) < options.compact_fraction ? InfarctFamily::Compact : InfarctFamily::Random;
   const auto [smallest, largest] = target_size_range(options, heart.size());
-  const long target = smallest + static_cast<long>(uniform_below(rng, static_cast<std::uint64_t>(largest - smallest + 1)));
-  sample.seed_node = static_cast<std::int32_t>(uniform_below(rng, static_cast<std::uint64_t>(heart.size())));
-  sample.members = grow_region(graph, heart.nodes, sample.seed_node, target, sample.family, rng);
+  bool grown = true;
+  if (options.territory_fraction > 0.0 || options.segment_fraction > 0.0) {
+    // Its own stream, so that the grown samples of a mixed set are those of one without the others.
+    std::mt19937_64 choice(splitmix64(splitmix64(options.seed ^ kTerritoryStream) ^ static_cast<std::uint64_t>(index)));
+    const double u = uniform_unit(choice);
+    if (u < options.territory_fraction) {
+      sample.family = InfarctFamily::Territory;
+      sample.members = territory_members(heart, smallest, largest, choice);
+      grown = false;
+    } else if (u < options.territory_fraction + options.segment_fraction) {
+      sample.family = InfarctFamily::Segments;
+      sample.members = segment_union_members(heart, graph, smallest, largest, choice);
+      grown = false;
+    }
+  }
+  if (grown) {
+    std::mt19937_64 rng(splitmix64(splitmix64(options.seed) ^ static_cast<std::uint64_t>(index)));
+    // uniform_unit < p: a compact fraction of 0 or 1 gives one family only, exactly.
+    sample.family = uniform_unit(rng) < options.compact_fraction ? InfarctFamily::Compact : InfarctFamily::Random;
+    const long target = smallest + static_cast<long>(uniform_below(rng, static_cast<std::uint64_t>(largest - smallest + 1)));
+    sample.seed_node = static_cast<std::int32_t>(uniform_below(rng, static_cast<std::uint64_t>(heart.size())));
+    sample.members = grow_region(graph, heart.nodes, sample.seed_node, target, sample.family, rng);
+  } else {
+    sample.seed_node = sample.members.front();
+  }
 
   sample.size_fraction = static_cast<double>(sample.members.size()) / static_cast<double>(heart.size());
   std::array<long, kSegmentCount + 1> per_segment{};
