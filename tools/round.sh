@@ -69,7 +69,7 @@ pack() {
 pack_inputs() {
   [ -f out/inputs.done ] || [ -f "out/$inputs_step.done" ] || return 0
   pack inputs.tar.gz out/inputs*.done out/patient*/*.done \
-    out/patient*/{heart,heart_fine,vae,vae_d5}.h5 out/patient*/latent*.png
+    out/patient*/{heart,heart_fine,vae,vae_d5,vae_mix_d5}.h5 out/patient*/latent*.png
 }
 # The benchmark's exported problems (operators of 250 k nodes) stay behind; its tables are in bench.log.
 pack_round() {
@@ -161,10 +161,14 @@ timings() {
   if [ "$device" = cuda ]; then CARDIOBO=$CARDIOBO MEASURE_EPOCHS=3 tools/bench_train_gpu.sh "$folder/train"; fi
 }
 
-# ablation27 needs only the paper's d = 2 VAEs; a round of it alone trains no d = 5 ones.
-latent_dims=2 inputs_step=inputs-d2
+# ablation27 needs only the paper's d = 2 VAEs; a round of it alone trains no d = 5 ones. territory27
+# and blobs27 also need the d = 5 VAE of the mixed training set.
+latent_dims=2 inputs_step=inputs-d2 mixture_dims=
 for study in ${STUDIES:-synthetic27 mismatch27 ablation27}; do
   [ "$study" = ablation27 ] || { latent_dims="2 5" inputs_step=inputs; }
+done
+for study in ${STUDIES:-synthetic27 mismatch27 ablation27}; do
+  case "$study" in territory27|blobs27) mixture_dims=5 inputs_step=inputs-mix ;; esac
 done
 export root device results deadline log bin inputs_step
 export -f say left pack cuda_tests bench studies timings
@@ -173,7 +177,8 @@ step bench 150 bench
 # On the CPU the six VAE trainings run one thread each, as many at a time as there are threads.
 input_jobs=1
 if [ "$device" = cpu ]; then input_jobs=${OMP_NUM_THREADS:-$(nproc)}; [ "$input_jobs" -le 6 ] || input_jobs=6; fi
-step "$inputs_step" 300 tools/study_inputs.sh --device "$device" --jobs "$input_jobs" --latent-dims "$latent_dims"
+step "$inputs_step" 300 tools/study_inputs.sh --device "$device" --jobs "$input_jobs" --latent-dims "$latent_dims" \
+  --mixture-dims "$mixture_dims"
 [ -f "out/round/$inputs_step.done" ] && touch "out/$inputs_step.done"
 pack_inputs
 step studies 90 studies

@@ -8,11 +8,13 @@
 #   SAMPLES=20000 tools/study_inputs.sh --epochs 10   # a quicker set (extra arguments go to train)
 #   OMP_NUM_THREADS=2 tools/study_inputs.sh --device cpu --jobs 2   # two trainings at a time
 #   tools/study_inputs.sh --latent-dims 2     # no d = 5 VAEs: enough for ablation27
+#   tools/study_inputs.sh --mixture-dims 5    # and the d = 5 VAE of a mixed set: territory27, blobs27
 set -euo pipefail
 cd "$(dirname "$0")/.."
 device=auto
 jobs=1
 latent_dims="2 5"
+mixture_dims=
 train_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -22,11 +24,14 @@ while [ $# -gt 0 ]; do
     --jobs=*) jobs="${1#--jobs=}"; shift ;;
     --latent-dims) latent_dims="$2"; shift 2 ;;
     --latent-dims=*) latent_dims="${1#--latent-dims=}"; shift ;;
+    --mixture-dims) mixture_dims="$2"; shift 2 ;;
+    --mixture-dims=*) mixture_dims="${1#--mixture-dims=}"; shift ;;
     *) train_args+=("$1"); shift ;;
   esac
 done
 cardiobo=${CARDIOBO:-build/bin/cardiobo}
-tools/train_patients.sh --device "${device}" --jobs "${jobs}" --latent-dims "${latent_dims}" ${train_args[@]+"${train_args[@]}"}
+tools/train_patients.sh --device "${device}" --jobs "${jobs}" --latent-dims "${latent_dims}" --mixture-dims "${mixture_dims}" \
+  ${train_args[@]+"${train_args[@]}"}
 for patient in patient1 patient2 patient3; do
   out=out/${patient}
   # prepare adds the operators to the heart file in place; the VAE's heart identity is unchanged.

@@ -101,6 +101,12 @@ void write_run_body(h5::File& file, const std::string& group, const StudyRun& ru
   }
 }
 
+/// Whether @p run's reconstruction is the truth through the heart's default VAE read as the paper
+/// reads it (the decoder's mean): every FS and FH run's, and a BO-VAE run's without another decoding.
+bool reads_the_default_mean(const StudyRun& run) {
+  return run.vae == "default" && run.options.find("theta_decoding=") == std::string::npos;
+}
+
 std::vector<int> parse_segments(const std::string& text) {
   std::vector<int> segments;
   std::stringstream in(text);
@@ -226,7 +232,7 @@ void write_study_results(const std::string& path, const StudyConfig& study,
     std::set<std::string> cases;
     std::map<std::string, double> default_reconstruction;  // case → through the default VAE
     for (const StudyRun& run : runs) {
-      if (run.vae == "default") default_reconstruction.emplace(run.case_id, run.vae_reconstruction_dice);
+      if (reads_the_default_mean(run)) default_reconstruction.emplace(run.case_id, run.vae_reconstruction_dice);
     }
     for (const StudyRun& run : runs) {
       const std::string case_group = "/cases/" + run.case_id;
@@ -478,7 +484,7 @@ void write_study_summary(const std::string& path, const StudyConfig& study, cons
     std::vector<double> reconstruction;
     for (const auto& [id, row] : table) {
       for (const auto& [name, run] : row) {
-        if (run->vae != "default" || !std::isfinite(run->vae_reconstruction_dice)) continue;
+        if (!reads_the_default_mean(*run) || !std::isfinite(run->vae_reconstruction_dice)) continue;
         reconstruction.push_back(run->vae_reconstruction_dice);
         break;
       }

@@ -142,9 +142,9 @@ struct StudyRun {
   double seconds = 0.0;                      ///< its share of the wall time (EstimationTask::seconds)
   Eigen::VectorXd truth;                     ///< N
   std::optional<EstimateMetrics> metrics;    ///< finished runs
-  /// Dice of the truth's own encode → decode through the VAE named @p vae (the share of the error
-  /// the VAE's approximation alone accounts for): a BO-VAE run's own VAE, the heart's default
-  /// for FS and FH; NaN without a VAE.
+  /// Dice of the truth's own encode → decode through the VAE named @p vae, read by the run's
+  /// decoding (the share of the error the VAE's approximation alone accounts for): a BO-VAE run's
+  /// own VAE, the heart's default (its mean) for FS and FH; NaN without a VAE.
   double vae_reconstruction_dice = std::numeric_limits<double>::quiet_NaN();
   /// The misfit f = −‖Y_meas − Y(θ)‖² of that encode → decode: a best_value below it is the
   /// search's miss, a point of its own latent space it did not find. NaN without a VAE.

@@ -46,7 +46,8 @@ struct CaseContext {
   HeartContext* heart = nullptr;
   Eigen::VectorXd truth;
   MatrixRM measured;
-  /// The truth's own encode → decode through each of the heart's VAEs, by VAE name.
+  /// The truth's own encode → decode through each VAE and decoding of the study's methods, by
+  /// reconstruction_key.
   std::map<std::string, Reconstruction> reconstruction;
   double truth_value = std::numeric_limits<double>::quiet_NaN();  ///< f at the truth on the model heart
 };
@@ -181,20 +182,33 @@ void measure(std::vector<CaseContext*>& cases, const StudyConfig& study) {
   }
 }
 
+/// Which reconstruction a method is measured against: its VAE and how it reads θ from it (FS and
+/// FH: the heart's default VAE, the paper's mean).
+std::string reconstruction_key(const StudyMethod& method) {
+  if (method.kind != StudyMethodKind::BoVae) return "default mean";
+  return method.vae + " " + to_string(method.decoding);
+}
+
 /// For every case of @p cases (all of one heart): the misfit of the truth itself on the model heart
-/// and the Dice and misfit of its encode → decode through each of the heart's VAEs, the fields of
-/// all simulated together. A best misfit below the encoding's is the search's miss (its own latent
-/// space holds a better point); one at or above the truth's, the objective's (noise and the model's
-/// error make another map fit as well as the truth).
-void reconstruct(std::vector<CaseContext*>& cases) {
+/// and the Dice and misfit of its encode → decode through each VAE and decoding the study's
+/// methods use, the fields of all simulated together. A best misfit below the encoding's is the
+/// search's miss (its own latent space holds a better point); one at or above the truth's, the
+/// objective's (noise and the model's error make another map fit as well as the truth).
+void reconstruct(std::vector<CaseContext*>& cases, const StudyConfig& study) {
   if (cases.empty()) return;
   StudyHeartInputs& heart = *cases.front()->heart->inputs;
+  std::map<std::string, std::pair<std::string, ThetaDecoding>> readings;  // key → VAE, decoding
+  for (const StudyMethod& method : study.methods) {
+    const std::string vae = method.kind == StudyMethodKind::BoVae ? method.vae : "default";
+    if (heart.vaes.count(vae) == 0) continue;
+    readings[reconstruction_key(method)] = {vae, method.kind == StudyMethodKind::BoVae ? method.decoding : ThetaDecoding{}};
+  }
   const long n = heart.model.geometry.heart.size(), count = static_cast<long>(cases.size());
-  const long vaes = static_cast<long>(heart.vaes.size());
-  MatrixRM theta(n, count * (1 + vaes));
+  MatrixRM theta(n, count * (1 + static_cast<long>(readings.size())));
   for (long c = 0; c < count; ++c) theta.col(c) = cases[static_cast<size_t>(c)]->truth;
   long column = count;
-  for (auto& [name, vae] : heart.vaes) {
+  for (const auto& [key, reading] : readings) {
+    StudyVae& vae = heart.vaes.at(reading.first);
     const VaeNormalisation& normalisation = vae.state.normalisation;
     // One case at a time: the float32 GEMMs round differently for another number of rows, and a
     // case's figures must not depend on which others share its rank.
@@ -202,8 +216,8 @@ void reconstruct(std::vector<CaseContext*>& cases) {
       CaseContext& each = *cases[static_cast<size_t>(c)];
       const MatrixRM truth_row = each.truth.transpose();
       const FloatMatrixRM z = vae.engine->encode(normalisation.to_x(truth_row)).mean;
-      theta.col(column + c) = decode_theta(*vae.engine, normalisation, z.cast<double>()).col(0);
-      each.reconstruction[name].dice = compare_with_truth(theta.col(column + c), each.truth).dice;
+      theta.col(column + c) = decode_theta(*vae.engine, normalisation, z.cast<double>(), reading.second).col(0);
+      each.reconstruction[key].dice = compare_with_truth(theta.col(column + c), each.truth).dice;
     }
     column += count;
   }
@@ -212,7 +226,7 @@ void reconstruct(std::vector<CaseContext*>& cases) {
     CaseContext& each = *cases[static_cast<size_t>(c)];
     each.truth_value = ecg_misfit(each.measured, result, c);
     long at = count + c;
-    for (auto& entry : heart.vaes) {
+    for (const auto& entry : readings) {
       each.reconstruction[entry.first].value = ecg_misfit(each.measured, result, at);
       at += count;
     }
@@ -291,8 +305,8 @@ void require_same_run(const std::string& where, const StudyRun& earlier, const S
 
 /// The case's reconstruction through @p run's VAE and the truth's own misfit (computed anew at every
 /// start, so a run finished by an earlier version gets them too).
-void attach_reconstruction(StudyRun& run, const CaseContext& c) {
-  const auto reconstruction = c.reconstruction.find(run.vae);
+void attach_reconstruction(StudyRun& run, const CaseContext& c, const StudyMethod& method) {
+  const auto reconstruction = c.reconstruction.find(reconstruction_key(method));
   if (reconstruction != c.reconstruction.end()) {
     run.vae_reconstruction_dice = reconstruction->second.dice;
     run.vae_reconstruction_value = reconstruction->second.value;
@@ -315,7 +329,7 @@ StudyRun run_record(const CaseContext& c, const StudyMethod& method, const Estim
   run.seconds = task.seconds;
   run.truth = c.truth;
   run.vae = method.kind == StudyMethodKind::BoVae ? method.vae : "default";
-  attach_reconstruction(run, c);
+  attach_reconstruction(run, c, method);
   run.finished = task.estimator->finished();
   if (run.finished && run.report.best_index >= 0) run.metrics = compare_with_truth(run.report.best_theta, c.truth);
   return run;
@@ -459,7 +473,7 @@ std::vector<StudyRun> run_study(const StudyConfig& study, std::vector<StudyHeart
   for (CaseContext* c : mine) by_heart[c->heart].push_back(c);
   for (auto& [heart, heart_cases] : by_heart) {
     measure(heart_cases, study);
-    reconstruct(heart_cases);
+    reconstruct(heart_cases, study);
   }
   run_cases(mine, study, store, comm, options);
   add_uncertainty(mine, study, store);
@@ -471,7 +485,7 @@ std::vector<StudyRun> run_study(const StudyConfig& study, std::vector<StudyHeart
     for (const StudyMethod& method : study.methods) {
       std::optional<StudyRun> run = store.finished(c.spec.id, method.name);
       if (!run) throw FileError(store.where(c.spec.id, method.name, false) + ": missing after the study ran (did a rank fail?)");
-      attach_reconstruction(*run, c);
+      attach_reconstruction(*run, c, method);
       runs.push_back(std::move(*run));
     }
   }
