@@ -2,7 +2,7 @@
 /// @file learning/dataset.hpp
 /// @brief Training data for the VAE (docs/dataset.md): infarct masks made by random region growing
 ///        on the k = 5 nearest-neighbour graph of the heart nodes, in two families ("random" and
-///        "compact"), with per-sample metadata; generated over OpenMP threads and MPI ranks, and
+///        "compact"), and on request coronary territories and segment unions, with per-sample metadata; generated over OpenMP threads and MPI ranks, and
 ///        the masks as floats for the VAE. Choices: docs/dataset.md. The dataset file
 ///        (cardiobo.dataset) that holds them: io/dataset_file.hpp.
 
