@@ -55,6 +55,11 @@ export CARDIOBO=${CARDIOBO:-$bin/cardiobo}
 export PYTHON=${PYTHON:-python3}
 
 say() { echo "round: $*" | tee -a "$log"; }
+# The inputs this round's studies need are made: the full set covers the d = 2 one, never the
+# mixed VAEs of territory27 and blobs27.
+inputs_ready() {
+  [ -f "out/$inputs_step.done" ] || { [ "$inputs_step" != inputs-mix ] && [ -f out/inputs.done ]; }
+}
 left() { echo $((deadline - $(date +%s))); }
 
 # Writes ARCHIVE from the paths that exist, through a temporary, so that a round ended mid-write
@@ -67,7 +72,7 @@ pack() {
   tar -czf "$archive.part" "${present[@]}" 2>/dev/null && mv "$archive.part" "$archive"
 }
 pack_inputs() {
-  [ -f out/inputs.done ] || [ -f "out/$inputs_step.done" ] || return 0
+  inputs_ready || return 0
   pack inputs.tar.gz out/inputs*.done out/patient*/*.done \
     out/patient*/{heart,heart_fine,vae,vae_d5,vae_mix_d5}.h5 out/patient*/latent*.png
 }
@@ -84,8 +89,7 @@ step() {
   if [ -f "out/round/$name.done" ]; then say "$name: done in an earlier round, skipped"; return 0; fi
   if [[ " ${ROUND_SKIP:-} " == *" $name "* ]]; then say "$name: skipped (ROUND_SKIP)"; return 0; fi
   if [ "$name" = studies ] || [ "$name" = timings ]; then
-    [ -f out/inputs.done ] || [ -f "out/$inputs_step.done" ] ||
-      { say "$name: put off until the study inputs are done"; return 0; }
+    inputs_ready || { say "$name: put off until the study inputs are done"; return 0; }
   fi
   if [ "$(left)" -lt "$needs" ]; then say "$name: put off ($(left) s left, needs ~$needs s)"; return 0; fi
   local began=$SECONDS status=0
@@ -171,10 +175,10 @@ for study in ${STUDIES:-synthetic27 mismatch27 ablation27}; do
   case "$study" in territory27|blobs27) mixture_dims=5 inputs_step=inputs-mix ;; esac
 done
 export root device results deadline log bin inputs_step
-export -f say left pack cuda_tests bench studies timings
+export -f say left inputs_ready pack cuda_tests bench studies timings
 [ "$device" = cpu ] || step cuda_tests 120 cuda_tests
 step bench 150 bench
-# On the CPU the six VAE trainings run one thread each, as many at a time as there are threads.
+# On the CPU the VAE trainings (six; nine with the mixed set) run one thread each, as many at a time as there are threads.
 input_jobs=1
 if [ "$device" = cpu ]; then input_jobs=${OMP_NUM_THREADS:-$(nproc)}; [ "$input_jobs" -le 6 ] || input_jobs=6; fi
 step "$inputs_step" 300 tools/study_inputs.sh --device "$device" --jobs "$input_jobs" --latent-dims "$latent_dims" \

@@ -43,4 +43,4 @@ for patient in patient1 patient2 patient3; do
     touch "${out}/fine.done"
   fi
 done
-echo "study_inputs: out/patient{1,2,3}/{heart,heart_fine}.h5 prepared, VAEs of d = ${latent_dims// /, }"
+echo "study_inputs: out/patient{1,2,3}/{heart,heart_fine}.h5 prepared, VAEs of d = ${latent_dims// /, }${mixture_dims:+; of the mixed set, d = ${mixture_dims// /, }}"

@@ -360,7 +360,7 @@ Runner register_estimate(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--posterior-temperature", options->posterior_temperature,
                       "T of P(infarct)'s tempered likelihood p(Y | z)^(1/T), for the decoder's and model's error "
-                      "(docs/estimate.md, \"Uncertainty\")")
+                      "(docs/study.md, \"Uncertainty\")")
       ->check(CLI::Range(1e-3, 1e9))
       ->capture_default_str();
   command->footer("A checkpoint <output>.checkpoint.h5 is written after every iteration; docs/estimate.md has the\n"

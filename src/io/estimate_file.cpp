@@ -66,12 +66,10 @@ EstimateOptions read_options(const h5::File& file) {
   }
   // Files written before the decoding was an option decoded the mean.
   if (file.has_attribute("/options", "theta_decoding")) {
-    const std::string decoding = file.attribute_string("/options", "theta_decoding");
-    options.decoding.binary = decoding.rfind("binary@", 0) == 0;
-    if (options.decoding.binary) {
-      options.decoding.threshold = std::stod(decoding.substr(7));
-    } else if (decoding != "mean") {
-      throw FileError(file.name() + ": /options@theta_decoding: \"" + decoding + "\" is neither mean nor binary@<x̂>");
+    try {
+      options.decoding = parse_theta_decoding(file.attribute_string("/options", "theta_decoding"));
+    } catch (const InputError& error) {
+      throw FileError(file.name() + ": /options@theta_decoding: " + error.what());
     }
   }
   const std::string seed = file.attribute_string("/options", "seed");

@@ -330,6 +330,13 @@ std::string p_value(double p) {
   return text.str();
 }
 
+/// Six significant digits: for a value of any magnitude (a temperature of 0.5 or 1000).
+std::string general(double value) {
+  std::ostringstream text;
+  text << value;
+  return text.str();
+}
+
 std::string mean_sd(const SampleSummary& s, int digits) {
   return format(s.mean, digits) + " ± " + format(s.sd, digits) + " (median " + format(s.median, digits) + ")";
 }
@@ -394,7 +401,7 @@ void write_uncertainty_section(std::ostream& md, const std::vector<std::string>&
                                     : std::string("yes");
     md << "| " << method << " | " << dice.size() << " | " << mean_sd(summarise_sample(dice), 3) << " | "
        << format(squared_misses / static_cast<double>(nodes), 4) << " | " << verdict << " | "
-       << (temperature.empty() ? std::string("—") : format(summarise_sample(temperature).median, 0)) << " | "
+       << (temperature.empty() ? std::string("—") : general(summarise_sample(temperature).median)) << " | "
        << (effective.empty() ? std::string("—") : format(summarise_sample(effective).median, 0)) << " |";
     for (const ReliabilityBin& bin : pooled) {
       if (bin.nodes == 0) continue;
@@ -406,7 +413,7 @@ void write_uncertainty_section(std::ostream& md, const std::vector<std::string>&
 }
 
 /// Which limit each run's answer met, from its best misfit against the truth's own and its VAE's
-/// encoding of the truth (docs/study.md, "What limits a method").
+/// encoding of the truth (docs/study.md, "What limits each method").
 void write_limits_section(std::ostream& md, const std::vector<std::string>& methods, const std::vector<StudyRun>& runs) {
   bool any = false;
   for (const StudyRun& run : runs) any = any || (run.finished && run.metrics && std::isfinite(run.truth_value));

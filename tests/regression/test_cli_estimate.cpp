@@ -398,8 +398,8 @@ TEST_F(CliEstimate, RefusesBadInputWithOneLineAndTouchesNothing) {
   }
   EXPECT_EQ(fits, 3);
 
-  // The binary decoding: every θ the search simulated, the best's included, and every posterior
-  // sample has the two levels of the masks; recorded with the run; a tempered posterior recorded too.
+  // The binary decoding: the best θ has the two levels of the masks; the decoding is recorded
+  // with the run, and the tempered posterior's temperature too.
   const std::string binary = dir + "/binary.h5";
   run = run_cardiobo(estimate(binary, "--budget 8 --theta-decoding binary --binary-threshold 0.4 --posterior-temperature 50"));
   ASSERT_EQ(run.exit_code, 0) << run.output;

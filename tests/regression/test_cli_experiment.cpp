@@ -3,6 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
+#include <map>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -42,6 +46,31 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + kCases * kMethods) << csv;
   for (const char* method : {"bo-ei,", "bo-ei-iso,", "bo-ei-post1,", "bo-ei-postK,", "fs,", "fh,"}) {
     EXPECT_NE(csv.find(method), std::string::npos) << method;
+  }
+  // Every run carries the misfits of the truth and of its encoding (through the default VAE read as
+  // its mean: the same for every method of a case).
+  {
+    std::istringstream rows(file_bytes(out + "/results.csv"));
+    std::string line, cell;
+    std::getline(rows, line);
+    std::vector<std::string> header;
+    for (std::istringstream cells(line); std::getline(cells, cell, ',');) header.push_back(cell);
+    const auto column = [&](const std::string& name) {
+      return static_cast<size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+    };
+    const size_t encoded = column("vae_reconstruction_value"), truth = column("truth_value"), id = column("case");
+    ASSERT_LT(encoded, header.size());
+    ASSERT_LT(truth, header.size());
+    std::map<std::string, std::string> encoded_by_case;
+    while (std::getline(rows, line)) {
+      std::vector<std::string> cells;
+      for (std::istringstream in(line); std::getline(in, cell, ',');) cells.push_back(cell);
+      const double e = std::stod(cells[encoded]), t = std::stod(cells[truth]);
+      EXPECT_TRUE(std::isfinite(e) && std::isfinite(t) && e < 0.0 && t < 0.0) << line;
+      const auto kept = encoded_by_case.emplace(cells[id], cells[encoded]).first;
+      EXPECT_EQ(kept->second, cells[encoded]) << line;
+    }
+    EXPECT_EQ(encoded_by_case.size(), static_cast<size_t>(kCases));
   }
   const std::string summary = file_bytes(out + "/summary.md");
   EXPECT_NE(summary.find("| fs | 2 |"), std::string::npos) << summary;

@@ -198,6 +198,15 @@ TEST_F(StudyRunner, EveryRunCarriesTheMisfitOfTheTruthItselfOnTheModelHeart) {
   EXPECT_NEAR(noise_energy, signal.squaredNorm() * std::pow(10.0, -study.snr_db / 10.0), 0.1 * noise_energy);
   EXPECT_TRUE(std::isnan(runs[0].vae_reconstruction_value)) << "FS has no VAE here";
   EXPECT_EQ(store.finished_runs.at("small-7/fs").truth_value, runs[0].truth_value);
+
+  // A run kept from before the misfits were recorded gets them written into its record at the
+  // next start, without running again.
+  store.finished_runs.at("small-7/fs").truth_value = std::numeric_limits<double>::quiet_NaN();
+  const long saves = store.finished_saves;
+  const std::vector<StudyRun> again = run_study(study, hearts, store, Communicator::world());
+  EXPECT_EQ(store.finished_saves, saves + 1);
+  EXPECT_EQ(store.finished_runs.at("small-7/fs").truth_value, runs[0].truth_value);
+  EXPECT_TRUE(same_bits(again[0].report.values, runs[0].report.values));
 }
 
 TEST_F(StudyRunner, ACaseOfAGivenThetaIsMeasuredFromItAndAThetaOfTheWrongSizeIsRefused) {

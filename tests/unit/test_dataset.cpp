@@ -348,6 +348,17 @@ TEST(Dataset, TerritoriesAndSegmentUnionsJoinAsAskedAndLeaveTheGrownSamplesAsThe
   EXPECT_STREQ(family_name(InfarctFamily::Segments), "segments");
   mixed.segment_fraction = 0.7;
   test::expect_error<InputError>([&] { validate_dataset_options(mixed); }, {"--segment-fraction", "0.7"});
+  DatasetOptions pair = grown_only;
+  pair.territory_fraction = 0.9;
+  pair.segment_fraction = 0.1;
+  EXPECT_NO_THROW(validate_dataset_options(pair)) << "0.9 + 0.1 is 1 though 1 − 0.9 < 0.1 in doubles";
+  // No union of whole segments is this small: one line from the threads' loop, not an abort.
+  DatasetOptions tiny = options_with(64, 5);
+  tiny.min_fraction = 0.001;
+  tiny.max_fraction = 0.004;
+  tiny.segment_fraction = 1.0;
+  test::expect_error<InputError>([&] { generate_dataset(heart, small_graph(), tiny, Communicator::world()); },
+                                 {"no union of adjacent segments", "--max-size"});
   mixed.territory_fraction = 1.5;
   test::expect_error<InputError>([&] { validate_dataset_options(mixed); }, {"--territory-fraction", "1.5"});
 }

@@ -274,6 +274,16 @@ TEST(ThetaDecoding, BinaryIsTheMeanThresholdedAtTheTwoLevelsOfTheMasks) {
   }
   EXPECT_EQ(to_string(ThetaDecoding{}), "mean");
   EXPECT_EQ(to_string(ThetaDecoding{true, 0.5}), "binary@0.5");
+  // The record reads back as the threshold used, to the last bit; anything else is refused.
+  for (const double threshold : {0.4, 0.1 + 0.2, 0.123456789012345}) {
+    const ThetaDecoding back = parse_theta_decoding(to_string(ThetaDecoding{true, threshold}));
+    EXPECT_TRUE(back.binary);
+    EXPECT_EQ(back.threshold, threshold);
+  }
+  EXPECT_FALSE(parse_theta_decoding("mean").binary);
+  for (const char* bad : {"binary@0.5x", "binary@", "binary@1.5", "sharp", "binary@nan"}) {
+    EXPECT_THROW(parse_theta_decoding(bad), InputError) << bad;
+  }
 }
 
 TEST(VaeFactory, ACudaDeviceThatCannotServeIsAnErrorUnlessChosenByAuto) {

@@ -107,8 +107,11 @@ struct ThetaDecoding {
   double threshold = 0.5;  ///< of x̂, when binary
 };
 
-/// @brief "mean" or "binary@0.5": for a run's options and messages.
+/// @brief "mean" or "binary@0.5" (the threshold's shortest exact text): for a run's options and
+///        messages.
 std::string to_string(const ThetaDecoding& decoding);
+/// @brief The decoding of to_string's text; InputError for any other.
+ThetaDecoding parse_theta_decoding(const std::string& text);
 
 /// @brief θ(z) of the rows of @p z: by @p decoding from the decoder mean, mapped back by the VAE's
 ///        normalisation and clamped into [0, 1], the range the simulator accepts (N × rows).

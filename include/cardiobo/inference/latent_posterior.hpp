@@ -6,8 +6,8 @@
 ///        infarct. The likelihood is Gaussian in the ECG residual with the noise variance
 ///        estimated at the best fit, σ̂² = ‖Y − Y(ẑ)‖²/n, and the n samples counted as the n_eff
 ///        independent ones they are worth (the ECG is smooth in time and across leads):
-///        log p(Y | z) = −(n_eff / 2) ‖Y − Y(z)‖² / ‖Y − Y(ẑ)‖² + const, tempered by a T ≥ 1
-///        chosen by held-out calibration (docs/study.md, "Uncertainty").
+///        log p(Y | z) = −(n_eff / 2) ‖Y − Y(z)‖² / ‖Y − Y(ẑ)‖² + const, optionally tempered by
+///        T > 0 (docs/study.md, "Uncertainty").
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -83,11 +83,11 @@ const ReliabilityBin* miscalibrated_bin(const std::vector<ReliabilityBin>& table
 ///        0.25 for P = ½ everywhere. InputError on mismatched sizes.
 double brier_score(const Eigen::VectorXd& probability, const std::vector<bool>& truth);
 
-/// @brief The uncertainty of a finished latent search.
-/// The likelihood's temperature when none is given: chosen by held-out calibration on the studies
-/// (docs/results.md, "Calibrated P(infarct)").
+/// The likelihood's temperature when none is given: untempered, since no temperature calibrates
+/// P(infarct) on the CI twins (docs/results.md, "Calibration").
 inline constexpr double kDefaultPosteriorTemperature = 1.0;
 
+/// @brief The uncertainty of a finished latent search.
 struct LatentUncertaintyOptions {
   MetropolisOptions chain;        ///< its kept samples are decoded
   long hyperparameter_starts = 20;  ///< quasi-random starts of the surrogate's fit

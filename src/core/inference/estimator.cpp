@@ -47,9 +47,30 @@ void Estimator::record(EstimatorReport& report, const EstimatorRequest& request,
 
 std::string to_string(const ThetaDecoding& decoding) {
   if (!decoding.binary) return "mean";
-  std::ostringstream text;
-  text << "binary@" << decoding.threshold;
-  return text.str();
+  // The shortest text that reads back as the same double, so that the record is the threshold used.
+  for (int digits = 6;; ++digits) {
+    std::ostringstream text;
+    text.precision(digits);
+    text << decoding.threshold;
+    if (digits >= 17 || std::stod(text.str()) == decoding.threshold) return "binary@" + text.str();
+  }
+}
+
+ThetaDecoding parse_theta_decoding(const std::string& text) {
+  if (text == "mean") return {};
+  const std::string prefix = "binary@";
+  if (text.rfind(prefix, 0) == 0) {
+    const std::string number = text.substr(prefix.size());
+    size_t used = 0;
+    double threshold = 0.0;
+    try {
+      threshold = std::stod(number, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used > 0 && used == number.size() && threshold > 0.0 && threshold < 1.0) return {true, threshold};
+  }
+  throw InputError("\"" + text + "\" is neither mean nor binary@<x̂ in (0, 1)>");
 }
 
 MatrixRM decode_theta(VaeEngine& decoder, const VaeNormalisation& normalisation, const MatrixRM& z,

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <exception>
 #include <limits>
 
 #include "cardiobo/support/error.hpp"
@@ -45,8 +46,9 @@ enum class NodeState : std::uint8_t { Outside, Frontier, Member };
 constexpr std::uint64_t kTerritoryStream = 0x7e1a5c0d3b9f2461ULL;
 
 /// A union of 1–6 segments drawn from @p rng whose size lies in [smallest, largest] nodes: from a
-/// random segment present on the heart, a random neighbour of the union (joined by an edge of
-/// @p graph) added until the drawn count, as FS's segment cases are drawn.
+/// random segment present on the heart, a random neighbour of the union (joined by an edge of the
+/// growth graph @p graph, which the dataset has at hand; the study's segment_adjacency is a
+/// distance radius over a k-d tree) added until the drawn count.
 std::vector<std::int32_t> segment_union_members(const Heart& heart, const NeighbourGraph& graph, long smallest,
                                                 long largest, std::mt19937_64& rng) {
   constexpr int kMostSegments = 6;
@@ -152,7 +154,8 @@ void validate_dataset_options(const DatasetOptions& options) {
   if (!(options.territory_fraction >= 0.0 && options.territory_fraction <= 1.0)) {
     throw InputError("dataset: --territory-fraction " + fraction_text(options.territory_fraction) + ": must lie in [0, 1]");
   }
-  if (!(options.segment_fraction >= 0.0 && options.segment_fraction <= 1.0 - options.territory_fraction)) {
+  // The sum, with a rounding's slack: 0.9 + 0.1 is a valid pair though 1 − 0.9 < 0.1 in doubles.
+  if (!(options.segment_fraction >= 0.0 && options.segment_fraction + options.territory_fraction <= 1.0 + 1e-12)) {
     throw InputError("dataset: --segment-fraction " + fraction_text(options.segment_fraction) +
                      ": must lie in [0, 1 − --territory-fraction " + fraction_text(options.territory_fraction) + "]");
   }
@@ -355,10 +358,20 @@ InfarctDataset generate_dataset(const Heart& heart, const NeighbourGraph& graph,
   std::vector<std::uint8_t> dominant_segment(static_cast<size_t>(share)), family(static_cast<size_t>(share));
 
   Progress progress("dataset", share, "samples");
+  // An exception must not leave the parallel loop (that terminates the program): the first one
+  // is kept and thrown after it.
+  std::exception_ptr failure;
   // Dynamic schedule: a 40% region costs twenty times a 2% one.
 #pragma omp parallel for schedule(dynamic, 16)
   for (long s = 0; s < share; ++s) {
-    const InfarctSample sample = generate_sample(heart, graph, options, first + s);
+    InfarctSample sample;
+    try {
+      sample = generate_sample(heart, graph, options, first + s);
+    } catch (...) {
+#pragma omp critical(dataset_failure)
+      if (!failure) failure = std::current_exception();
+      continue;
+    }
     std::uint8_t* row = masks.data() + s * n;
     for (const std::int32_t node : sample.members) row[node] = 1;
     size_fraction[static_cast<size_t>(s)] = sample.size_fraction;
@@ -368,6 +381,7 @@ InfarctDataset generate_dataset(const Heart& heart, const NeighbourGraph& graph,
     family[static_cast<size_t>(s)] = static_cast<std::uint8_t>(sample.family);
     progress.advance();
   }
+  if (failure) std::rethrow_exception(failure);
   progress.finish();
 
   comm.gather(masks);

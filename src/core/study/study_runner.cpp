@@ -364,6 +364,7 @@ void add_uncertainty(const std::vector<CaseContext*>& mine, const StudyConfig& s
       if (method.kind != StudyMethodKind::BoVae) continue;
       std::optional<StudyRun> run = store.finished(c->spec.id, method.name);
       if (!run || (run->uncertainty && run->uncertainty->temperature == method.posterior_temperature)) continue;
+      attach_reconstruction(*run, *c, method);
       const long d = c->heart->vae(method.vae).state.architecture.latent;
       auto [points, values] = latent_evaluations(run->report, d);
       if (points.rows() < 2) continue;
@@ -412,8 +413,14 @@ void run_cases(const std::vector<CaseContext*>& mine, const StudyConfig& study, 
   for (CaseContext* c : mine) {
     for (const StudyMethod& method : study.methods) {
       const std::string inputs = run_inputs(*c, method);
-      if (const std::optional<StudyRun> earlier = store.finished(c->spec.id, method.name)) {
+      if (std::optional<StudyRun> earlier = store.finished(c->spec.id, method.name)) {
         require_same_run(store.where(c->spec.id, method.name, false), *earlier, method, inputs);
+        // A run finished before the misfits were recorded gets them in its file, here, on the
+        // rank that has its case's reconstruction.
+        if (!std::isfinite(earlier->truth_value)) {
+          attach_reconstruction(*earlier, *c, method);
+          store.save_finished(*earlier);
+        }
         ++skipped;
         continue;
       }
