@@ -87,5 +87,6 @@ Runner register_encode(CLI::App& app);
 Runner register_decode(CLI::App& app);
 Runner register_estimate(CLI::App& app);
 Runner register_experiment(CLI::App& app);
+Runner register_calibrate(CLI::App& app);
 
 }  // namespace cardiobo::app

@@ -27,6 +27,7 @@
 #include "cardiobo/io/geometry_file.hpp"
 #include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
+#include "cardiobo/io/recalibration_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
 #include "cardiobo/support/progress.hpp"
@@ -44,6 +45,7 @@ struct EstimateCommandOptions {
   bool resume = false;
   bool uncertainty = true;
   double posterior_temperature = kDefaultPosteriorTemperature;
+  std::string calibration_file;  ///< --calibration; empty: P(infarct) as the posterior gives it
 };
 
 std::string checkpoint_path(const std::string& output) { return output + ".checkpoint.h5"; }
@@ -58,6 +60,7 @@ struct Setup {
   VaeNormalisation normalisation;
   MatrixRM measured;  ///< T × L, mV
   std::unique_ptr<VaeEngine> decoder;
+  std::optional<RecalibrationFile> calibration;  ///< --calibration's map
   std::unique_ptr<EnsembleSimulator> simulator;  ///< this rank's own
   std::optional<EstimateCheckpoint> checkpoint;  ///< --resume: rank 0's read, the others' sent (share_checkpoint)
 };
@@ -78,7 +81,8 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
 
   if (comm.is_root()) {
     refuse_outputs_over_inputs({command.output, checkpoint_path(command.output), xdmf_beside(command.output)},
-                               {command.heart_file, command.vae_file, command.ecg_file, command.truth_file});
+                               {command.heart_file, command.vae_file, command.ecg_file, command.truth_file,
+                                command.calibration_file});
     // A bad output folder is found before the optimisation, not after it.
     const AtomicOutput probe(command.output);
     // An earlier run's checkpoint is kept unless the user says what to do with it (as train does).
@@ -90,6 +94,12 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
     }
   }
 
+  if (!command.calibration_file.empty()) {
+    if (!command.uncertainty) {
+      throw InputError("--calibration " + command.calibration_file + ": maps P(infarct), which --no-uncertainty leaves out");
+    }
+    setup->calibration = read_recalibration(command.calibration_file);
+  }
   setup->geometry = read_geometry(command.heart_file);
   const Geometry& geometry = setup->geometry;
   const PreparedHeart prepared = read_prepared(command.heart_file);
@@ -280,6 +290,12 @@ int run_estimate(const EstimateCommandOptions& command, const Device& device) {
           return decode_theta(decoder, normalisation, z, options.decoding);
         },
         uncertainty);
+    if (const std::optional<RecalibrationFile>& calibration = setup->calibration) {
+      result.uncertainty->calibrated_probability = calibration->map.apply(result.uncertainty->infarct_probability);
+      result.uncertainty->calibration = command.calibration_file + " (method " + calibration->method + ": " +
+                                        calibration->method_options + "; " + std::to_string(calibration->cases) +
+                                        " cases)";
+    }
     spdlog::info("uncertainty: P(infarct) from {} posterior samples (n_eff {:.0f}, acceptance {:.2f}) in {:.1f} s",
                  result.uncertainty->samples, result.uncertainty->effective_samples, result.uncertainty->acceptance,
                  seconds_since(began));
@@ -363,6 +379,9 @@ Runner register_estimate(CLI::App& app) {
                       "(docs/study.md, \"Uncertainty\")")
       ->check(CLI::Range(1e-3, 1e9))
       ->capture_default_str();
+  command->add_option("--calibration", options->calibration_file,
+                      "Recalibration file (`cardiobo calibrate`): P(infarct) through its map as well, written to "
+                      "/uncertainty/infarct_probability_calibrated");
   command->footer("A checkpoint <output>.checkpoint.h5 is written after every iteration; docs/estimate.md has the\n"
                   "output schema. Under mpirun the batch's points are spread over the ranks.");
   return [options](const Device& device) { return run_estimate(*options, device); };

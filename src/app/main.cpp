@@ -208,6 +208,7 @@ int main(int argc, char** argv) {
   add(app::register_decode);
   add(app::register_estimate);
   add(app::register_experiment);
+  add(app::register_calibrate);
 
   try {
     app.parse(argc, argv);

@@ -329,6 +329,10 @@ void write_estimate(const std::string& path, const Geometry& geometry, const Est
     if (result.uncertainty) {
       write_uncertainty_group(file, "/uncertainty", *result.uncertainty);
       xdmf.add_attribute("heart", "infarct_probability", "/uncertainty/infarct_probability", XdmfNumber::Float64);
+      if (result.uncertainty->calibrated_probability.size() > 0) {
+        xdmf.add_attribute("heart", "infarct_probability_calibrated", "/uncertainty/infarct_probability_calibrated",
+                           XdmfNumber::Float64);
+      }
     }
 
     file.create_group("/metrics");

@@ -15,6 +15,7 @@
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/io/atomic_file.hpp"
 #include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/inference/recalibration.hpp"
 #include "cardiobo/study/stats.hpp"
 #include "io/uncertainty_group.hpp"
 
@@ -341,23 +342,10 @@ std::string mean_sd(const SampleSummary& s, int digits) {
   return format(s.mean, digits) + " ± " + format(s.sd, digits) + " (median " + format(s.median, digits) + ")";
 }
 
-std::vector<bool> truth_mask(const Eigen::VectorXd& truth) {
-  std::vector<bool> mask(static_cast<size_t>(truth.size()));
-  for (long i = 0; i < truth.size(); ++i) mask[static_cast<size_t>(i)] = truth(i) >= kTruthInfarctThreshold;
-  return mask;
-}
-
-/// A run's P(infarct): a latent search's posterior, or a point estimate read as a certain one (1
-/// where θ is at or above its Otsu threshold, the rule of its Dice); empty for a run without either.
-Eigen::VectorXd run_probability(const StudyRun& run) {
-  if (run.uncertainty) return run.uncertainty->infarct_probability;
-  if (!run.metrics || run.report.best_theta.size() != run.truth.size()) return {};
-  return (run.report.best_theta.array() >= run.metrics->estimate_threshold).cast<double>().matrix();
-}
-
 /// P(infarct) of every method: the Dice of the P ≥ ½ map, the Brier score and the reliability
 /// table pooled over every case's nodes, with the verdict of issue 34's rule (each bin holding
-/// ≥ 1 % of the nodes within 0.1 of its mean P). FS and FH score their point estimates.
+/// ≥ 1 % of the nodes within 0.1 of its mean P). FS and FH score their point estimates. Below
+/// each method with ≥ 2 cases, its P recalibrated leaving one case out (recalibration.hpp).
 void write_uncertainty_section(std::ostream& md, const std::vector<std::string>& methods,
                                const std::vector<StudyRun>& runs) {
   bool any = false;
@@ -369,46 +357,39 @@ void write_uncertainty_section(std::ostream& md, const std::vector<std::string>&
         "the mean of (P − 1[infarct])² over every case's nodes. Reliability: nodes pooled over the cases by their P, "
         "with the fraction truly infarcted (truth θ ≥ "
      << kTruthInfarctThreshold << "); calibrated when every bin holding ≥ 1 % of the nodes is within 0.1 of its "
-        "mean P.\n\n"
+        "mean P. *recalibrated*: each case's P through the isotonic map fitted on the study's other cases of the "
+        "method (leave one case out; `cardiobo calibrate` fits one map on whole studies).\n\n"
      << "| method | cases | Dice of P ≥ 0.5 | Brier | calibrated | T | n_eff | bins: P range → nodes, fraction infarcted |\n"
      << "|---|---|---|---|---|---|---|---|\n";
+  const auto row = [&md](const std::string& label, const ProbabilityScore& score, const std::string& temperature,
+                         const std::string& effective) {
+    md << "| " << label << " | " << score.half_dice.size() << " | " << mean_sd(summarise_sample(score.half_dice), 3)
+       << " | " << format(score.brier, 4) << " | " << reliability_verdict(score.reliability) << " | " << temperature
+       << " | " << effective << " | " << reliability_bins(score.reliability) << " |\n";
+  };
   for (const std::string& method : methods) {
-    std::vector<double> dice, effective, temperature;
-    std::vector<ReliabilityBin> pooled;
-    double squared_misses = 0.0;
-    long nodes = 0;
+    std::vector<double> effective, temperature;
+    std::vector<Eigen::VectorXd> probability;
+    std::vector<std::vector<bool>> truth;
     for (const StudyRun& run : runs) {
       if (run.method != method || !run.finished) continue;
-      const Eigen::VectorXd probability = run_probability(run);
-      if (probability.size() == 0) continue;
-      const std::vector<bool> truth = truth_mask(run.truth);
-      std::vector<bool> half(truth.size());
-      for (size_t i = 0; i < half.size(); ++i) half[i] = probability(static_cast<long>(i)) >= 0.5;
-      dice.push_back(dice_coefficient(half, truth));
+      Eigen::VectorXd p = run_infarct_probability(run);
+      if (p.size() == 0) continue;
+      probability.push_back(std::move(p));
+      truth.push_back(truth_infarct_mask(run.truth));
       if (run.uncertainty) {
         effective.push_back(run.uncertainty->effective_samples);
         temperature.push_back(run.uncertainty->temperature);
       }
-      squared_misses += brier_score(probability, truth) * static_cast<double>(truth.size());
-      nodes += static_cast<long>(truth.size());
-      pool_reliability(pooled, reliability_table(probability, truth));
     }
-    if (dice.empty()) continue;
-    const ReliabilityBin* off = miscalibrated_bin(pooled);
-    const std::string verdict = off ? "no: [" + format(off->low, 1) + ", " + format(off->high, 1) + "): " +
-                                          format(off->fraction_infarcted(), 2) + " at P̄ " +
-                                          format(off->mean_probability(), 2)
-                                    : std::string("yes");
-    md << "| " << method << " | " << dice.size() << " | " << mean_sd(summarise_sample(dice), 3) << " | "
-       << format(squared_misses / static_cast<double>(nodes), 4) << " | " << verdict << " | "
-       << (temperature.empty() ? std::string("—") : general(summarise_sample(temperature).median)) << " | "
-       << (effective.empty() ? std::string("—") : format(summarise_sample(effective).median, 0)) << " |";
-    for (const ReliabilityBin& bin : pooled) {
-      if (bin.nodes == 0) continue;
-      md << " [" << format(bin.low, 1) << ", " << format(bin.high, 1) << "): " << bin.nodes << ", "
-         << format(bin.fraction_infarcted(), 2) << " (P̄ " << format(bin.mean_probability(), 2) << ");";
+    if (probability.empty()) continue;
+    const std::string t = temperature.empty() ? std::string("—") : general(summarise_sample(temperature).median);
+    const std::string n_eff = effective.empty() ? std::string("—") : format(summarise_sample(effective).median, 0);
+    row(method, score_infarct_probability(probability, truth), t, n_eff);
+    if (probability.size() >= 2) {
+      row(method + ", recalibrated", score_infarct_probability(leave_one_case_out_recalibration(probability, truth), truth),
+          t, n_eff);
     }
-    md << " |\n";
   }
 }
 
@@ -450,6 +431,24 @@ void write_limits_section(std::ostream& md, const std::vector<std::string>& meth
 }
 
 }  // namespace
+
+std::string reliability_verdict(const std::vector<ReliabilityBin>& table) {
+  const ReliabilityBin* off = miscalibrated_bin(table);
+  if (!off) return "yes";
+  return "no: [" + format(off->low, 1) + ", " + format(off->high, 1) + "): " + format(off->fraction_infarcted(), 2) +
+         " at P̄ " + format(off->mean_probability(), 2);
+}
+
+std::string reliability_bins(const std::vector<ReliabilityBin>& table) {
+  std::string text;
+  for (const ReliabilityBin& bin : table) {
+    if (bin.nodes == 0) continue;
+    if (!text.empty()) text += " ";
+    text += "[" + format(bin.low, 1) + ", " + format(bin.high, 1) + "): " + std::to_string(bin.nodes) + ", " +
+            format(bin.fraction_infarcted(), 2) + " (P̄ " + format(bin.mean_probability(), 2) + ");";
+  }
+  return text;
+}
 
 void write_study_summary(const std::string& path, const StudyConfig& study, const std::vector<StudyRun>& runs) {
   std::vector<std::string> methods;

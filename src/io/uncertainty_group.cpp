@@ -18,6 +18,12 @@ void write_uncertainty_group(h5::File& file, const std::string& group, const Lat
   file.set_attribute(group, "temperature", u.temperature);
   file.set_attribute(group, "acceptance", u.acceptance);
   file.set_attribute(group, "samples", static_cast<std::int64_t>(u.samples));
+  if (u.calibrated_probability.size() > 0) {
+    file.write(group + "/infarct_probability_calibrated",
+               std::vector<double>(u.calibrated_probability.data(),
+                                   u.calibrated_probability.data() + u.calibrated_probability.size()));
+    file.set_attribute(group + "/infarct_probability_calibrated", "calibration", u.calibration);
+  }
 }
 
 LatentUncertainty read_uncertainty_group(const h5::File& file, const std::string& group, long nodes) {
@@ -30,6 +36,12 @@ LatentUncertainty read_uncertainty_group(const h5::File& file, const std::string
   u.temperature = file.has_attribute(group, "temperature") ? file.attribute_double(group, "temperature") : 1.0;
   u.acceptance = file.attribute_double(group, "acceptance");
   u.samples = file.attribute_int(group, "samples");
+  const std::string calibrated = group + "/infarct_probability_calibrated";
+  if (file.exists(calibrated)) {
+    const std::vector<double> q = file.read_vector<double>(calibrated, nodes);
+    u.calibrated_probability = Eigen::Map<const Eigen::VectorXd>(q.data(), static_cast<long>(q.size()));
+    u.calibration = file.attribute_string(calibrated, "calibration");
+  }
   return u;
 }
 

@@ -34,6 +34,7 @@
 #include "cardiobo/io/hdf5.hpp"
 #include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
+#include "cardiobo/io/recalibration_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/forward/measurement.hpp"
 #include "estimate_fixture.hpp"
@@ -146,6 +147,48 @@ TEST_F(CliEstimate, NoUncertaintyLeavesItOut) {
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_FALSE(h5::File::open_read(out).exists("/uncertainty"));
   EXPECT_EQ(file_bytes(dir + "/plain.xdmf").find("infarct_probability"), std::string::npos);
+}
+
+TEST_F(CliEstimate, CalibrationMapsPInfarctThroughTheFileAndAnUnusableOneFailsFirst) {
+  // A map of two blocks, linear between them: P' = 0.1 below 0.2, 0.7 above 0.8.
+  RecalibrationFile map;
+  map.map = {{0.0, 0.2, 0.8, 1.0}, {0.1, 0.1, 0.7, 0.7}};
+  map.method = "bo-ei-post1";
+  map.method_options = "kind=bo-vae";
+  map.studies = {"a-study"};
+  map.cases = 3;
+  map.nodes = 30;
+  const std::string calibration = dir + "/calibration.h5";
+  write_recalibration(calibration, map);
+  const std::string out = dir + "/calibrated.h5";
+  const auto run = run_cardiobo(estimate(out, "--budget 6 --calibration " + calibration));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const h5::File file = h5::File::open_read(out);
+  const std::vector<double> raw = file.read_vector<double>("/uncertainty/infarct_probability", -1);
+  const std::vector<double> calibrated = file.read_vector<double>("/uncertainty/infarct_probability_calibrated", -1);
+  ASSERT_EQ(calibrated.size(), raw.size());
+  for (size_t i = 0; i < raw.size(); ++i) {
+    const double expected = raw[i] <= 0.2 ? 0.1 : raw[i] >= 0.8 ? 0.7 : 0.1 + (raw[i] - 0.2) / 0.6 * 0.6;
+    EXPECT_NEAR(calibrated[i], expected, 1e-12) << "node " << i << ", P " << raw[i];
+  }
+  EXPECT_NE(file.attribute_string("/uncertainty/infarct_probability_calibrated", "calibration").find("bo-ei-post1"),
+            std::string::npos);
+  EXPECT_NE(file_bytes(dir + "/calibrated.xdmf").find("infarct_probability_calibrated"), std::string::npos);
+
+  // Another file's schema, a map that decreases, and a map without P to map: one line each, before
+  // any simulation, nothing written.
+  const std::string not_a_map = dir + "/not-a-map.h5";
+  expect_clean_failure(estimate(not_a_map, "--budget 6 --calibration " + heart),
+                       {heart, "cardiobo.recalibration"}, not_a_map);
+  {
+    h5::File broken = h5::File::open_write(calibration);
+    broken.remove("/recalibration/calibrated");
+    broken.write("/recalibration/calibrated", std::vector<double>{0.7, 0.7, 0.1, 0.1});
+  }
+  expect_clean_failure(estimate(not_a_map, "--budget 6 --calibration " + calibration),
+                       {calibration, "calibrated", "decreases"}, not_a_map);
+  expect_clean_failure(estimate(not_a_map, "--budget 6 --no-uncertainty --calibration " + calibration),
+                       {"--calibration", "--no-uncertainty"}, not_a_map);
 }
 
 TEST_F(CliEstimate, ResumedRunReproducesTheUninterruptedTrace) {

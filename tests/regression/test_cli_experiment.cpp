@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "cardiobo/io/hdf5.hpp"
+#include "cardiobo/io/recalibration_file.hpp"
 #include "cardiobo/io/study_file.hpp"
 #include "estimate_fixture.hpp"
 #include "test_support.hpp"
@@ -88,6 +89,21 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   EXPECT_NE(summary.find("## Uncertainty"), std::string::npos) << summary;
   // FS is scored too, its point estimate read as a certain P(infarct).
   EXPECT_NE(summary.find("| fs | 2 |", summary.find("## Uncertainty")), std::string::npos) << summary;
+  // Below each method, its P recalibrated leaving one case out.
+  EXPECT_NE(summary.find("| bo-ei-post1, recalibrated | 2 |"), std::string::npos) << summary;
+  // `cardiobo calibrate`: the map of one method's P fitted on the study's two runs of it, scored on
+  // the study again as if held out; a method the study does not have fails in one line.
+  const auto calibrate =
+      run_cardiobo("calibrate " + out + " --method bo-ei-post1 -o " + folder + "/calibration.h5 --test " + out);
+  ASSERT_EQ(calibrate.exit_code, 0) << calibrate.output;
+  EXPECT_NE(calibrate.output.find("| held out, recalibrated | 2 |"), std::string::npos) << calibrate.output;
+  const RecalibrationFile map = read_recalibration(folder + "/calibration.h5");
+  EXPECT_EQ(map.method, "bo-ei-post1");
+  EXPECT_EQ(map.cases, 2);
+  EXPECT_EQ(map.nodes, 2 * static_cast<long>(p.size()));
+  EXPECT_EQ(map.method_options, read_study_run(out + "/runs/small-lateral/bo-ei-post1.h5").options);
+  expect_clean_failure("calibrate " + out + " --method nope -o " + folder + "/nope.h5",
+                       {"no finished run of method nope"}, folder + "/nope.h5");
 
   // A killed study: one run finished (kept), one half done (a checkpoint), the rest never started.
   const std::string fs_run = out + "/runs/small-lateral/fs.h5";

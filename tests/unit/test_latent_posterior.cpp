@@ -186,6 +186,24 @@ TEST(LatentUncertainty, RecoversTheAnalyticPosteriorOfAQuadraticMisfitAtEveryTem
   }
 }
 
+TEST(Calibration, ScoresOfSeveralCasesPoolTheirNodes) {
+  // Two cases of different sizes: the Brier score is over all six nodes (not the mean of the two
+  // cases'), the table holds every node, the Dice of P ≥ ½ is per case.
+  const Eigen::VectorXd a = (Eigen::VectorXd(2) << 1.0, 0.0).finished();
+  const Eigen::VectorXd b = (Eigen::VectorXd(4) << 0.5, 0.5, 0.9, 0.1).finished();
+  const ProbabilityScore score = score_infarct_probability({a, b}, {{true, true}, {true, false, true, false}});
+  EXPECT_DOUBLE_EQ(score.brier, (0.0 + 1.0 + 0.25 + 0.25 + 0.01 + 0.01) / 6.0);
+  EXPECT_EQ(score.nodes, 6);
+  ASSERT_EQ(score.half_dice.size(), 2u);
+  EXPECT_DOUBLE_EQ(score.half_dice[0], 2.0 * 1 / (1 + 2));
+  EXPECT_DOUBLE_EQ(score.half_dice[1], 2.0 * 2 / (3 + 2));
+  long nodes = 0;
+  for (const ReliabilityBin& bin : score.reliability) nodes += bin.nodes;
+  EXPECT_EQ(nodes, 6);
+  EXPECT_THROW(score_infarct_probability({}, {}), InputError);
+  EXPECT_THROW(score_infarct_probability({a}, {{true}}), InputError);
+}
+
 TEST(Calibration, TheBrierScoreAndTheFirstBinOffTheDiagonal) {
   const Eigen::VectorXd p = (Eigen::VectorXd(4) << 0.0, 1.0, 0.5, 0.5).finished();
   EXPECT_DOUBLE_EQ(brier_score(p, {false, true, true, false}), (0.25 + 0.25) / 4.0);

@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "cardiobo/support/types.hpp"
@@ -83,6 +84,18 @@ const ReliabilityBin* miscalibrated_bin(const std::vector<ReliabilityBin>& table
 ///        0.25 for P = ½ everywhere. InputError on mismatched sizes.
 double brier_score(const Eigen::VectorXd& probability, const std::vector<bool>& truth);
 
+/// @brief P(infarct) of a set of cases scored against their truths: the Dice of each case's
+///        P ≥ ½ map, the Brier score over every node, the reliability table pooled over the cases.
+struct ProbabilityScore {
+  std::vector<double> half_dice;  ///< per case
+  double brier = 0.0;
+  long nodes = 0;
+  std::vector<ReliabilityBin> reliability;
+};
+/// @brief InputError on no cases or mismatched sizes.
+ProbabilityScore score_infarct_probability(const std::vector<Eigen::VectorXd>& probability,
+                                           const std::vector<std::vector<bool>>& infarcted);
+
 /// The likelihood's temperature when none is given: untempered, since no temperature calibrates
 /// P(infarct) on the CI twins (docs/results.md, "Calibration").
 inline constexpr double kDefaultPosteriorTemperature = 1.0;
@@ -103,6 +116,10 @@ struct LatentUncertainty {
   double temperature = kDefaultPosteriorTemperature;  ///< T of the tempered likelihood
   double acceptance = 0.0;
   long samples = 0;
+  /// P(infarct) through a recalibration map fitted on held-out studies (recalibration.hpp);
+  /// empty without one.
+  Eigen::VectorXd calibrated_probability;
+  std::string calibration;  ///< where that map came from ("" without one)
 };
 
 /// @brief P(infarct) of a latent search that evaluated f at @p points (n × d, in the box

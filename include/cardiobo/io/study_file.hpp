@@ -52,6 +52,12 @@ void write_study_results(const std::string& path, const StudyConfig& study,
 /// @brief results.csv: one row per case × method.
 void write_study_csv(const std::string& path, const std::vector<StudyRun>& runs);
 
+/// @brief "yes" when @p table passes issue 34's rule (miscalibrated_bin), else "no: [lo, hi):
+///        fraction at P̄ mean" of the first bin that fails.
+std::string reliability_verdict(const std::vector<ReliabilityBin>& table);
+/// @brief The non-empty bins of @p table as "[lo, hi): nodes, fraction (P̄ mean);" each.
+std::string reliability_bins(const std::vector<ReliabilityBin>& table);
+
 /// @brief summary.md: per method mean ± sd and median of Dice, RMSE, evaluations and time; paired
 ///        t-tests and Wilcoxon signed-rank tests of Dice and RMSE between the study's reference
 ///        method and every other, over the cases both finished.

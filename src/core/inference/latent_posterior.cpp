@@ -158,6 +158,27 @@ const ReliabilityBin* miscalibrated_bin(const std::vector<ReliabilityBin>& table
   return nullptr;
 }
 
+ProbabilityScore score_infarct_probability(const std::vector<Eigen::VectorXd>& probability,
+                                           const std::vector<std::vector<bool>>& infarcted) {
+  if (probability.empty()) throw InputError("probability score: no cases");
+  if (probability.size() != infarcted.size()) throw InputError("probability score: cases of P and of truth differ in number");
+  ProbabilityScore score;
+  double squared_misses = 0.0;
+  for (size_t k = 0; k < probability.size(); ++k) {
+    const std::vector<bool>& truth = infarcted[k];
+    std::vector<bool> half(truth.size());
+    for (size_t i = 0; i < half.size() && i < static_cast<size_t>(probability[k].size()); ++i) {
+      half[i] = probability[k](static_cast<long>(i)) >= 0.5;
+    }
+    squared_misses += brier_score(probability[k], truth) * static_cast<double>(truth.size());
+    score.half_dice.push_back(dice_coefficient(half, truth));
+    score.nodes += static_cast<long>(truth.size());
+    pool_reliability(score.reliability, reliability_table(probability[k], truth));
+  }
+  score.brier = squared_misses / static_cast<double>(score.nodes);
+  return score;
+}
+
 double brier_score(const Eigen::VectorXd& probability, const std::vector<bool>& truth) {
   if (probability.size() < 1 || probability.size() != static_cast<long>(truth.size())) {
     throw InputError("Brier score: " + std::to_string(probability.size()) + " probabilities for " +

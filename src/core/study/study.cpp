@@ -12,6 +12,7 @@
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/geometry/infarct.hpp"
 #include "cardiobo/geometry/kdtree.hpp"
+#include "cardiobo/inference/metrics.hpp"
 #include "cardiobo/learning/dataset.hpp"
 
 namespace cardiobo {
@@ -50,6 +51,18 @@ void require_same_method(const std::string& where, const StudyRun& run, const St
     throw InputError(where + ": @options: ran as \"" + run.options + "\", the study now says \"" + now +
                      "\"; delete the run (or name the method anew) to run it again");
   }
+}
+
+std::vector<bool> truth_infarct_mask(const Eigen::VectorXd& truth) {
+  std::vector<bool> mask(static_cast<size_t>(truth.size()));
+  for (long i = 0; i < truth.size(); ++i) mask[static_cast<size_t>(i)] = truth(i) >= kTruthInfarctThreshold;
+  return mask;
+}
+
+Eigen::VectorXd run_infarct_probability(const StudyRun& run) {
+  if (run.uncertainty) return run.uncertainty->infarct_probability;
+  if (!run.metrics || run.report.best_theta.size() != run.truth.size()) return {};
+  return (run.report.best_theta.array() >= run.metrics->estimate_threshold).cast<double>().matrix();
 }
 
 double segment_fraction(const Heart& heart, const std::vector<int>& segments) {
