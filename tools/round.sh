@@ -165,14 +165,14 @@ timings() {
   if [ "$device" = cuda ]; then CARDIOBO=$CARDIOBO MEASURE_EPOCHS=3 tools/bench_train_gpu.sh "$folder/train"; fi
 }
 
-# ablation27 needs only the paper's d = 2 VAEs; a round of it alone trains no d = 5 ones. territory27
-# and blobs27 also need the d = 5 VAE of the mixed training set.
+# ablation27 needs only the paper's d = 2 VAEs; a round of it alone trains no d = 5 ones. synthetic27,
+# territory27 and blobs27 also need the d = 5 VAE of the mixed training set.
 latent_dims=2 inputs_step=inputs-d2 mixture_dims=
 for study in ${STUDIES:-synthetic27 mismatch27 ablation27}; do
   [ "$study" = ablation27 ] || { latent_dims="2 5" inputs_step=inputs; }
 done
 for study in ${STUDIES:-synthetic27 mismatch27 ablation27}; do
-  case "$study" in territory27|blobs27) mixture_dims=5 inputs_step=inputs-mix ;; esac
+  case "$study" in synthetic27|territory27|blobs27) mixture_dims=5 inputs_step=inputs-mix ;; esac
 done
 export root device results deadline log bin inputs_step
 export -f say left inputs_ready pack cuda_tests bench studies timings

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # tools/round.sh on the CPU at CI size (ctest jobs.round_resumes_on_another_machine): a round with
-# too few seconds puts every step off and still leaves its log archive (of ablation27 alone, the
-# d = 2 inputs' step); a round whose study inputs
+# too few seconds puts every step off and still leaves its log archive (the default studies need
+# the mixed set's VAEs too; mismatch27 alone the d = 2 and 5 ones; ablation27 alone the d = 2 ones,
+# each an inputs step of its own); a round whose study inputs
 # are done runs a tiny study to the end and packs it; a second round on "another machine" (a fresh
 # copy of the tree) restores the archives and skips every step. About 15 s on two cores.
 #   tests/jobs/test_round.sh build/bin/cardiobo SCRATCH_DIR
@@ -42,7 +43,7 @@ log_has() { grep -q -- "$2" "$1/out/round/round.log" || { cat "$1/out/round/roun
 first=$(machine first)
 CARDIOBO=$cardiobo bash "$first/tools/round.sh" --device cpu --seconds 20 --results "$scratch/results1" > /dev/null
 log_has "$first" "bench: put off"
-log_has "$first" "inputs: put off"
+log_has "$first" "inputs-mix: put off"
 log_has "$first" "studies: put off until the study inputs are done"
 # (listings into variables: under pipefail, grep -q ending a pipe early fails tar with SIGPIPE)
 listing=$(tar -tzf "$scratch/results1/round.tar.gz")
@@ -50,6 +51,8 @@ grep -q "out/round/round.log" <<< "$listing" || fail "round.tar.gz lacks the log
 # A round of ablation27 alone asks for the d = 2 VAEs only, a step of its own.
 CARDIOBO=$cardiobo STUDIES=ablation27 bash "$first/tools/round.sh" --device cpu --seconds 20 --results "$scratch/results1" > /dev/null
 log_has "$first" "inputs-d2: put off"
+CARDIOBO=$cardiobo STUDIES=mismatch27 bash "$first/tools/round.sh" --device cpu --seconds 20 --results "$scratch/results1" > /dev/null
+log_has "$first" "inputs: put off"
 
 # 2. The inputs done (made here quickly), the bench left out: the study runs to the end and is packed.
 second=$(machine second)
