@@ -79,9 +79,16 @@ StudyMethod read_method(ConfigNode& node) {
     if (method.decoding.binary && method.composite) {
       node.fail("theta_decoding", "binary is for the scalar model (model: composite decodes the mean)");
     }
-    if (method.refine_budget > 0 && method.refine_budget < 37) {
-      node.fail("refine", "is below the refinement's initial design of 37 evaluations (2 × 18 segments + 1)");
+    const bool bumps = node.text("refine_basis", "segments", {"segments", "bumps"}) == "bumps";
+    method.refine_bumps = bumps ? node.integer("refine_bumps", 24, 2, 10'000) : 0;
+    if (!bumps && node.has("refine_bumps")) node.fail("refine_bumps", "is for refine_basis: bumps");
+    const long design = bumps ? 2 * method.refine_bumps + 1 : 37;
+    if (method.refine_budget > 0 && method.refine_budget < design) {
+      node.fail("refine", bumps ? "is below the refinement's initial design of " + std::to_string(design) +
+                                      " evaluations (2 × refine_bumps + 1)"
+                                : "is below the refinement's initial design of 37 evaluations (2 × 18 segments + 1)");
     }
+    if (method.refine_budget == 0 && bumps) node.fail("refine_basis", "needs refine: R, the refinement's budget");
   } else if (method.kind == StudyMethodKind::Segments) {
     SegmentSearchOptions& fs = method.segments;
     fs.budget = node.integer("budget", fs.budget, 1, 10'000'000);

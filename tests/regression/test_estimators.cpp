@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <set>
@@ -17,6 +18,7 @@
 #include "cardiobo/inference/estimator.hpp"
 #include "cardiobo/forward/forward_model.hpp"
 #include "cardiobo/geometry/infarct.hpp"
+#include "cardiobo/geometry/smooth_basis.hpp"
 #include "cardiobo/io/config_reader.hpp"
 #include "cardiobo/io/forward_config.hpp"
 #include "cardiobo/io/geometry_file.hpp"
@@ -139,6 +141,75 @@ TEST_F(Estimators, RefinementStartsAtItsAnchorAndNeverEndsWorse) {
   EXPECT_NEAR(report.values(0), ecg_misfit(p.measured, anchor_run, 0), 1e-9 * std::abs(report.values(0)));
   EXPECT_GE(report.best_value, report.values(0));
   EXPECT_GT(compare_with_truth(report.best_theta, p.truth).dice, compare_with_truth(options.anchor, p.truth).dice);
+}
+
+TEST_F(Estimators, RefinementOverABasisOfSegmentIndicatorsIsTheSegmentRefinementBitForBit) {
+  // The basis path computes anchor + basis · x; with the segments' indicators as the basis it must
+  // ask for the very fields the segment path does, so both runs are the same run.
+  const PlantedInfarct& p = quick_planted();
+  const Heart& heart = p.geometry.heart;
+  SegmentSearchOptions by_segment;
+  by_segment.budget = 40;
+  by_segment.initial_step = kInfarctTheta - kHealthyTheta;
+  by_segment.anchor = infarct_theta(heart, "segments=7,8 theta=0.5");
+  const std::set<int> present(heart.segment.begin(), heart.segment.end());
+  SegmentSearchOptions by_basis = by_segment;
+  by_basis.basis = MatrixRM::Zero(heart.size(), static_cast<long>(present.size()));
+  long column = 0;
+  for (const int segment : present) {
+    for (long i = 0; i < heart.size(); ++i) by_basis.basis(i, column) = heart.segment[static_cast<size_t>(i)] == segment;
+    ++column;
+  }
+  const EstimatorReport a = run_alone(*make_segment_estimator(heart, by_segment), p);
+  const EstimatorReport b = run_alone(*make_segment_estimator(heart, by_basis), p);
+  ASSERT_EQ(a.evaluations(), 40);
+  EXPECT_EQ(a.values, b.values);
+  EXPECT_EQ(a.parameters, b.parameters);
+  EXPECT_EQ(a.best_theta, b.best_theta);
+
+  SegmentSearchOptions unanchored = by_basis;
+  unanchored.anchor.resize(0);
+  EXPECT_THROW(make_segment_estimator(heart, unanchored), InputError);
+  SegmentSearchOptions short_basis = by_basis;
+  short_basis.basis = by_basis.basis.topRows(10);
+  EXPECT_THROW(make_segment_estimator(heart, short_basis), InputError);
+  SegmentSearchOptions small_budget = by_basis;
+  small_budget.budget = 2 * column;
+  EXPECT_THROW(make_segment_estimator(heart, small_budget), InputError);
+}
+
+TEST_F(Estimators, BumpRefinementStartsAtItsAnchorAndLowersTheMisfit) {
+  // The truth: a cluster of the average-linkage tree, which cuts across the segments. The anchor:
+  // that cluster grown by every node within 1.5 spacings — an edge drawn too wide all round, the
+  // way a decoder's blob misses. The bumps' first point is the anchor; their search must find a
+  // far better fit (whether that is a better Dice is the studies' question: docs/results.md).
+  const PlantedInfarct& p = planted(0);
+  const Heart& heart = p.geometry.heart;
+  Eigen::VectorXd anchor = Eigen::VectorXd::Constant(heart.size(), kHealthyTheta);
+  const double reach = 1.5 * heart.spacing_mm;
+  for (long i = 0; i < heart.size(); ++i) {
+    for (long j = 0; j < heart.size(); ++j) {
+      if (p.truth(j) >= kTruthInfarctThreshold && (heart.nodes.row(i) - heart.nodes.row(j)).norm() <= reach) {
+        anchor(i) = kInfarctTheta;
+        break;
+      }
+    }
+  }
+  SegmentSearchOptions options;
+  options.budget = 60;
+  options.initial_step = kInfarctTheta - kHealthyTheta;
+  options.anchor = anchor;
+  options.basis = smooth_bump_basis(heart, 16);
+  const EstimatorReport report = run_alone(*make_segment_estimator(heart, options), p);
+  ASSERT_EQ(report.evaluations(), options.budget);
+  EXPECT_EQ(report.method, "refine");
+  for (long j = 0; j < report.parameter_count[0]; ++j) EXPECT_EQ(report.parameters[static_cast<size_t>(j)], 0.0);
+  const SimulationResult anchor_run = p.simulator->run(anchor);
+  EXPECT_NEAR(report.values(0), ecg_misfit(p.measured, anchor_run, 0), 1e-9 * std::abs(report.values(0)));
+  std::printf("bump refinement: misfit %.4g -> %.4g, Dice %.3f -> %.3f\n", -report.values(0), -report.best_value,
+              compare_with_truth(anchor, p.truth).dice, compare_with_truth(report.best_theta, p.truth).dice);
+  // A noise-free ECG: the bumps more than halve the misfit (measured: 110 → 12 mV²).
+  EXPECT_LT(-report.best_value, 0.5 * -report.values(0));
 }
 
 TEST_F(Estimators, TwoStagesRunAsTheirStagesDoOneAfterTheOther) {

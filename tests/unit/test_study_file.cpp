@@ -176,6 +176,18 @@ TEST(StudyFiles, ARunKeepsItsProposalsBitForBitAndRefusesMoreThanItsEvaluations)
 namespace cardiobo {
 namespace {
 
+TEST(StudyMethodOptions, TheRefinementsBasisIsNamedOnlyWhenItIsNotTheSegments) {
+  // Runs refined by segment before bumps existed keep matching their method's text.
+  StudyMethod method;
+  method.kind = StudyMethodKind::BoVae;
+  method.refine_budget = 50;
+  const std::string by_segment = study_method_options(method);
+  EXPECT_NE(by_segment.find(" refine=50 refine_optimiser=nlopt-bobyqa"), std::string::npos) << by_segment;
+  EXPECT_EQ(by_segment.find("refine_basis"), std::string::npos) << by_segment;
+  method.refine_bumps = 24;
+  EXPECT_EQ(study_method_options(method), by_segment + " refine_basis=bumps24");
+}
+
 TEST(StudyMethodKinds, EachNameParsesBackToItsKindAndNoOtherTextDoes) {
   const std::vector<std::string> names = study_method_kind_names();
   ASSERT_EQ(names, (std::vector<std::string>{"bo-vae", "fs", "fh"}));

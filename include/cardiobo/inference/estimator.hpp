@@ -140,9 +140,14 @@ struct SegmentSearchOptions {
   /// segment in ±(θ_infarct − θ_healthy) added to this field (N values) from zero, each node
   /// clamped to [min(θ_healthy, anchor), max(θ_infarct, anchor)], so the first point is the anchor.
   Eigen::VectorXd anchor;
+  /// With an anchor only: the refinement's directions (N × p) in place of the segments' indicators,
+  /// θ = clamp(anchor + basis · x) with x ∈ ±(θ_infarct − θ_healthy)^p from zero — smooth bumps
+  /// (smooth_basis.hpp) move an edge wherever it lies, not only along segment borders. Empty: the segments.
+  MatrixRM basis;
 };
 /// @brief Powell's BOBYQA (NLopt LN_BOBYQA) from the healthy start (or the anchor); its evaluations
-///        are asked one at a time. InputError when the heart has fewer than two segments.
+///        are asked one at a time. InputError when the heart has fewer than two segments, a basis
+///        comes without an anchor or has another node count, or the budget is below 2p + 1.
 std::unique_ptr<Estimator> make_segment_estimator(const Heart& heart, const SegmentSearchOptions& options);
 
 /// @brief Two estimators one after the other: @p first to its end, then the estimator that

@@ -99,6 +99,8 @@ struct StudyMethod {
   /// > 0: after the latent search, this many evaluations refining θ itself — one offset per
   /// segment added to the best decoded θ, BOBYQA (make_segment_estimator with an anchor).
   long refine_budget = 0;
+  /// > 0: the refinement's offsets are this many smooth bumps (smooth_bump_basis), not the segments.
+  long refine_bumps = 0;
   /// The latent search's model: false, a GP of the misfit (the paper); true, the composite model
   /// of the ECG (make_composite_latent_estimator; plain EI, q = 1).
   bool composite = false;

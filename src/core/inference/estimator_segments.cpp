@@ -1,6 +1,6 @@
 // FS as an ask/tell estimator (estimator.hpp): one θ per AHA segment, Powell's BOBYQA (NLopt
 // LN_BOBYQA, bounded, derivative-free) from the healthy start; or, given an anchor field, one
-// offset per segment added to it (the refinement stage after BO-VAE). NLopt calls its objective and owns
+// offset per segment (or per column of a given basis) added to it (the refinement stage after BO-VAE). NLopt calls its objective and owns
 // the loop, so the optimiser runs on a thread of its own, used as a coroutine: the objective hands
 // its θ to ask() and sleeps until tell() brings f. Only one side runs at a time, so the run is as
 // deterministic as a plain nlopt::opt::optimize.
@@ -47,9 +47,18 @@ class SegmentEstimator final : public Estimator {
     if (segments_.size() < 2) {
       throw InputError("fs: the heart has " + std::to_string(segments_.size()) + " segment(s); FS needs at least two");
     }
-    if (options_.budget < 2 * static_cast<long>(segments_.size()) + 1) {
-      throw InputError("fs: budget " + std::to_string(options_.budget) + " is below BOBYQA's initial design of " +
-                       std::to_string(2 * segments_.size() + 1) + " evaluations (2p + 1)");
+    const bool has_basis = options_.basis.size() > 0;
+    if (has_basis && (options_.anchor.size() == 0 || options_.basis.rows() != heart.size() ||
+                      options_.basis.cols() < 1 || !options_.basis.allFinite())) {
+      throw InputError("refine: a basis of " + std::to_string(options_.basis.rows()) + " × " +
+                       std::to_string(options_.basis.cols()) + " finite values needs an anchor and the heart's " +
+                       std::to_string(heart.size()) + " nodes");
+    }
+    parameters_ = has_basis ? options_.basis.cols() : static_cast<long>(segments_.size());
+    if (options_.budget < 2 * parameters_ + 1) {
+      throw InputError(std::string(options_.anchor.size() > 0 ? "refine" : "fs") + ": budget " +
+                       std::to_string(options_.budget) + " is below BOBYQA's initial design of " +
+                       std::to_string(2 * parameters_ + 1) + " evaluations (2p + 1)");
     }
     for (size_t s = 0; s < segments_.size(); ++s) column_of_segment_[segments_[s]] = static_cast<long>(s);
     node_segment_.resize(heart.segment.size());
@@ -90,6 +99,11 @@ class SegmentEstimator final : public Estimator {
     const Eigen::VectorXd& x = *wanted_;
     request.parameters = x.transpose();
     request.theta.resize(static_cast<long>(node_segment_.size()), 1);
+    if (options_.basis.size() > 0) {
+      request.theta.col(0) = (options_.anchor + options_.basis * x).cwiseMax(low_).cwiseMin(high_);
+      asked_ = request;
+      return request;
+    }
     for (size_t i = 0; i < node_segment_.size(); ++i) {
       const long node = static_cast<long>(i);
       const double segment_value = x(node_segment_[i]);
@@ -127,7 +141,7 @@ class SegmentEstimator final : public Estimator {
   }
 
   void optimise() {
-    const long p = static_cast<long>(segments_.size());
+    const long p = parameters_;
     std::string reason;
     try {
       nlopt::opt opt(nlopt::LN_BOBYQA, static_cast<unsigned>(p));
@@ -143,7 +157,7 @@ class SegmentEstimator final : public Estimator {
       opt.set_min_objective(
           [](unsigned, const double* x, double*, void* self) {
             auto* estimator = static_cast<SegmentEstimator*>(self);
-            return estimator->objective(std::vector<double>(x, x + estimator->segments_.size()));
+            return estimator->objective(std::vector<double>(x, x + estimator->parameters_));
           },
           this);
       std::vector<double> x(static_cast<size_t>(p), anchored ? 0.0 : kHealthyTheta);
@@ -168,6 +182,7 @@ class SegmentEstimator final : public Estimator {
 
   SegmentSearchOptions options_;
   std::vector<int> segments_;
+  long parameters_ = 0;  ///< p: the segments present, or the basis's columns
   std::map<int, long> column_of_segment_;
   std::vector<long> node_segment_;
   Eigen::VectorXd low_, high_;  ///< per node, with an anchor

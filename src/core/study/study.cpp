@@ -221,6 +221,7 @@ std::string study_method_options(const StudyMethod& method) {
       if (method.composite) text << " model=composite";
       if (method.decoding.binary) text << " theta_decoding=" << to_string(method.decoding);
       if (method.refine_budget > 0) text << " refine=" << method.refine_budget << " refine_optimiser=nlopt-bobyqa";
+      if (method.refine_budget > 0 && method.refine_bumps > 0) text << " refine_basis=bumps" << method.refine_bumps;
       break;
     case StudyMethodKind::Segments:
       text << "kind=fs optimiser=nlopt-bobyqa budget=" << method.segments.budget

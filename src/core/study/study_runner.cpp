@@ -12,6 +12,7 @@
 #include <set>
 
 #include "cardiobo/geometry/cluster_tree.hpp"
+#include "cardiobo/geometry/smooth_basis.hpp"
 #include "cardiobo/support/counter_rng.hpp"
 #include "cardiobo/support/error.hpp"
 #include "cardiobo/inference/estimate.hpp"
@@ -256,12 +257,14 @@ std::unique_ptr<Estimator> make_estimator(const StudyMethod& method, const Study
       if (method.refine_budget == 0) return latent;
       const Heart& geometry = heart.heart();
       const long budget = method.refine_budget;
-      return make_two_stage_estimator(std::move(latent), budget, [&geometry, budget](const EstimatorReport& found) {
+      const long bumps = method.refine_bumps;
+      return make_two_stage_estimator(std::move(latent), budget, [&geometry, budget, bumps](const EstimatorReport& found) {
         SegmentSearchOptions refine;
         refine.budget = budget;
-        // BOBYQA's design then moves each segment by the whole span: is it infarct or not.
+        // BOBYQA's design then moves each segment (or bump) by the whole span: is it infarct or not.
         refine.initial_step = kInfarctTheta - kHealthyTheta;
         refine.anchor = found.best_theta;
+        if (bumps > 0) refine.basis = smooth_bump_basis(geometry, bumps);
         return make_segment_estimator(geometry, refine);
       });
     }
