@@ -74,6 +74,7 @@ void write_run_body(h5::File& file, const std::string& group, const StudyRun& ru
   file.set_attribute(group, "vae_reconstruction_dice", run.vae_reconstruction_dice);
   file.set_attribute(group, "vae_reconstruction_value", run.vae_reconstruction_value);
   file.set_attribute(group, "truth_value", run.truth_value);
+  file.set_attribute(group, "healthy_value", run.healthy_value);
   file.set_attribute(group, "vae", run.vae);
   file.write(group + "/values", as_vector(r.values));
   file.set_attribute(group + "/values", "definition", std::string("f = -||Y_meas - Y(theta)||_F^2, mV^2"));
@@ -149,6 +150,7 @@ StudyRun read_study_run(const std::string& path) {
     run.vae_reconstruction_value = file.attribute_double("/", "vae_reconstruction_value");
   }
   if (file.has_attribute("/", "truth_value")) run.truth_value = file.attribute_double("/", "truth_value");
+  if (file.has_attribute("/", "healthy_value")) run.healthy_value = file.attribute_double("/", "healthy_value");
   // Runs written before @vae was recorded measured it through the default VAE.
   if (file.has_attribute("/", "vae")) run.vae = file.attribute_string("/", "vae");
   EstimatorReport& r = run.report;
@@ -262,8 +264,8 @@ void write_study_csv(const std::string& path, const std::vector<StudyRun>& runs)
     std::ofstream csv(output.temporary_path());
     csv.precision(8);
     csv << "case,heart,segments,method,kind,evaluations,budget,dice,rmse,truth_infarct_fraction,"
-           "estimate_infarct_fraction,vae_reconstruction_dice,best_value,vae_reconstruction_value,truth_value,seconds,"
-           "stop_reason\n";
+           "estimate_infarct_fraction,vae_reconstruction_dice,best_value,vae_reconstruction_value,truth_value,"
+           "healthy_value,seconds,stop_reason\n";
     for (const StudyRun& run : runs) {
       // An unfinished run has no metrics: NaN, never a Dice of 0 that reads like a result.
       EstimateMetrics m = run.metrics.value_or(EstimateMetrics{});
@@ -271,7 +273,8 @@ void write_study_csv(const std::string& path, const std::vector<StudyRun>& runs)
       csv << run.case_id << ',' << run.heart << ',' << join(run.segments, " ") << ',' << run.method << ',' << run.kind
           << ',' << run.report.evaluations() << ',' << run.report.budget << ',' << m.dice << ',' << m.rmse << ','
           << m.truth_infarct_fraction << ',' << m.estimate_infarct_fraction << ',' << run.vae_reconstruction_dice << ','
-          << run.report.best_value << ',' << run.vae_reconstruction_value << ',' << run.truth_value << ',' << run.seconds << ',' << run.report.stop_reason << '\n';
+          << run.report.best_value << ',' << run.vae_reconstruction_value << ',' << run.truth_value << ','
+          << run.healthy_value << ',' << run.seconds << ',' << run.report.stop_reason << '\n';
     }
     csv.flush();
     if (!csv) throw FileError(path + ": cannot write");

@@ -60,14 +60,17 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
       return static_cast<size_t>(std::find(header.begin(), header.end(), name) - header.begin());
     };
     const size_t encoded = column("vae_reconstruction_value"), truth = column("truth_value"), id = column("case");
+    const size_t healthy = column("healthy_value");
     ASSERT_LT(encoded, header.size());
     ASSERT_LT(truth, header.size());
+    ASSERT_LT(healthy, header.size());
     std::map<std::string, std::string> encoded_by_case;
     while (std::getline(rows, line)) {
       std::vector<std::string> cells;
       for (std::istringstream in(line); std::getline(in, cell, ',');) cells.push_back(cell);
       const double e = std::stod(cells[encoded]), t = std::stod(cells[truth]);
       EXPECT_TRUE(std::isfinite(e) && std::isfinite(t) && e < 0.0 && t < 0.0) << line;
+      EXPECT_LT(std::stod(cells[healthy]), t) << "the planted infarct shows in the ECG: " << line;
       const auto kept = encoded_by_case.emplace(cells[id], cells[encoded]).first;
       EXPECT_EQ(kept->second, cells[encoded]) << line;
     }

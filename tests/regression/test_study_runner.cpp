@@ -198,6 +198,12 @@ TEST_F(StudyRunner, EveryRunCarriesTheMisfitOfTheTruthItselfOnTheModelHeart) {
   EXPECT_NEAR(noise_energy, signal.squaredNorm() * std::pow(10.0, -study.snr_db / 10.0), 0.1 * noise_energy);
   EXPECT_TRUE(std::isnan(runs[0].vae_reconstruction_value)) << "FS has no VAE here";
   EXPECT_EQ(store.finished_runs.at("small-7/fs").truth_value, runs[0].truth_value);
+  // The healthy heart against the same measurement: the infarct's share of the ECG comes on top
+  // of the noise.
+  theta.col(0).setConstant(kHealthyTheta);
+  const double healthy = (noisy - hearts[0].model.simulator->run(theta).ecg_of(0)).squaredNorm();
+  EXPECT_NEAR(runs[0].healthy_value, -healthy, 1e-9 * healthy);
+  EXPECT_LT(runs[0].healthy_value, runs[0].truth_value);
 
   // A run kept from before the misfits were recorded gets them written into its record at the
   // next start, without running again.
@@ -206,6 +212,10 @@ TEST_F(StudyRunner, EveryRunCarriesTheMisfitOfTheTruthItselfOnTheModelHeart) {
   const std::vector<StudyRun> again = run_study(study, hearts, store, Communicator::world());
   EXPECT_EQ(store.finished_saves, saves + 1);
   EXPECT_EQ(store.finished_runs.at("small-7/fs").truth_value, runs[0].truth_value);
+  store.finished_runs.at("small-7/fs").healthy_value = std::numeric_limits<double>::quiet_NaN();
+  run_study(study, hearts, store, Communicator::world());
+  EXPECT_EQ(store.finished_saves, saves + 2);
+  EXPECT_EQ(store.finished_runs.at("small-7/fs").healthy_value, runs[0].healthy_value);
   EXPECT_TRUE(same_bits(again[0].report.values, runs[0].report.values));
 }
 

@@ -106,6 +106,7 @@ StudyRun run_with_misfits(const std::string& method, const std::string& kind, co
   run.report.best_value = best;
   run.vae_reconstruction_value = encoded;
   run.truth_value = truth;
+  run.healthy_value = truth - 25.0;
   run.metrics->dice = dice;
   return run;
 }
@@ -134,6 +135,7 @@ TEST(StudyFiles, TheSummaryNamesTheLimitEachRunMetFromItsMisfits) {
   const StudyRun back = read_study_run(run_file);
   EXPECT_EQ(back.vae_reconstruction_value, -11.0);
   EXPECT_EQ(back.truth_value, -10.0);
+  EXPECT_EQ(back.healthy_value, -35.0);
 
   write_study_summary((dir / "summary.md").string(), study, runs);
   std::ifstream in(dir / "summary.md");

@@ -154,6 +154,9 @@ struct StudyRun {
   /// The misfit of the truth itself on the model heart: a best_value at or above it means the
   /// objective cannot tell the estimate from the truth (noise, and the model's error with measure_on).
   double truth_value = std::numeric_limits<double>::quiet_NaN();
+  /// The misfit of no infarct at all (θ healthy everywhere) on the model heart: how far the
+  /// infarct shows in the ECG above the noise (healthy_value − truth_value). NaN until measured.
+  double healthy_value = std::numeric_limits<double>::quiet_NaN();
   std::string vae = "default";
   /// BO-VAE runs once finished: the posterior of their latent search (latent_posterior.hpp).
   std::optional<LatentUncertainty> uncertainty;

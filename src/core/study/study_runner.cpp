@@ -51,6 +51,7 @@ struct CaseContext {
   /// reconstruction_key.
   std::map<std::string, Reconstruction> reconstruction;
   double truth_value = std::numeric_limits<double>::quiet_NaN();  ///< f at the truth on the model heart
+  double healthy_value = std::numeric_limits<double>::quiet_NaN();  ///< f of no infarct at all
 };
 
 /// Checks the hearts' inputs against the study's methods and builds what the methods share.
@@ -205,8 +206,10 @@ void reconstruct(std::vector<CaseContext*>& cases, const StudyConfig& study) {
     readings[reconstruction_key(method)] = {vae, method.kind == StudyMethodKind::BoVae ? method.decoding : ThetaDecoding{}};
   }
   const long n = heart.model.geometry.heart.size(), count = static_cast<long>(cases.size());
-  MatrixRM theta(n, count * (1 + static_cast<long>(readings.size())));
+  // Columns: each case's truth, then each reading's encodings, then the healthy heart once.
+  MatrixRM theta(n, count * (1 + static_cast<long>(readings.size())) + 1);
   for (long c = 0; c < count; ++c) theta.col(c) = cases[static_cast<size_t>(c)]->truth;
+  theta.col(theta.cols() - 1).setConstant(kHealthyTheta);
   long column = count;
   for (const auto& [key, reading] : readings) {
     StudyVae& vae = heart.vaes.at(reading.first);
@@ -226,6 +229,7 @@ void reconstruct(std::vector<CaseContext*>& cases, const StudyConfig& study) {
   for (long c = 0; c < count; ++c) {
     CaseContext& each = *cases[static_cast<size_t>(c)];
     each.truth_value = ecg_misfit(each.measured, result, c);
+    each.healthy_value = ecg_misfit(each.measured, result, theta.cols() - 1);
     long at = count + c;
     for (const auto& entry : readings) {
       each.reconstruction[entry.first].value = ecg_misfit(each.measured, result, at);
@@ -316,6 +320,7 @@ void attach_reconstruction(StudyRun& run, const CaseContext& c, const StudyMetho
   }
   // Another rank's case has no reconstruction here; its run keeps what that rank stored.
   if (std::isfinite(c.truth_value)) run.truth_value = c.truth_value;
+  if (std::isfinite(c.healthy_value)) run.healthy_value = c.healthy_value;
 }
 
 /// The record of @p task so far, with the metrics against the truth once it has finished.
@@ -420,7 +425,7 @@ void run_cases(const std::vector<CaseContext*>& mine, const StudyConfig& study, 
         require_same_run(store.where(c->spec.id, method.name, false), *earlier, method, inputs);
         // A run finished before the misfits were recorded gets them in its file, here, on the
         // rank that has its case's reconstruction.
-        if (!std::isfinite(earlier->truth_value)) {
+        if (!std::isfinite(earlier->truth_value) || !std::isfinite(earlier->healthy_value)) {
           attach_reconstruction(*earlier, *c, method);
           store.save_finished(*earlier);
         }
