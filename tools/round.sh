@@ -172,7 +172,7 @@ for study in ${STUDIES:-synthetic27 mismatch27 ablation27}; do
   [ "$study" = ablation27 ] || { latent_dims="2 5" inputs_step=inputs; }
 done
 for study in ${STUDIES:-synthetic27 mismatch27 ablation27}; do
-  case "$study" in synthetic27|territory27|blobs27) mixture_dims=5 inputs_step=inputs-mix ;; esac
+  case "$study" in synthetic27|territory27*|blobs27*) mixture_dims=5 inputs_step=inputs-mix ;; esac
 done
 export root device results deadline log bin inputs_step
 export -f say left inputs_ready pack cuda_tests bench studies timings
