@@ -35,6 +35,7 @@ NAME.tmp.png first and renamed onto NAME.png, so a failed run leaves no partial 
 
 import argparse
 import os
+import re
 import sys
 
 try:
@@ -78,6 +79,7 @@ def study_run_trace(path, run):
     return {
         "schema": STUDY_RUN_SCHEMA, "values": values, "best": np.fmax.accumulate(values),
         "stage": stage, "parameter_count": run["parameter_count"], "method": run["method"], "kind": run["kind"],
+        "options": run["options"] or "",
         "case": run["case"],
         "dice": run["dice"], "finished": run["finished"],
     }
@@ -159,12 +161,17 @@ def evaluation_groups(trace):
         return [(initial, "initial design", "0.6", 1.0), (~initial, "BO proposals", "C0", 0.6)]
     stage = trace["stage"]
     if trace["kind"] == "bo-vae":
-        # A refinement stage (`refine:`) has other parameters than z: one offset per segment.
-        counts = trace.get("parameter_count")
-        refined = (counts != counts[0]) if counts is not None and len(counts) else np.zeros(len(stage), bool)
+        # A refinement stage (`refine: R`) is the run's last R evaluations, whose parameters are
+        # offsets per segment or per bump (K bumps may be as many as z has).
+        refine = re.search(r"\brefine=(\d+)", trace.get("options", ""))
+        refined = np.zeros(len(stage), bool)
+        if refine:
+            latent = re.search(r"\bbudget=(\d+)", trace["options"])
+            refined[int(latent.group(1)) if latent else len(stage):] = True
         initial = (stage == 0) & ~refined
+        basis = "per bump" if "refine_basis=bumps" in trace.get("options", "") else "per segment"
         groups = [(initial, "initial design", "0.6", 1.0), (~initial & ~refined, "BO proposals", "C0", 0.6)]
-        return groups + ([(refined, "refinement (per segment)", "C2", 0.6)] if refined.any() else [])
+        return groups + ([(refined, f"refinement ({basis})", "C2", 0.6)] if refined.any() else [])
     if trace["kind"] == "fh" and 1 < len(np.unique(stage)) <= 8:
         levels = np.unique(stage)
         palette = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, len(levels)))

@@ -56,7 +56,7 @@ export PYTHON=${PYTHON:-python3}
 
 say() { echo "round: $*" | tee -a "$log"; }
 # The inputs this round's studies need are made: the full set covers the d = 2 one, never the
-# mixed VAEs of territory27 and blobs27.
+# mixed VAEs of synthetic27, territory27, blobs27 and their second seeds.
 inputs_ready() {
   [ -f "out/$inputs_step.done" ] || { [ "$inputs_step" != inputs-mix ] && [ -f out/inputs.done ]; }
 }

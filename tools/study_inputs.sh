@@ -8,7 +8,7 @@
 #   SAMPLES=20000 tools/study_inputs.sh --epochs 10   # a quicker set (extra arguments go to train)
 #   OMP_NUM_THREADS=2 tools/study_inputs.sh --device cpu --jobs 2   # two trainings at a time
 #   tools/study_inputs.sh --latent-dims 2     # no d = 5 VAEs: enough for ablation27
-#   tools/study_inputs.sh --mixture-dims 5    # and the d = 5 VAE of a mixed set: territory27, blobs27
+#   tools/study_inputs.sh --mixture-dims 5    # and the d = 5 VAE of a mixed set: synthetic27, territory27*, blobs27*
 set -euo pipefail
 cd "$(dirname "$0")/.."
 device=auto

@@ -96,9 +96,25 @@ std::unique_ptr<Setup> set_up(const EstimateCommandOptions& command, const Commu
 
   if (!command.calibration_file.empty()) {
     if (!command.uncertainty) {
-      throw InputError("--calibration " + command.calibration_file + ": maps P(infarct), which --no-uncertainty leaves out");
+      throw InputError("--calibration " + command.calibration_file +
+                       ": maps P(infarct), which --no-uncertainty leaves out");
     }
     setup->calibration = read_recalibration(command.calibration_file);
+    const RecalibrationFile& map = *setup->calibration;
+    // A map of FS's or FH's certain 0/1 says nothing about a posterior's levels.
+    if (map.method_options.rfind("kind=bo-vae", 0) != 0) {
+      throw InputError(command.calibration_file + ": /recalibration@method_options: \"" + map.method_options +
+                       "\" is not a BO-VAE method's; the map is of point estimates");
+    }
+    const bool binary_map = map.method_options.find("theta_decoding=binary") != std::string::npos;
+    if (binary_map != (command.theta_decoding == "binary") || map.temperature != command.posterior_temperature) {
+      spdlog::warn("--calibration {}: fitted on {} (posterior temperature {}), this estimate decodes {} at {}: the "
+                   "map may not fit its P(infarct)",
+                   command.calibration_file, map.method_options, map.temperature, command.theta_decoding,
+                   command.posterior_temperature);
+    }
+    spdlog::info("P(infarct) will be recalibrated by {}: method {} ({}), {} cases", command.calibration_file,
+                 map.method, map.method_options, map.cases);
   }
   setup->geometry = read_geometry(command.heart_file);
   const Geometry& geometry = setup->geometry;
@@ -274,6 +290,10 @@ int run_estimate(const EstimateCommandOptions& command, const Device& device) {
                                            if (comm.is_root()) write_estimate_checkpoint(checkpoint_file, checkpoint);
                                          });
   if (!comm.is_root()) return 0;
+  if (setup->calibration && result.state.evaluations() < 2) {
+    spdlog::warn("--calibration {}: {} evaluation(s) give no posterior, so no P(infarct) to recalibrate",
+                 command.calibration_file, result.state.evaluations());
+  }
   if (command.uncertainty && result.state.evaluations() >= 2) {
     // The residual of the best fit sets the likelihood's scale and its effective sample count.
     const auto began = std::chrono::steady_clock::now();

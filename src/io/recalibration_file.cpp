@@ -24,6 +24,7 @@ void write_recalibration(const std::string& path, const RecalibrationFile& recal
     file.set_attribute("/recalibration", "fit", std::string("isotonic (pool-adjacent-violators), linear between knots"));
     file.set_attribute("/recalibration", "cases", static_cast<std::int64_t>(recalibration.cases));
     file.set_attribute("/recalibration", "nodes", static_cast<std::int64_t>(recalibration.nodes));
+    file.set_attribute("/recalibration", "temperature", recalibration.temperature);
     file.write_strings("/recalibration/studies", recalibration.studies);
     file.close();
   }
@@ -40,6 +41,7 @@ RecalibrationFile read_recalibration(const std::string& path) {
   out.method_options = file.attribute_string("/recalibration", "method_options");
   out.cases = file.attribute_int("/recalibration", "cases");
   out.nodes = file.attribute_int("/recalibration", "nodes");
+  out.temperature = file.attribute_double("/recalibration", "temperature");
   out.studies = file.read_strings("/recalibration/studies");
   try {
     check_recalibration_map(out.map, path + ": /recalibration");

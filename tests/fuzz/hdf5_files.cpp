@@ -12,6 +12,7 @@
 #include "cardiobo/io/heart_identity.hpp"
 #include "cardiobo/io/measurement_file.hpp"
 #include "cardiobo/io/prepared_file.hpp"
+#include "cardiobo/io/recalibration_file.hpp"
 #include "cardiobo/io/simulation_file.hpp"
 #include "cardiobo/io/study_file.hpp"
 #include "cardiobo/io/vae_file.hpp"
@@ -32,6 +33,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   fuzz::expect_clean([&] { read_measurement(path); });
   fuzz::expect_clean([&] { read_estimate_checkpoint(path); });
   fuzz::expect_clean([&] { read_study_run(path); });
+  fuzz::expect_clean([&] { read_recalibration(path); });
   fuzz::expect_clean([&] {
     EcgTableOptions options;
     options.rate_hz = 1000.0;

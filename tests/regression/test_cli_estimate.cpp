@@ -155,6 +155,7 @@ TEST_F(CliEstimate, CalibrationMapsPInfarctThroughTheFileAndAnUnusableOneFailsFi
   map.map = {{0.0, 0.2, 0.8, 1.0}, {0.1, 0.1, 0.7, 0.7}};
   map.method = "bo-ei-post1";
   map.method_options = "kind=bo-vae";
+  map.temperature = 1.0;
   map.studies = {"a-study"};
   map.cases = 3;
   map.nodes = 30;
@@ -167,10 +168,13 @@ TEST_F(CliEstimate, CalibrationMapsPInfarctThroughTheFileAndAnUnusableOneFailsFi
   const std::vector<double> raw = file.read_vector<double>("/uncertainty/infarct_probability", -1);
   const std::vector<double> calibrated = file.read_vector<double>("/uncertainty/infarct_probability_calibrated", -1);
   ASSERT_EQ(calibrated.size(), raw.size());
+  long between = 0;
   for (size_t i = 0; i < raw.size(); ++i) {
     const double expected = raw[i] <= 0.2 ? 0.1 : raw[i] >= 0.8 ? 0.7 : 0.1 + (raw[i] - 0.2) / 0.6 * 0.6;
     EXPECT_NEAR(calibrated[i], expected, 1e-12) << "node " << i << ", P " << raw[i];
+    between += raw[i] > 0.2 && raw[i] < 0.8;
   }
+  EXPECT_GT(between, 0) << "no P between the blocks: the linear part is untested";
   EXPECT_NE(file.attribute_string("/uncertainty/infarct_probability_calibrated", "calibration").find("bo-ei-post1"),
             std::string::npos);
   EXPECT_NE(file_bytes(dir + "/calibrated.xdmf").find("infarct_probability_calibrated"), std::string::npos);
@@ -189,6 +193,10 @@ TEST_F(CliEstimate, CalibrationMapsPInfarctThroughTheFileAndAnUnusableOneFailsFi
                        {calibration, "calibrated", "decreases"}, not_a_map);
   expect_clean_failure(estimate(not_a_map, "--budget 6 --no-uncertainty --calibration " + calibration),
                        {"--calibration", "--no-uncertainty"}, not_a_map);
+  map.method_options = "kind=fs optimiser=nlopt-bobyqa";
+  write_recalibration(calibration, map);
+  expect_clean_failure(estimate(not_a_map, "--budget 6 --calibration " + calibration),
+                       {calibration, "method_options", "point estimates"}, not_a_map);
 }
 
 TEST_F(CliEstimate, ResumedRunReproducesTheUninterruptedTrace) {

@@ -96,8 +96,12 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   EXPECT_NE(summary.find("| bo-ei-post1, recalibrated | 2 |"), std::string::npos) << summary;
   // `cardiobo calibrate`: the map of one method's P fitted on the study's two runs of it, scored on
   // the study again as if held out; a method the study does not have fails in one line.
+  // A copy of the study stands in for a held-out one (the same study itself is refused as --test).
+  const std::string copy = folder + "/copy";
+  fs::create_directories(copy);
+  fs::copy(out + "/runs", copy + "/runs", fs::copy_options::recursive);
   const auto calibrate =
-      run_cardiobo("calibrate " + out + " --method bo-ei-post1 -o " + folder + "/calibration.h5 --test " + out);
+      run_cardiobo("calibrate " + out + " --method bo-ei-post1 -o " + folder + "/calibration.h5 --test " + copy);
   ASSERT_EQ(calibrate.exit_code, 0) << calibrate.output;
   EXPECT_NE(calibrate.output.find("| held out, recalibrated | 2 |"), std::string::npos) << calibrate.output;
   const RecalibrationFile map = read_recalibration(folder + "/calibration.h5");
@@ -107,6 +111,19 @@ TEST_F(CliExperiment, CiStudyWritesEveryOutputAndAKilledStudyResumesToTheSameCsv
   EXPECT_EQ(map.method_options, read_study_run(out + "/runs/small-lateral/bo-ei-post1.h5").options);
   expect_clean_failure("calibrate " + out + " --method nope -o " + folder + "/nope.h5",
                        {"no finished run of method nope"}, folder + "/nope.h5");
+  expect_clean_failure("calibrate " + out + " --method bo-ei-post1 -o " + folder + "/nope.h5 --test " + out,
+                       {"--test", "held out"}, folder + "/nope.h5");
+  expect_clean_failure("calibrate " + folder + " --method bo-ei-post1 -o " + folder + "/nope.h5",
+                       {folder + "/runs", "no runs"}, folder + "/nope.h5");
+  expect_clean_failure("calibrate " + out + " --method bo-ei-post1 -o " + out + "/runs/small-lateral/bo-ei-post1.h5",
+                       {"bo-ei-post1.h5", "input"});
+  {
+    StudyRun other = read_study_run(copy + "/runs/small-lateral/bo-ei-post1.h5");
+    other.options += " budget=21";
+    write_study_run(copy + "/runs/small-lateral/bo-ei-post1.h5", other);
+  }
+  expect_clean_failure("calibrate " + out + " " + copy + " --method bo-ei-post1 -o " + folder + "/nope.h5",
+                       {copy + "/runs/small-lateral/bo-ei-post1.h5", "@options"}, folder + "/nope.h5");
 
   // A killed study: one run finished (kept), one half done (a checkpoint), the rest never started.
   const std::string fs_run = out + "/runs/small-lateral/fs.h5";
@@ -184,6 +201,34 @@ TEST_F(CliExperiment, EnsembleAcrossEstimationsGivesTheResultsOfOneFieldPerRun) 
   const std::string csv = csv_without_seconds(folder + "/together/results.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 4) << csv;
   EXPECT_EQ(csv_without_seconds(folder + "/alone/results.csv"), csv);
+}
+
+TEST_F(CliExperiment, ABumpRefinementFollowsTheSameSearchAndLeavesItsPosteriorAlone) {
+  // Two bumps on a d = 2 VAE: the refinement's points have as many parameters as the latent ones,
+  // so only the latent budget can tell them apart for the posterior.
+  std::string yaml = test::kQuickStudy;
+  const size_t methods = yaml.find("methods:\n");
+  ASSERT_NE(methods, std::string::npos);
+  yaml = yaml.substr(0, methods) +
+         "methods:\n"
+         "  - {name: bo, kind: bo-vae, acquisition: ei-post1, budget: 12}\n"
+         "  - {name: bo-bumps, kind: bo-vae, acquisition: ei-post1, budget: 12, refine: 6, refine_basis: bumps, "
+         "refine_bumps: 2}\n";
+  yaml.replace(yaml.find("reference: bo-ei-post1"), std::string("reference: bo-ei-post1").size(), "reference: bo");
+  const size_t generated = yaml.find("  generate:");
+  yaml.erase(generated, yaml.find('\n', generated) + 1 - generated);
+  const std::string folder = study_folder(yaml);
+  const auto run = run_cardiobo("experiment " + folder + "/ci.yaml -o " + folder + "/out");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const StudyRun plain = read_study_run(folder + "/out/runs/small-lateral/bo.h5");
+  const StudyRun bumps = read_study_run(folder + "/out/runs/small-lateral/bo-bumps.h5");
+  ASSERT_EQ(bumps.report.evaluations(), 18);
+  EXPECT_EQ(bumps.report.values.head(12), plain.report.values);
+  for (long i = 12; i < 18; ++i) EXPECT_EQ(bumps.report.parameter_count[static_cast<size_t>(i)], 2);
+  EXPECT_NE(bumps.options.find(" refine_basis=bumps refine_bumps=2"), std::string::npos) << bumps.options;
+  ASSERT_TRUE(plain.uncertainty && bumps.uncertainty);
+  EXPECT_EQ(bumps.uncertainty->infarct_probability, plain.uncertainty->infarct_probability)
+      << "the refinement's points went into the posterior";
 }
 
 TEST_F(CliExperiment, RefusesABadStudyWithOneLineBeforeAnySimulation) {

@@ -71,7 +71,9 @@ TEST(IsotonicRecalibration, MatchesTheMinMaxFormulaAtEveryLevelWithTies) {
     const std::vector<double> expected = min_max_isotonic(rates, weights);
     const RecalibrationMap map = fit_isotonic_recalibration(p, y);
     EXPECT_NO_THROW(check_recalibration_map(map, "fit"));
-    for (size_t i = 0; i < xs.size(); ++i) EXPECT_NEAR(map(xs[i]), expected[i], 1e-12) << "trial " << trial << ", P " << xs[i];
+    for (size_t i = 0; i < xs.size(); ++i) {
+      EXPECT_NEAR(map(xs[i]), expected[i], 1e-12) << "trial " << trial << ", P " << xs[i];
+    }
   }
 }
 
@@ -143,7 +145,8 @@ TEST(IsotonicRecalibration, MakesOverconfidentProbabilitiesPassTheReliabilityRul
 }
 
 TEST(IsotonicRecalibration, LeavingOneCaseOutUsesOnlyTheOtherCases) {
-  const std::vector<Eigen::VectorXd> p = {Eigen::Vector2d(0.1, 0.9), Eigen::Vector2d(0.1, 0.9), Eigen::Vector2d(0.1, 0.9)};
+  const Eigen::VectorXd levels = Eigen::Vector2d(0.1, 0.9);
+  const std::vector<Eigen::VectorXd> p = {levels, levels, levels};
   const std::vector<std::vector<bool>> y = {{false, true}, {true, true}, {false, false}};
   const std::vector<Eigen::VectorXd> out = leave_one_case_out_recalibration(p, y);
   ASSERT_EQ(out.size(), 3u);
@@ -174,6 +177,8 @@ TEST(IsotonicRecalibration, RefusesBadInputAndBadMaps) {
   EXPECT_THROW(check_recalibration_map({}, "m.h5"), InputError);
   EXPECT_THROW(check_recalibration_map({{0.1, 0.5}, {0.2}}, "m.h5"), InputError);
   EXPECT_THROW(check_recalibration_map({{0.5, 0.1}, {0.2, 0.3}}, "m.h5"), InputError);
+  EXPECT_THROW(check_recalibration_map({{0.5, 0.5}, {0.2, 0.3}}, "m.h5"), InputError) << "a knot twice";
+  EXPECT_TRUE(std::isnan(RecalibrationMap{{0.2, 0.8}, {0.1, 0.7}}(std::nan(""))));
   EXPECT_THROW(check_recalibration_map({{0.1, 0.5}, {0.3, 0.2}}, "m.h5"), InputError);
   EXPECT_THROW(check_recalibration_map({{0.1, 0.5}, {0.3, 1.2}}, "m.h5"), InputError);
   try {

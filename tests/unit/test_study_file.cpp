@@ -187,7 +187,7 @@ TEST(StudyMethodOptions, TheRefinementsBasisIsNamedOnlyWhenItIsNotTheSegments) {
   EXPECT_NE(by_segment.find(" refine=50 refine_optimiser=nlopt-bobyqa"), std::string::npos) << by_segment;
   EXPECT_EQ(by_segment.find("refine_basis"), std::string::npos) << by_segment;
   method.refine_bumps = 24;
-  EXPECT_EQ(study_method_options(method), by_segment + " refine_basis=bumps24");
+  EXPECT_EQ(study_method_options(method), by_segment + " refine_basis=bumps refine_bumps=24");
 }
 
 TEST(StudyMethodKinds, EachNameParsesBackToItsKindAndNoOtherTextDoes) {

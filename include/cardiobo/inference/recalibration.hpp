@@ -20,13 +20,14 @@ struct RecalibrationMap {
   std::vector<double> probability;  ///< the knots' raw P, non-decreasing
   std::vector<double> calibrated;   ///< the map at each knot, non-decreasing, in [0, 1]
 
-  /// The map at @p p: linear between the knots around it, the end value outside them.
+  /// The map at @p p: linear between the knots around it, the end value outside them; NaN for NaN.
   double operator()(double p) const;
   Eigen::VectorXd apply(const Eigen::VectorXd& p) const;
 };
 
 /// @brief InputError "<where>: <field>: ..." unless @p map has ≥ 1 knot, as many values as
-///        knots, every number finite in [0, 1], and both non-decreasing.
+///        knots, every number finite in [0, 1], the knots strictly increasing and the values
+///        non-decreasing.
 void check_recalibration_map(const RecalibrationMap& map, const std::string& where);
 
 /// @brief The isotonic regression of @p infarcted on @p probability (equal P pooled first, so

@@ -3,6 +3,7 @@
 /// @brief The file of `cardiobo calibrate` (cardiobo.recalibration, docs/file-formats.md): an
 ///        isotonic map of P(infarct) and where it was fitted. Written to a temporary and renamed.
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,9 @@ struct RecalibrationFile {
   std::string method;                ///< the study method whose P it maps
   std::string method_options;        ///< that method's options as the study recorded them
   std::vector<std::string> studies;  ///< the study folders it was fitted on
+  /// T of the posteriors it was fitted on (LatentUncertaintyOptions::temperature); NaN for a map
+  /// of FS's or FH's point estimates.
+  double temperature = std::numeric_limits<double>::quiet_NaN();
   long cases = 0;
   long nodes = 0;
 };

@@ -172,9 +172,9 @@ void require_same_method(const std::string& where, const StudyRun& run, const St
 /// @brief The nodes a truth θ calls infarcted (θ ≥ kTruthInfarctThreshold, the rule of the Dice).
 std::vector<bool> truth_infarct_mask(const Eigen::VectorXd& truth);
 
-/// @brief A run's P(infarct) per node: a latent search's posterior, or a point estimate read as a
-///        certain one (1 where θ is at or above its Otsu threshold, the rule of its Dice); empty for
-///        a run without either.
+/// @brief A run's P(infarct) per node: a latent search's posterior, or FS's and FH's point estimate
+///        read as a certain one (1 where θ is at or above its Otsu threshold, the rule of its Dice);
+///        empty for a BO-VAE run without its posterior and a run without an estimate.
 Eigen::VectorXd run_infarct_probability(const StudyRun& run);
 
 /// @brief The fraction of @p heart's nodes in @p segments.

@@ -1,8 +1,8 @@
 // FS as an ask/tell estimator (estimator.hpp): one θ per AHA segment, Powell's BOBYQA (NLopt
 // LN_BOBYQA, bounded, derivative-free) from the healthy start; or, given an anchor field, one
-// offset per segment (or per column of a given basis) added to it (the refinement stage after BO-VAE). NLopt calls its objective and owns
-// the loop, so the optimiser runs on a thread of its own, used as a coroutine: the objective hands
-// its θ to ask() and sleeps until tell() brings f. Only one side runs at a time, so the run is as
+// offset per segment, or per column of a given basis, added to it (the refinement after BO-VAE).
+// NLopt calls its objective and owns the loop, so the optimiser runs on a thread of its own, used
+// as a coroutine: the objective hands its θ to ask() and sleeps until tell() brings f. Only one side runs at a time, so the run is as
 // deterministic as a plain nlopt::opt::optimize.
 
 #include <nlopt.hpp>
@@ -44,12 +44,12 @@ class SegmentEstimator final : public Estimator {
   SegmentEstimator(const Heart& heart, const SegmentSearchOptions& options) : options_(options) {
     std::set<int> present(heart.segment.begin(), heart.segment.end());
     segments_.assign(present.begin(), present.end());
-    if (segments_.size() < 2) {
+    const bool has_basis = options_.basis.size() > 0;
+    if (!has_basis && segments_.size() < 2) {
       throw InputError("fs: the heart has " + std::to_string(segments_.size()) + " segment(s); FS needs at least two");
     }
-    const bool has_basis = options_.basis.size() > 0;
     if (has_basis && (options_.anchor.size() == 0 || options_.basis.rows() != heart.size() ||
-                      options_.basis.cols() < 1 || !options_.basis.allFinite())) {
+                      !options_.basis.allFinite())) {
       throw InputError("refine: a basis of " + std::to_string(options_.basis.rows()) + " × " +
                        std::to_string(options_.basis.cols()) + " finite values needs an anchor and the heart's " +
                        std::to_string(heart.size()) + " nodes");

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "cardiobo/support/error.hpp"
@@ -11,10 +12,12 @@
 namespace cardiobo {
 
 double RecalibrationMap::operator()(double p) const {
+  if (!std::isfinite(p)) return std::numeric_limits<double>::quiet_NaN();
   if (p <= probability.front()) return calibrated.front();
   if (p >= probability.back()) return calibrated.back();
-  // The first knot above p; knots of equal P (a block of one value) are passed over.
-  const size_t upper = static_cast<size_t>(std::upper_bound(probability.begin(), probability.end(), p) - probability.begin());
+  // The first knot above p (the knots increase strictly, check_recalibration_map).
+  const auto above = std::upper_bound(probability.begin(), probability.end(), p);
+  const size_t upper = static_cast<size_t>(above - probability.begin());
   const size_t lower = upper - 1;
   const double span = probability[upper] - probability[lower];
   const double weight = span > 0.0 ? (p - probability[lower]) / span : 0.0;
@@ -33,18 +36,20 @@ void check_recalibration_map(const RecalibrationMap& map, const std::string& whe
     throw InputError(where + ": calibrated: " + std::to_string(map.calibrated.size()) + " values for " +
                      std::to_string(map.probability.size()) + " knots");
   }
-  const auto check = [&where](const std::vector<double>& values, const char* field) {
+  // Knots increase strictly (a map is a function of P); the values may stay level.
+  const auto check = [&where](const std::vector<double>& values, const char* field, bool strictly) {
     for (size_t i = 0; i < values.size(); ++i) {
       if (!std::isfinite(values[i]) || values[i] < 0.0 || values[i] > 1.0) {
         throw InputError(where + ": " + field + ": value " + std::to_string(i) + " is not a probability in [0, 1]");
       }
-      if (i > 0 && values[i] < values[i - 1]) {
-        throw InputError(where + ": " + field + ": decreases at value " + std::to_string(i));
+      if (i > 0 && (values[i] < values[i - 1] || (strictly && values[i] == values[i - 1]))) {
+        throw InputError(where + ": " + field + ": " + (strictly ? "does not increase" : "decreases") + " at value " +
+                         std::to_string(i));
       }
     }
   };
-  check(map.probability, "probability");
-  check(map.calibrated, "calibrated");
+  check(map.probability, "probability", true);
+  check(map.calibrated, "calibrated", false);
 }
 
 RecalibrationMap fit_isotonic_recalibration(const std::vector<double>& probability, const std::vector<bool>& infarcted) {

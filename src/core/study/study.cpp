@@ -61,6 +61,8 @@ std::vector<bool> truth_infarct_mask(const Eigen::VectorXd& truth) {
 
 Eigen::VectorXd run_infarct_probability(const StudyRun& run) {
   if (run.uncertainty) return run.uncertainty->infarct_probability;
+  // A latent search's P is its posterior; a certain 0/1 in its place would mix two kinds of P.
+  if (run.kind == to_string(StudyMethodKind::BoVae)) return {};
   if (!run.metrics || run.report.best_theta.size() != run.truth.size()) return {};
   return (run.report.best_theta.array() >= run.metrics->estimate_threshold).cast<double>().matrix();
 }
@@ -221,7 +223,9 @@ std::string study_method_options(const StudyMethod& method) {
       if (method.composite) text << " model=composite";
       if (method.decoding.binary) text << " theta_decoding=" << to_string(method.decoding);
       if (method.refine_budget > 0) text << " refine=" << method.refine_budget << " refine_optimiser=nlopt-bobyqa";
-      if (method.refine_budget > 0 && method.refine_bumps > 0) text << " refine_basis=bumps" << method.refine_bumps;
+      if (method.refine_budget > 0 && method.refine_bumps > 0) {
+        text << " refine_basis=bumps refine_bumps=" << method.refine_bumps;
+      }
       break;
     case StudyMethodKind::Segments:
       text << "kind=fs optimiser=nlopt-bobyqa budget=" << method.segments.budget

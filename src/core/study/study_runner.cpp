@@ -70,6 +70,13 @@ std::vector<HeartContext> check_hearts(const StudyConfig& study, std::vector<Stu
         throw InputError(file + ": /priors: missing (a training checkpoint); finish `cardiobo train` first");
       }
     }
+    for (size_t m = 0; m < study.methods.size(); ++m) {
+      if (study.methods[m].refine_bumps > inputs.model.geometry.heart.size()) {
+        throw InputError(study.source + ": methods[" + std::to_string(m) + "].refine_bumps: " +
+                         std::to_string(study.methods[m].refine_bumps) + " bumps on heart " + spec.name + " of " +
+                         std::to_string(inputs.model.geometry.heart.size()) + " nodes");
+      }
+    }
     if (inputs.measured_on) {
       const StudySimulatedHeart &fine = *inputs.measured_on, &model = inputs.model;
       if (fine.leads != model.leads || fine.samples != model.samples) {
@@ -343,11 +350,13 @@ StudyRun run_record(const CaseContext& c, const StudyMethod& method, const Estim
   return run;
 }
 
-/// The latent search of a BO-VAE run: its evaluations while they had the latent dimension @p d
-/// (a refinement stage's follow with 18 parameters each).
-std::pair<MatrixRM, Eigen::VectorXd> latent_evaluations(const EstimatorReport& report, long d) {
+/// The latent search of a BO-VAE run: its first @p budget evaluations (a refinement stage's follow,
+/// whose parameter count may equal d, as K bumps can).
+std::pair<MatrixRM, Eigen::VectorXd> latent_evaluations(const EstimatorReport& report, long d, long budget) {
   long count = 0;
-  while (count < report.evaluations() && report.parameter_count[static_cast<size_t>(count)] == d) ++count;
+  while (count < std::min(budget, report.evaluations()) && report.parameter_count[static_cast<size_t>(count)] == d) {
+    ++count;
+  }
   MatrixRM points(count, d);
   for (long i = 0; i < count; ++i) {
     for (long k = 0; k < d; ++k) points(i, k) = report.parameters[static_cast<size_t>(i * d + k)];
@@ -374,7 +383,7 @@ void add_uncertainty(const std::vector<CaseContext*>& mine, const StudyConfig& s
       if (!run || (run->uncertainty && run->uncertainty->temperature == method.posterior_temperature)) continue;
       attach_reconstruction(*run, *c, method);
       const long d = c->heart->vae(method.vae).state.architecture.latent;
-      auto [points, values] = latent_evaluations(run->report, d);
+      auto [points, values] = latent_evaluations(run->report, d, method.budget);
       if (points.rows() < 2) continue;
       by_heart[c->heart].push_back({c, &method, std::move(*run), std::move(points), std::move(values)});
     }
