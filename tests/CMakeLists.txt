@@ -84,6 +84,11 @@ if(CARDIOBO_HAVE_MPI)
   add_test(NAME mpi.estimate_serial_trace COMMAND cardiobo_mpi_cli_tests)
   set_tests_properties(mpi.estimate_serial_trace PROPERTIES
     LABELS mpi ENVIRONMENT "${CARDIOBO_MPI_ENV};OMP_NUM_THREADS=1" PROCESSORS 2)
+  # cardiobo as srun starts a task without PMIx (the variables set by hand): one line naming
+  # --mpi=pmix, not Open MPI's abort; skipped (77) where this MPI needs no PMIx under srun.
+  add_test(NAME mpi.srun_without_pmix
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_srun_without_pmix.sh $<TARGET_FILE:cardiobo>)
+  set_tests_properties(mpi.srun_without_pmix PROPERTIES LABELS "unit;mpi" SKIP_RETURN_CODE 77)
 endif()
 
 # The plotting tools, on synthetic files the test writes itself (Debian's python3 with h5py).

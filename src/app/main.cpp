@@ -3,7 +3,9 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <map>
+#include <string>
 #include <thread>
 
 #if defined(__GLIBC__)
@@ -174,14 +176,24 @@ int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 #endif
+  // Open MPI's own message for this is 20 lines and an abort, on every task.
+  if (const std::string problem = launch_problem(); !problem.empty()) {
+    const char* task = std::getenv("SLURM_PROCID");
+    if (task == nullptr || std::string(task) == "0") report_error(problem);
+    return 1;
+  }
   MpiSession mpi(&argc, &argv);
   const Communicator world = Communicator::world();
 
   CLI::App app{"cardiobo " + std::string(version_string()) +
                ": estimate cardiac tissue excitability from body-surface ECG (BO in a VAE latent space)"};
-  app.set_version_flag("--version", std::string("cardiobo ") + version_string() + " (commit " + source_commit() + ")" +
-                                        (built_with_cuda() ? " (CUDA)" : " (CPU only)") +
-                                        (built_with_mpi() ? " (MPI)" : ""));
+  // The MPI library and whether srun must be told --mpi=pmix are what jobs/common.sh launches by.
+  app.set_version_flag("--version", [] {
+    const std::string library = mpi_library();
+    return std::string("cardiobo ") + version_string() + " (commit " + source_commit() + ")" +
+           (built_with_cuda() ? " (CUDA)" : " (CPU only)") + (built_with_mpi() ? " (MPI)" : "") +
+           (library.empty() ? "" : " (" + library + (mpi_needs_pmix_under_srun() ? "; srun needs --mpi=pmix" : "") + ")");
+  });
   app.require_subcommand(1);
   app.fallthrough();  // --verbose and --quiet may also follow the subcommand
   bool verbose = false, quiet = false;

@@ -18,6 +18,26 @@ class MpiSession {
   MpiSession& operator=(const MpiSession&) = delete;
 };
 
+/// @brief The MPI library cardiobo was built with, from its headers: "Open MPI 4.1.4", "MPICH 4.0.2";
+///        "" in a serial build or for another MPI.
+std::string mpi_library();
+
+/// @brief True when this Open MPI can start as a task of srun only through srun's PMIx plug-in: an
+///        Open MPI 4 whose components (mca_*.so in an openmpi* folder near the libmpi.so loaded)
+///        include no client of Slurm's PMI-1 or PMI-2 (mca_pmix_s1, mca_pmix_s2), as Debian's. Started by srun with the plug-in
+///        none (Slurm's MpiDefault as shipped) or pmi2, such an MPI_Init prints 20 lines and aborts.
+///        False for another MPI, a serial build, or components that cannot be found.
+bool mpi_needs_pmix_under_srun();
+
+/// @brief The one-line reason MPI_Init would abort in a process of @p environment ("NAME=value"
+///        entries), "" when it would not: a task srun started (SLURM_STEP_ID and SLURM_PROCID set;
+///        a batch script itself has no SLURM_STEP_ID) with no PMIx server to reach (no PMIX_RANK),
+///        where @p needs_pmix (mpi_needs_pmix_under_srun()).
+std::string srun_launch_problem(const std::vector<std::string>& environment, bool needs_pmix);
+
+/// @brief srun_launch_problem of this process, to ask before MpiSession; "" in a serial build.
+std::string launch_problem();
+
 /// @brief Prints "cardiobo: @p kind: @p message" to stderr in one write, so that under mpirun the
 ///        line cannot be interleaved with other output (Open MPI's abort notice) on its way.
 void report_error(const std::string& message, const char* kind = "error");

@@ -2,15 +2,18 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <iostream>
 #include <string>
 
 #ifdef CARDIOBO_HAVE_MPI
+#include <link.h>
 #include <mpi.h>
 
 #include <climits>
+#include <filesystem>
 
 #include "cardiobo/support/error.hpp"
 #endif
@@ -30,6 +33,28 @@ void report_error(const std::string& message, const char* kind) {
 
 void report_rank_error(int rank, const std::string& message, const char* kind) {
   report_error("rank " + std::to_string(rank) + ": " + message, kind);
+}
+
+std::string srun_launch_problem(const std::vector<std::string>& environment, bool needs_pmix) {
+  if (!needs_pmix) return "";
+  const auto has = [&environment](const std::string& name) {
+    return std::any_of(environment.begin(), environment.end(),
+                       [&name](const std::string& entry) { return entry.compare(0, name.size() + 1, name + "=") == 0; });
+  };
+  // mpirun's ranks inside a job inherit its srun step's variables (mpirun starts its daemons with
+  // srun), but they reach mpirun's own PMIx server, which PMIX_RANK tells.
+  if (!has("SLURM_STEP_ID") || !has("SLURM_PROCID") || has("PMIX_RANK")) return "";
+  return "started by srun without its PMIx plug-in (srun --mpi=none or pmi2, as the site's MpiDefault may be), "
+         "which this Open MPI needs to start; run srun --mpi=pmix (jobs/*.slurm: CARDIOBO_SRUN_ARGS=--mpi=pmix; "
+         "srun --mpi=list names the plug-ins)";
+}
+
+std::string launch_problem() {
+  // Not a task of srun: no need to look for the MPI's components.
+  if (std::getenv("SLURM_STEP_ID") == nullptr) return "";
+  std::vector<std::string> environment;
+  for (char** entry = environ; entry != nullptr && *entry != nullptr; ++entry) environment.emplace_back(*entry);
+  return srun_launch_problem(environment, mpi_needs_pmix_under_srun());
 }
 
 #ifdef CARDIOBO_HAVE_MPI
@@ -64,6 +89,78 @@ void gather_to_root(std::vector<T>& values, MPI_Datatype type, int rank, int siz
   values = std::move(all);
 }
 }  // namespace
+
+std::string mpi_library() {
+#if defined(OMPI_MAJOR_VERSION)
+  return "Open MPI " + std::to_string(OMPI_MAJOR_VERSION) + "." + std::to_string(OMPI_MINOR_VERSION) + "." +
+         std::to_string(OMPI_RELEASE_VERSION);
+#elif defined(MPICH_VERSION)
+  return std::string("MPICH ") + MPICH_VERSION;
+#else
+  return "";
+#endif
+}
+
+#if defined(OMPI_MAJOR_VERSION) && OMPI_MAJOR_VERSION == 4
+namespace {
+// The folders where Open MPI 4 may keep its components (mca_*.so), looked for from the libmpi.so
+// this process loaded, as the loader names it and with its links resolved: <libdir>/openmpi (an
+// install from source, Spack) or <libdir>/openmpi/lib/openmpi3 (Debian's, whose libmpi.so lies
+// in the system's <libdir> as well as in openmpi/lib).
+std::vector<std::filesystem::path> component_folders() {
+  std::string loaded;
+  dl_iterate_phdr(
+      [](dl_phdr_info* object, size_t, void* path) {
+        const std::string name = object->dlpi_name != nullptr ? object->dlpi_name : "";
+        if (std::filesystem::path(name).filename().string().rfind("libmpi.so", 0) != 0) return 0;
+        *static_cast<std::string*>(path) = name;
+        return 1;
+      },
+      &loaded);
+  std::vector<std::filesystem::path> folders;
+  if (loaded.empty()) return folders;
+  std::error_code failed;
+  std::vector<std::filesystem::path> library_folders{std::filesystem::path(loaded).parent_path()};
+  const std::filesystem::path real = std::filesystem::canonical(loaded, failed);
+  if (!failed && real.parent_path() != library_folders[0]) library_folders.push_back(real.parent_path());
+  const auto openmpi_folders = [&failed](const std::filesystem::path& in) {
+    std::vector<std::filesystem::path> found;
+    for (const auto& entry : std::filesystem::directory_iterator(in, failed)) {
+      if (entry.path().filename().string().rfind("openmpi", 0) == 0 && entry.is_directory(failed)) {
+        found.push_back(entry.path());
+      }
+    }
+    return found;
+  };
+  for (const auto& library_folder : library_folders) {
+    for (const auto& folder : openmpi_folders(library_folder)) {
+      folders.push_back(folder);
+      for (const auto& inner : openmpi_folders(folder / "lib")) folders.push_back(inner);
+    }
+  }
+  return folders;
+}
+}  // namespace
+#endif
+
+bool mpi_needs_pmix_under_srun() {
+#if defined(OMPI_MAJOR_VERSION) && OMPI_MAJOR_VERSION == 4
+  // Open MPI 4 picks its process-management client among the components it finds at MPI_Init:
+  // ext3x/ext2x (PMIx), or s1/s2 (Slurm's PMI-1/2) where it was built with them.
+  std::error_code failed;
+  bool found = false;
+  for (const auto& folder : component_folders()) {
+    if (!std::filesystem::exists(folder / "mca_ess_pmi.so", failed)) continue;
+    found = true;
+    for (const char* slurm_pmi : {"mca_pmix_s1.so", "mca_pmix_s2.so"}) {
+      if (std::filesystem::exists(folder / slurm_pmi, failed)) return false;
+    }
+  }
+  return found;
+#else
+  return false;
+#endif
+}
 
 MpiSession::MpiSession(int* argc, char*** argv) {
   if (!mpi_active()) MPI_Init(argc, argv);
@@ -121,6 +218,8 @@ void Communicator::gather(std::vector<double>& values) const {
   if (size_ > 1) gather_to_root(values, MPI_DOUBLE, rank_, size_);
 }
 #else
+std::string mpi_library() { return ""; }
+bool mpi_needs_pmix_under_srun() { return false; }
 MpiSession::MpiSession(int*, char***) {}
 MpiSession::~MpiSession() = default;
 Communicator Communicator::world() { return Communicator(0, 1); }
