@@ -1,12 +1,14 @@
 #!/bin/bash
 # Stage 5: BO-VAE estimates of θ (`cardiobo estimate`), one per measured ECG, each on
-# CARDIOBO_RANKS MPI ranks with a GPU each: every rank runs the same optimiser and simulates its
+# CARDIOBO_RANKS MPI ranks (a GPU each where jobs/submit.sh asks for them): every rank runs the same optimiser and simulates its
 # share of each batch of --batch points, so the batch is the number of ranks unless CARDIOBO_BATCH
 # says otherwise (a batch smaller than the ranks leaves ranks idle). The estimate of
 # <folder>/measured.h5 is <folder>/<CARDIOBO_ESTIMATE_NAME>.h5 (+ .xdmf).
-#   sbatch --dependency=afterok:<synth job>:<train job> jobs/estimate.slurm   # array task k: case k
-#   sbatch --ntasks=8 jobs/estimate.slurm                  # 8 ranks, batches of 8
-#   CARDIOBO_ECGS=/data/p7/ecg.h5 sbatch --array=0 jobs/estimate.slurm   # a measurement of your own
+#   jobs/submit.sh estimate --dependency=afterok:<synth job>:<train job>   # array task k: case k
+#   jobs/submit.sh estimate --ntasks=8                     # 8 ranks, batches of 8
+#   CARDIOBO_GPUS=0 jobs/submit.sh estimate                # on a CPU-only partition
+#   CARDIOBO_ECGS=/data/p7/ecg.h5 jobs/submit.sh estimate  # a measurement of your own
+#   sbatch jobs/estimate.slurm                             # the header's cases 0-2, no GPU
 #   CARDIOBO_RANKS=2 bash jobs/estimate.slurm              # without SLURM: every case under mpirun -n 2
 # Variables (and those of jobs/common.sh; CARDIOBO_SET as synth was given it):
 #   CARDIOBO_PATIENT         the patient (default: patient1)
@@ -26,12 +28,11 @@
 #SBATCH --array=0-2
 #SBATCH --ntasks=4
 #SBATCH --cpus-per-task=4
-#SBATCH --gpus-per-task=1
 #SBATCH --mem=16G
 #SBATCH --time=02:00:00
 #SBATCH --requeue
 #SBATCH --open-mode=append
-#SBATCH --output=cardiobo-%x-%A_%a.log
+#SBATCH --output=%x-%A_%a.log
 set -euo pipefail
 # sbatch runs a copy of this file from its spool folder: common.sh is looked for in CARDIOBO_ROOT,
 # beside this file, then in the folder sbatch was called from.
@@ -41,10 +42,8 @@ done
 [ -f "$jobs/common.sh" ] || { echo "$0: jobs/common.sh: not found; set CARDIOBO_ROOT to the repository" >&2; exit 1; }
 source "$jobs/common.sh" estimate
 
-patient=${CARDIOBO_PATIENT:-patient1}
 heart=${CARDIOBO_HEART:-$out/$patient/heart.h5}
 vae=${CARDIOBO_VAE:-$out/$patient/vae.h5}
-cases=${CARDIOBO_CASES:-$out/$patient/cases}
 name=${CARDIOBO_ESTIMATE_NAME:-estimate}
 batch=${CARDIOBO_BATCH:-$ranks}
 [[ $batch =~ ^[1-9][0-9]*$ ]] || die "CARDIOBO_BATCH=$batch: expected a positive integer"

@@ -2,7 +2,8 @@
 # Stage 1: each patient's heart–torso geometry (CPU, a few seconds each), from
 # configs/hearts/<patient>.yaml into $CARDIOBO_OUT/<patient>/heart.h5 (+ .xdmf); with CARDIOBO_FINE=1
 # also heart_fine.h5, the same patient at twice the nodes (the measuring heart of mismatch27).
-#   sbatch jobs/geometry.slurm                 # from the repository root: array task i builds patient i
+#   jobs/submit.sh geometry                    # one array task per patient: task i builds patient i
+#   sbatch jobs/geometry.slurm                 # the same for the header's three patients (--array=0-2)
 #   bash jobs/geometry.slurm                   # without SLURM: every patient in turn
 # Variables (and those of jobs/common.sh):
 #   CARDIOBO_PATIENTS       patients by config name (default: "patient1 patient2 patient3")
@@ -18,7 +19,7 @@
 #SBATCH --time=00:10:00
 #SBATCH --requeue
 #SBATCH --open-mode=append
-#SBATCH --output=cardiobo-%x-%A_%a.log
+#SBATCH --output=%x-%A_%a.log
 set -euo pipefail
 # sbatch runs a copy of this file from its spool folder: common.sh is looked for in CARDIOBO_ROOT,
 # beside this file, then in the folder sbatch was called from.
@@ -28,7 +29,6 @@ done
 [ -f "$jobs/common.sh" ] || { echo "$0: jobs/common.sh: not found; set CARDIOBO_ROOT to the repository" >&2; exit 1; }
 source "$jobs/common.sh" geometry
 
-read -ra patients <<< "${CARDIOBO_PATIENTS:-patient1 patient2 patient3}"
 read -ra geometry_args <<< "${CARDIOBO_GEOMETRY_ARGS:-}"
 fine=${CARDIOBO_FINE:-0}
 case $fine in 0 | 1) ;; *) die "CARDIOBO_FINE=$fine: expected 0 or 1" ;; esac

@@ -4,7 +4,7 @@
 # cores), written into $CARDIOBO_OUT/<patient>/heart.h5 in place, and into heart_fine.h5 where
 # jobs/geometry.slurm made one. simulate, synth, estimate and experiment need it; dataset and
 # train do not, so this job and jobs/train.slurm can run side by side.
-#   sbatch --dependency=afterok:<geometry job> jobs/prepare.slurm    # array task i: patient i
+#   jobs/submit.sh prepare --dependency=afterok:<geometry job>       # array task i: patient i
 #   bash jobs/prepare.slurm                                          # without SLURM: every patient
 # Variables (and those of jobs/common.sh, CARDIOBO_SET among them):
 #   CARDIOBO_PATIENTS  patients (default: "patient1 patient2 patient3")
@@ -18,7 +18,7 @@
 #SBATCH --time=00:30:00
 #SBATCH --requeue
 #SBATCH --open-mode=append
-#SBATCH --output=cardiobo-%x-%A_%a.log
+#SBATCH --output=%x-%A_%a.log
 set -euo pipefail
 # sbatch runs a copy of this file from its spool folder: common.sh is looked for in CARDIOBO_ROOT,
 # beside this file, then in the folder sbatch was called from.
@@ -28,7 +28,6 @@ done
 [ -f "$jobs/common.sh" ] || { echo "$0: jobs/common.sh: not found; set CARDIOBO_ROOT to the repository" >&2; exit 1; }
 source "$jobs/common.sh" prepare
 
-read -ra patients <<< "${CARDIOBO_PATIENTS:-patient1 patient2 patient3}"
 array_indices ${#patients[@]} CARDIOBO_PATIENTS
 for i in "${indices[@]}"; do
   dir=$out/${patients[$i]}

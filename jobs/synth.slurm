@@ -4,8 +4,8 @@
 # the ECG and θ for tools/plot_ecg.py and plot_field.py) and its measured ECG (`cardiobo synth`:
 # the same with white noise), into $CARDIOBO_CASES/case<k>/{simulation,measured}.h5, with the entry
 # in case<k>/infarct.txt. CPU: a simulation takes seconds at these sizes.
-#   sbatch --dependency=afterok:<prepare job> jobs/synth.slurm    # array task k: case k
-#   CARDIOBO_PATIENT=patient2 sbatch jobs/synth.slurm
+#   jobs/submit.sh synth --dependency=afterok:<prepare job>       # array task k: case k
+#   CARDIOBO_PATIENT=patient2 jobs/submit.sh synth
 #   bash jobs/synth.slurm                                         # without SLURM: every case
 # Variables (and those of jobs/common.sh; estimate needs the same CARDIOBO_SET):
 #   CARDIOBO_PATIENT     the patient (default: patient1)
@@ -25,7 +25,7 @@
 #SBATCH --time=00:30:00
 #SBATCH --requeue
 #SBATCH --open-mode=append
-#SBATCH --output=cardiobo-%x-%A_%a.log
+#SBATCH --output=%x-%A_%a.log
 set -euo pipefail
 # sbatch runs a copy of this file from its spool folder: common.sh is looked for in CARDIOBO_ROOT,
 # beside this file, then in the folder sbatch was called from.
@@ -35,13 +35,10 @@ done
 [ -f "$jobs/common.sh" ] || { echo "$0: jobs/common.sh: not found; set CARDIOBO_ROOT to the repository" >&2; exit 1; }
 source "$jobs/common.sh" synth
 
-patient=${CARDIOBO_PATIENT:-patient1}
 heart=${CARDIOBO_HEART:-$out/$patient/heart.h5}
-cases=${CARDIOBO_CASES:-$out/$patient/cases}
 seed=${CARDIOBO_SEED:-1}
 [[ $seed =~ ^[0-9]+$ ]] || die "CARDIOBO_SEED=$seed: expected a non-negative integer"
 read -ra synth_args <<< "${CARDIOBO_SYNTH_ARGS:-}"
-IFS=';' read -ra infarcts <<< "${CARDIOBO_INFARCTS:-segments=7,8 theta=0.5;segments=3,4,9,10 theta=0.5;segments=5,6,11,12 theta=0.5}"
 require heart "$heart" geometry CARDIOBO_HEART
 is_prepared "$heart" || die "CARDIOBO_HEART=$heart: not prepared (jobs/prepare.slurm prepares it)"
 array_indices ${#infarcts[@]} CARDIOBO_INFARCTS

@@ -1,12 +1,14 @@
 #!/bin/bash
-# Stage 3: one VAE per patient heart on a GPU: the training set of infarct masks
+# Stage 3: one VAE per patient heart, on a GPU where the job has one: the training set of infarct masks
 # (`cardiobo dataset`, CPU), `cardiobo train` with the paper's network, then the training set's
 # codes (`cardiobo encode`, for tools/plot_latent.py), into $CARDIOBO_OUT/<patient>/{train,
 # <CARDIOBO_VAE_NAME>, <CARDIOBO_VAE_NAME>_codes}.h5. Needs the heart (jobs/geometry.slurm), not
 # its operators.
-#   sbatch --dependency=afterok:<geometry job> jobs/train.slurm     # array task i: patient i
-#   sbatch --array=1 jobs/train.slurm                               # patient2 only
-#   CARDIOBO_VAE_NAME=vae_d5 CARDIOBO_TRAIN_ARGS="--latent-dim 5" sbatch jobs/train.slurm   # synthetic27's d = 5 VAEs
+#   jobs/submit.sh train --dependency=afterok:<geometry job>        # array task i: patient i, a GPU each
+#   CARDIOBO_GPUS=0 jobs/submit.sh train                            # on a CPU-only partition
+#   jobs/submit.sh train --array=1                                  # patient2 only
+#   CARDIOBO_VAE_NAME=vae_d5 CARDIOBO_TRAIN_ARGS="--latent-dim 5" jobs/submit.sh train   # synthetic27's d = 5 VAEs
+#   sbatch jobs/train.slurm                                         # no GPU asked for: --device auto finds none
 #   bash jobs/train.slurm                                           # without SLURM: every patient
 # Variables (and those of jobs/common.sh):
 #   CARDIOBO_PATIENTS      patients (default: "patient1 patient2 patient3")
@@ -22,12 +24,11 @@
 #SBATCH --array=0-2
 #SBATCH --ntasks=1
 #SBATCH --cpus-per-task=8
-#SBATCH --gpus-per-task=1
 #SBATCH --mem=16G
 #SBATCH --time=02:00:00
 #SBATCH --requeue
 #SBATCH --open-mode=append
-#SBATCH --output=cardiobo-%x-%A_%a.log
+#SBATCH --output=%x-%A_%a.log
 set -euo pipefail
 # sbatch runs a copy of this file from its spool folder: common.sh is looked for in CARDIOBO_ROOT,
 # beside this file, then in the folder sbatch was called from.
@@ -37,7 +38,6 @@ done
 [ -f "$jobs/common.sh" ] || { echo "$0: jobs/common.sh: not found; set CARDIOBO_ROOT to the repository" >&2; exit 1; }
 source "$jobs/common.sh" train
 
-read -ra patients <<< "${CARDIOBO_PATIENTS:-patient1 patient2 patient3}"
 read -ra dataset_args <<< "${CARDIOBO_DATASET_ARGS:-}"
 read -ra train_args <<< "${CARDIOBO_TRAIN_ARGS:-}"
 samples=${CARDIOBO_SAMPLES:-120000}

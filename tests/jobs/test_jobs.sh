@@ -103,11 +103,17 @@ has study-run "$CARDIOBO_OUT/tiny/runs/lateral/bo.h5"
 
 # The same job as a requeued SLURM array task, srun replaced by a stand-in that records its options
 # and starts the ranks: the ranks come from SLURM_NTASKS, the threads from SLURM_CPUS_PER_TASK
-# (not the caller's OMP_NUM_THREADS), and case 0 resumes from its finished checkpoint.
+# (not the caller's OMP_NUM_THREADS), srun is told --mpi=pmix where cardiobo's Open MPI needs it
+# (the stand-in offers it), a single rank runs without srun, and case 0 resumes from its finished
+# checkpoint.
 mkdir -p "$scratch/fake"
 cat > "$scratch/fake/srun" << 'EOF'
 #!/usr/bin/env bash
 set -euo pipefail
+if [ "$*" = --mpi=list ]; then
+  printf 'MPI plugin types are...\n\tpmix\n\tnone\n\tpmi2\nspecific pmix plugin versions available: pmix_v4\n'
+  exit 0
+fi
 n=1
 options=()
 while [[ $1 == --* ]]; do
@@ -124,8 +130,13 @@ chmod +x "$scratch/fake/srun"
 stage estimate-slurm estimate PATH="$scratch/fake:$PATH" SLURM_JOB_ID=1 SLURM_ARRAY_TASK_ID=0 SLURM_NTASKS=$ranks \
   SLURM_CPUS_PER_TASK=1 SLURM_GPUS_PER_TASK=1 SLURM_RESTART_COUNT=1 OMP_NUM_THREADS=2 CARDIOBO_BATCH=2 \
   CARDIOBO_ESTIMATE_ARGS="--budget 9"
-[ "$(cat "$scratch/fake/srun.log")" = "--ntasks=$ranks --kill-on-bad-exit=1 --cpus-per-task=1 --gpus-per-task=1" ] ||
-  fail "srun was given: $(cat "$scratch/fake/srun.log")"
+if [ "$ranks" -gt 1 ]; then
+  expected="--ntasks=$ranks --kill-on-bad-exit=1 --cpus-per-task=1 --gpus-per-task=1"
+  if [[ $("$bin" --version) == *"srun needs --mpi=pmix"* ]]; then expected+=" --mpi=pmix"; fi
+  [ "$(cat "$scratch/fake/srun.log")" = "$expected" ] || fail "srun was given: $(cat "$scratch/fake/srun.log")"
+else
+  [ ! -e "$scratch/fake/srun.log" ] || fail "one rank was started through srun: $(cat "$scratch/fake/srun.log")"
+fi
 grep -q "requeued (restart 1)" "$scratch/estimate-slurm.log" || fail "the restart was not logged ($scratch/estimate-slurm.log)"
 grep -q "device: cpu (1 OpenMP threads)" "$scratch/estimate-slurm.log" ||
   fail "OMP_NUM_THREADS is not SLURM_CPUS_PER_TASK ($scratch/estimate-slurm.log)"
