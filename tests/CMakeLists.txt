@@ -120,6 +120,14 @@ add_test(NAME jobs.run_without_slurm
 set_tests_properties(jobs.run_without_slurm PROPERTIES LABELS regression PROCESSORS 2 ENVIRONMENT
   "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 
+# jobs/*.slurm on a private single-node Slurm as Debian 12 ships it (MpiDefault=none, no GPUs):
+# the chain submitted with jobs/submit.sh and sbatch dependencies on a CPU-only partition, estimate
+# and experiment on 2 ranks through srun, a requeued estimate resumed (~90 s). Skipped (77) without
+# the packages (CARDIOBO_SLURM=1 tools/setup.sh) or root. Serial: it fills both cores of the node.
+add_test(NAME jobs.run_on_slurm
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/jobs/test_slurm.sh $<TARGET_FILE:cardiobo> ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(jobs.run_on_slurm PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 RUN_SERIAL ON TIMEOUT 600)
+
 # tools/round.sh (the paper's studies in rounds) at CI size on the CPU: steps put off, a study run
 # to the end and packed, restored on another copy of the tree and skipped (~15 s).
 add_test(NAME jobs.round_resumes_on_another_machine
