@@ -84,6 +84,11 @@ if(CARDIOBO_HAVE_MPI)
   add_test(NAME mpi.estimate_serial_trace COMMAND cardiobo_mpi_cli_tests)
   set_tests_properties(mpi.estimate_serial_trace PROPERTIES
     LABELS mpi ENVIRONMENT "${CARDIOBO_MPI_ENV};OMP_NUM_THREADS=1" PROCESSORS 2)
+  # cardiobo as srun starts a task without PMIx (the variables set by hand): one line naming
+  # --mpi=pmix, not Open MPI's abort; skipped (77) where this MPI needs no PMIx under srun.
+  add_test(NAME mpi.srun_without_pmix
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_srun_without_pmix.sh $<TARGET_FILE:cardiobo>)
+  set_tests_properties(mpi.srun_without_pmix PROPERTIES LABELS "unit;mpi" SKIP_RETURN_CODE 77)
 endif()
 
 # The plotting tools, on synthetic files the test writes itself (Debian's python3 with h5py).
@@ -114,6 +119,14 @@ add_test(NAME jobs.run_without_slurm
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/jobs/test_jobs.sh $<TARGET_FILE:cardiobo> ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(jobs.run_without_slurm PROPERTIES LABELS regression PROCESSORS 2 ENVIRONMENT
   "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+
+# jobs/*.slurm on a private single-node Slurm as Debian 12 ships it (MpiDefault=none, no GPUs):
+# the chain submitted with jobs/submit.sh and sbatch dependencies on a CPU-only partition, estimate
+# and experiment on 2 ranks through srun, a requeued estimate resumed (~90 s). Skipped (77) without
+# the packages (CARDIOBO_SLURM=1 tools/setup.sh) or root. Serial: it fills both cores of the node.
+add_test(NAME jobs.run_on_slurm
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/jobs/test_slurm.sh $<TARGET_FILE:cardiobo> ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(jobs.run_on_slurm PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 RUN_SERIAL ON TIMEOUT 600)
 
 # tools/round.sh (the paper's studies in rounds) at CI size on the CPU: steps put off, a study run
 # to the end and packed, restored on another copy of the tree and skipped (~15 s).
