@@ -396,6 +396,38 @@ void write_uncertainty_section(std::ostream& md, const std::vector<std::string>&
   }
 }
 
+/// The cases whose infarct the ECG barely shows: the healthy heart fits within kFaintInfarct of the
+/// truth's misfit (the noise's), so that no method can be sure of it (docs/study.md). Each
+/// method's median Dice on them and on the others.
+constexpr double kFaintInfarct = 0.1;
+void write_faint_cases(std::ostream& md, const std::vector<std::string>& methods, const std::vector<StudyRun>& runs) {
+  std::map<std::string, bool> faint;  // case → barely shown
+  for (const StudyRun& run : runs) {
+    if (!std::isfinite(run.healthy_value) || !std::isfinite(run.truth_value) || run.truth_value >= 0.0) continue;
+    faint[run.case_id] = (run.truth_value - run.healthy_value) < kFaintInfarct * -run.truth_value;
+  }
+  std::vector<std::string> ids;
+  for (const auto& [id, is_faint] : faint) {
+    if (is_faint) ids.push_back(id);
+  }
+  if (ids.empty()) return;
+  md << "\nInfarcts the ECG barely shows (the healthy heart's misfit within " << format(100.0 * kFaintInfarct, 0)
+     << " % of the truth's): " << ids.size() << " of " << faint.size() << " cases (";
+  for (size_t i = 0; i < ids.size(); ++i) md << (i ? ", " : "") << ids[i];
+  md << "). Median Dice on them / on the others:";
+  for (const std::string& method : methods) {
+    std::vector<double> on, off;
+    for (const StudyRun& run : runs) {
+      if (run.method != method || !run.finished || !run.metrics || faint.count(run.case_id) == 0) continue;
+      (faint.at(run.case_id) ? on : off).push_back(run.metrics->dice);
+    }
+    if (on.empty() && off.empty()) continue;
+    md << " " << method << " " << (on.empty() ? std::string("–") : format(summarise_sample(on).median, 3)) << " / "
+       << (off.empty() ? std::string("–") : format(summarise_sample(off).median, 3)) << ";";
+  }
+  md << "\n";
+}
+
 /// Which limit each run's answer met, from its best misfit against the truth's own and its VAE's
 /// encoding of the truth (docs/study.md, "What limits each method").
 void write_limits_section(std::ostream& md, const std::vector<std::string>& methods, const std::vector<StudyRun>& runs) {
@@ -431,6 +463,7 @@ void write_limits_section(std::ostream& md, const std::vector<std::string>& meth
     md << "| " << method << " | " << count << " | " << cell(objective) << " | " << cell(search) << " | " << cell(space)
        << " |\n";
   }
+  write_faint_cases(md, methods, runs);
 }
 
 }  // namespace

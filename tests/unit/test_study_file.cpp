@@ -146,6 +146,25 @@ TEST(StudyFiles, TheSummaryNamesTheLimitEachRunMetFromItsMisfits) {
   ASSERT_NE(section, std::string::npos) << summary;
   EXPECT_NE(summary.find("| bo | 3 | 1, 0.100 | 1, 0.200 | 1, 0.700 |", section), std::string::npos) << summary;
   EXPECT_NE(summary.find("| fs | 2 | 1, 0.400 | 0 | 1, 0.500 |", section), std::string::npos) << summary;
+  // Every case's infarct shows in the ECG (the healthy heart's misfit 25 above the truth's 10).
+  EXPECT_EQ(summary.find("barely shows"), std::string::npos) << summary;
+
+  // A fourth case whose healthy heart fits within 10 % of the truth: named, with the Dice there.
+  std::vector<StudyRun> with_faint = runs;
+  for (const std::string name : {"bo", "fs"}) {
+    StudyRun faint = run_with_misfits(name, name == "bo" ? "bo-vae" : "fs", "c4", -10.4, -10.5, -10.0, 0.05);
+    faint.healthy_value = -10.5;
+    with_faint.push_back(faint);
+  }
+  write_study_summary((dir / "summary.md").string(), study, with_faint);
+  std::ifstream again(dir / "summary.md");
+  std::stringstream faint_text;
+  faint_text << again.rdbuf();
+  const std::string faint_summary = faint_text.str();
+  EXPECT_NE(faint_summary.find("barely shows (the healthy heart's misfit within 10 % of the truth's): 1 of 4 cases (c4). "
+                               "Median Dice on them / on the others: bo 0.050 / 0.200; fs 0.050 / 0.450;"),
+            std::string::npos)
+      << faint_summary;
 }
 
 TEST(StudyFiles, ARunKeepsItsProposalsBitForBitAndRefusesMoreThanItsEvaluations) {
